@@ -1,0 +1,117 @@
+import math
+
+import pytest
+import torch
+
+from tests.helpers import random_unit
+from uprightnet import (
+    horizon_line,
+    leveling_rotation,
+    straighten_homography,
+    up_from_pitch_roll,
+    vertical_vanishing_point,
+)
+from uprightnet.geometry import pitch_roll_from_up
+
+K = torch.tensor([[500.0, 0.0, 319.5], [0.0, 500.0, 239.5], [0.0, 0.0, 1.0]], dtype=torch.float64)
+
+
+def row_at_centre_column(line):
+    return -(line[0] * 319.5 + line[2]) / line[1]
+
+
+def test_worked_example_horizon_level():
+    line = horizon_line(K, torch.tensor([0.0, -1.0, 0.0], dtype=torch.float64))
+    torch.testing.assert_close(line, torch.tensor([0.0, -1.0, 239.5], dtype=torch.float64))
+    assert torch.linalg.vector_norm(line[:2]).item() == pytest.approx(1.0)
+
+
+def test_worked_example_horizon_pitched_up():
+    up = up_from_pitch_roll(torch.tensor(math.radians(10), dtype=torch.float64), 0.0)
+    line = horizon_line(K, up)
+    assert row_at_centre_column(line).item() == pytest.approx(327.66, abs=0.01)
+
+
+def test_horizon_contains_images_of_horizontal_directions():
+    g = torch.Generator().manual_seed(0)
+    up = random_unit(20, generator=g)
+    up[:, 1] = -up[:, 1].abs() - 0.5  # keep the horizon in front of the camera
+    up = up / up.norm(dim=-1, keepdim=True)
+    d = torch.linalg.cross(up, random_unit(20, generator=g))  # horizontal directions
+    x = (K @ d.unsqueeze(-1)).squeeze(-1)
+    line = horizon_line(K.expand(20, 3, 3), up)
+    torch.testing.assert_close((line * x).sum(-1), torch.zeros(20, dtype=torch.float64))
+
+
+def test_horizon_rolled_descends_to_the_right():
+    up = up_from_pitch_roll(0.0, torch.tensor(math.radians(10), dtype=torch.float64))
+    line = horizon_line(K, up)
+    y_left = -(line[0] * 0 + line[2]) / line[1]
+    y_right = -(line[0] * 639 + line[2]) / line[1]
+    assert y_right > y_left
+    slope = (y_right - y_left) / 639
+    assert math.degrees(math.atan(slope)) == pytest.approx(10, abs=1e-6)
+
+
+def test_vertical_vanishing_point():
+    level = vertical_vanishing_point(K, torch.tensor([0.0, -1.0, 0.0], dtype=torch.float64))
+    torch.testing.assert_close(level, torch.tensor([0.0, -500.0, 0.0], dtype=torch.float64))
+    up = up_from_pitch_roll(torch.tensor(math.radians(30), dtype=torch.float64), 0.0)
+    vp = vertical_vanishing_point(K, up)
+    # looking up, the verticals meet above the image centre, at y = cy - f / tan(pitch)
+    assert (vp[1] / vp[2]).item() == pytest.approx(239.5 - 500 / math.tan(math.radians(30)))
+
+
+def test_leveling_rotation_levels(dtype):
+    g = torch.Generator().manual_seed(1)
+    up = up_from_pitch_roll(
+        (torch.rand(50, generator=g, dtype=dtype) - 0.5) * 3,
+        (torch.rand(50, generator=g, dtype=dtype) - 0.5) * 6,
+    )
+    R = leveling_rotation(up)
+    eye = torch.eye(3, dtype=dtype).expand(50, 3, 3)
+    tol = 1e-5 if dtype == torch.float32 else 1e-12
+    torch.testing.assert_close(R @ R.mT, eye, atol=tol, rtol=0)
+    torch.testing.assert_close(torch.linalg.det(R), torch.ones(50, dtype=dtype), atol=tol, rtol=0)
+    level = torch.tensor([0.0, -1.0, 0.0], dtype=dtype).expand(50, 3)
+    torch.testing.assert_close((R @ up.unsqueeze(-1)).squeeze(-1), level, atol=tol, rtol=0)
+    # roll only: pitch is kept and roll becomes zero
+    Rr = leveling_rotation(up, remove_pitch=False)
+    pitch, roll = pitch_roll_from_up((Rr @ up.unsqueeze(-1)).squeeze(-1))
+    torch.testing.assert_close(roll, torch.zeros(50, dtype=dtype), atol=tol, rtol=0)
+    torch.testing.assert_close(pitch, pitch_roll_from_up(up)[0], atol=tol, rtol=0)
+
+
+def test_leveling_rotation_roll_only_is_about_optical_axis():
+    up = up_from_pitch_roll(torch.tensor(0.3, dtype=torch.float64), torch.tensor(0.2))
+    R = leveling_rotation(up, remove_pitch=False)
+    axis = torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64)
+    torch.testing.assert_close(R @ axis, axis)
+
+
+def test_straighten_homography_levels_the_horizon():
+    up = up_from_pitch_roll(
+        torch.tensor(math.radians(12), dtype=torch.float64),
+        torch.tensor(math.radians(-8), dtype=torch.float64),
+    )
+    Hm = straighten_homography(K, up)
+    line = horizon_line(K, up)
+    # a line maps by H^-T; the straightened horizon must be horizontal (l_x = 0)
+    mapped = torch.linalg.inv(Hm).T @ line
+    assert abs(mapped[0].item() / mapped[1].item()) < 1e-12
+    # the principal point stays put when only the roll is removed
+    c = Hm @ torch.tensor([319.5, 239.5, 1.0], dtype=torch.float64)
+    torch.testing.assert_close(c / c[2], torch.tensor([319.5, 239.5, 1.0], dtype=torch.float64))
+    # removing pitch too puts the horizon through the principal point's row
+    full = straighten_homography(K, up, remove_pitch=True)
+    mapped = torch.linalg.inv(full).T @ line
+    row = -mapped[2] / mapped[1]
+    assert row.item() == pytest.approx(239.5, abs=1e-9)
+    assert full[2, 2].item() == pytest.approx(1.0)
+
+
+def test_bad_shapes():
+    with pytest.raises(ValueError, match="K"):
+        horizon_line(torch.eye(2), torch.zeros(3))
+    with pytest.raises(ValueError, match="up"):
+        vertical_vanishing_point(K, torch.zeros(2))

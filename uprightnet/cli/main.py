@@ -1,0 +1,54 @@
+"""``uprightnet``: the command line entry point.
+
+Each verb lives in its own module exposing ``add_parser(subparsers)`` and a ``run(args)`` that
+returns an exit code; errors a user can fix are raised as :class:`CliError` and printed as one line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Sequence
+
+from uprightnet import __version__
+from uprightnet.cli import horizon
+from uprightnet.cli.errors import CliError
+
+VERBS = (horizon,)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="uprightnet",
+        description="Camera pitch and roll (the world up vector) from a single photo.",
+    )
+    parser.add_argument("--version", action="version", version=f"uprightnet {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
+    sub = parser.add_subparsers(dest="verb", metavar="VERB")
+    for verb in VERBS:
+        verb.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO, format="%(levelname)s: %(message)s"
+    )
+    if args.verb is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.run(args))
+    except CliError as error:
+        print(f"uprightnet {args.verb}: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"uprightnet {args.verb}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,44 @@
+"""Pure, batched geometry of camera orientation: no networks, no configuration.
+
+Every function takes tensors of any leading batch shape and keeps their dtype and device.
+"""
+
+from uprightnet.geometry.angles import (
+    angular_error,
+    pitch_roll_errors,
+    pitch_roll_from_up,
+    up_from_pitch_roll,
+    wrap_angle,
+)
+from uprightnet.geometry.camera import (
+    horizon_line,
+    leveling_rotation,
+    straighten_homography,
+    vertical_vanishing_point,
+)
+from uprightnet.geometry.frames import (
+    frame_map_to_frames,
+    frames_to_frame_map,
+    layout_from_frames,
+    surface_frames,
+)
+from uprightnet.geometry.solver import normal_equations, solve_unit_norm_lstsq, solve_up
+
+__all__ = [
+    "angular_error",
+    "frame_map_to_frames",
+    "frames_to_frame_map",
+    "horizon_line",
+    "layout_from_frames",
+    "leveling_rotation",
+    "normal_equations",
+    "pitch_roll_errors",
+    "pitch_roll_from_up",
+    "solve_unit_norm_lstsq",
+    "solve_up",
+    "straighten_homography",
+    "surface_frames",
+    "up_from_pitch_roll",
+    "vertical_vanishing_point",
+    "wrap_angle",
+]

@@ -1,0 +1,136 @@
+"""Image-space consequences of the up vector: horizon, vertical vanishing point, straightening.
+
+Convention:
+    Intrinsics ``K`` are in pixels with the centre of the top-left pixel at ``(0, 0)``. The horizon
+    is the image of the plane through the camera centre orthogonal to ``up``: ``l = K^-T up``
+    (homogeneous; a pixel ``x`` lies on it when ``l . (x, y, 1) = 0``). The vertical vanishing point
+    is ``K up``, where the images of all vertical 3D lines meet.
+
+Worked example:
+    Level camera, ``K = [[500, 0, 319.5], [0, 500, 239.5], [0, 0, 1]]``: the horizon is the row
+    ``y = 239.5`` (``l`` proportional to ``(0, 1, -239.5)``); pitched up 10 degrees it moves down the
+    image to ``y = 239.5 + 500 tan(10 deg) = 327.66``.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from uprightnet.geometry.checks import check_last_dim, check_matrix
+from uprightnet.geometry.vectors import normalize
+
+__all__ = [
+    "horizon_line",
+    "leveling_rotation",
+    "straighten_homography",
+    "vertical_vanishing_point",
+]
+
+
+def horizon_line(K: Tensor, up: Tensor) -> Tensor:
+    """Homogeneous horizon line ``l = K^-T up``, scaled so that ``l_x^2 + l_y^2 = 1``.
+
+    With that scaling, ``l . (x, y, 1)`` is the signed distance in pixels of ``(x, y)`` from the
+    horizon, positive below it (on the side the up vector points away from). Level camera with
+    ``cy = 239.5``: ``l = (0, -1, 239.5)``.
+
+    Args:
+        K: ``(..., 3, 3)`` intrinsics.
+        up: ``(..., 3)`` up vectors, broadcastable with ``K[..., 0]``.
+
+    Returns:
+        ``(..., 3)`` lines.
+    """
+    check_matrix(K, 3, 3, "K")
+    check_last_dim(up, 3, "up")
+    line = (torch.linalg.inv(K).transpose(-1, -2) @ up.unsqueeze(-1)).squeeze(-1)
+    return line / torch.linalg.vector_norm(line[..., :2], dim=-1, keepdim=True).clamp_min(1e-12)
+
+
+def vertical_vanishing_point(K: Tensor, up: Tensor) -> Tensor:
+    """Homogeneous vertical vanishing point ``K up`` (third coordinate 0 when it is at infinity).
+
+    Level camera: ``K up = (0, -fy, 0)``, the point at infinity straight up the image.
+
+    Args:
+        K: ``(..., 3, 3)`` intrinsics.
+        up: ``(..., 3)`` up vectors.
+
+    Returns:
+        ``(..., 3)`` homogeneous image points; divide by the last entry for pixels.
+    """
+    check_matrix(K, 3, 3, "K")
+    check_last_dim(up, 3, "up")
+    return (K @ up.unsqueeze(-1)).squeeze(-1)
+
+
+def leveling_rotation(up: Tensor, remove_pitch: bool = True) -> Tensor:
+    """Rotation ``R`` from the camera frame to a levelled camera frame.
+
+    ``R = R_x(pitch) R_z(-roll)``: first undo the roll about the optical axis, then the pitch about
+    the camera's x axis, so that ``R up = (0, -1, 0)`` and the yaw (heading) is kept. With
+    ``remove_pitch=False`` only the roll is undone: ``R = R_z(-roll)`` and ``R up`` has zero x.
+    Example: ``up`` of roll 90 deg is ``(1, 0, 0)``; ``R`` maps it to ``(0, -1, 0)``.
+
+    Args:
+        up: ``(..., 3)`` up vectors (normalised here).
+        remove_pitch: undo the pitch too (a fully levelled camera), or only the roll.
+
+    Returns:
+        ``(..., 3, 3)`` rotation matrices.
+    """
+    check_last_dim(up, 3, "up")
+    u = normalize(up)
+    x, y, z = u.unbind(-1)
+    rho = torch.sqrt(x * x + y * y)
+    safe = rho > 1e-12
+    rho_s = torch.where(safe, rho, torch.ones_like(rho))
+    cos_r = torch.where(safe, -y / rho_s, torch.ones_like(rho))
+    sin_r = torch.where(safe, x / rho_s, torch.zeros_like(rho))
+    zero, one = torch.zeros_like(x), torch.ones_like(x)
+    # R_z(-roll)
+    unroll = torch.stack(
+        (
+            torch.stack((cos_r, sin_r, zero), -1),
+            torch.stack((-sin_r, cos_r, zero), -1),
+            torch.stack((zero, zero, one), -1),
+        ),
+        -2,
+    )
+    if not remove_pitch:
+        return unroll
+    cos_p, sin_p = rho, z
+    # R_x(pitch): maps (0, -cos p, sin p) to (0, -1, 0)
+    unpitch = torch.stack(
+        (
+            torch.stack((one, zero, zero), -1),
+            torch.stack((zero, cos_p, -sin_p), -1),
+            torch.stack((zero, sin_p, cos_p), -1),
+        ),
+        -2,
+    )
+    return unpitch @ unroll
+
+
+def straighten_homography(K: Tensor, up: Tensor, remove_pitch: bool = False) -> Tensor:
+    """Homography ``K R K^-1`` from original pixels to the pixels of the straightened photo.
+
+    ``R`` is :func:`leveling_rotation`. By default only the roll is removed (the horizon becomes
+    level and verticals through the vanishing point's column become vertical); ``remove_pitch=True``
+    also removes the pitch (all vertical lines become parallel, as with a shift lens). Use it as
+    ``x_straight ~ H x`` (for example with ``cv2.warpPerspective(image, H, size)``).
+
+    Args:
+        K: ``(..., 3, 3)`` intrinsics.
+        up: ``(..., 3)`` up vectors.
+        remove_pitch: also undo the pitch.
+
+    Returns:
+        ``(..., 3, 3)`` homographies, normalised so that ``H[..., 2, 2] = 1`` where it is non-zero.
+    """
+    check_matrix(K, 3, 3, "K")
+    R = leveling_rotation(up, remove_pitch=remove_pitch)
+    H = K @ R @ torch.linalg.inv(K)
+    scale = H[..., 2:3, 2:3]
+    return torch.where(scale.abs() > 1e-12, H / scale, H)

@@ -1,0 +1,276 @@
+"""The differentiable up-vector solver: weighted least squares on the unit sphere.
+
+Problem:
+    Given per-pixel camera-frame surface frames ``F_i = [n_i t_i b_i]``, scene layout vectors
+    ``f_i`` and weights ``w_i``, find the unit vector
+
+        u* = argmin_{|u| = 1}  sum_i sum_k (w_ik (F_ik . u - f_ik))^2,
+
+    where ``F_ik`` is column ``k`` of ``F_i``. Stacking the rows ``w_ik F_ik^T`` into ``A`` and
+    ``w_ik f_ik`` into ``b`` gives ``min |A u - b|^2`` s.t. ``|u| = 1``; with ``H = A^T A`` and
+    ``g = A^T b`` the objective is ``u^T H u - 2 g^T u + const``.
+
+Method (exact global minimum):
+    The stationary points satisfy ``(H - lambda I) u = g``, ``|u| = 1`` (Gander 1989); the global
+    minimum is the one with the smallest ``lambda``, which is ``<= sigma_1``, the smallest eigenvalue
+    of ``H`` (the paper finds it as the smallest real eigenvalue of ``[[H, -I], [-g g^T, H]]``).
+    We diagonalise the symmetric 3x3 ``H = Q diag(sigma) Q^T`` and solve the equivalent secular
+    equation for ``mu = sigma_1 - lambda >= 0``:
+
+        sum_k g'_k^2 / (sigma_k - sigma_1 + mu)^2 = 1,      g' = Q^T g,
+
+    whose left side decreases monotonically in ``mu``; its root lies in a known bracket and is found
+    to machine precision by Newton's method on ``1 / sqrt(phi) - 1``, which is concave and nearly
+    linear, so the iteration rises monotonically from the bracket's lower end (Moré and Sorensen
+    1983). The "hard case" (``g`` orthogonal to the eigenvector of ``sigma_1`` and no root with
+    ``mu > 0``) gives ``mu = 0`` and a component along that eigenvector fixed by ``|u| = 1``.
+    The 3x3 part runs in float64 whatever the input dtype.
+
+Gradients:
+    Not through the iteration: by implicit differentiation of the optimality conditions. Moving
+    ``H`` and ``g`` moves the solution within the tangent plane of the sphere at ``u``:
+    ``du = P (P (H - lambda I) P)^+ P (dg - dH u)`` with ``P = I - u u^T``. At degenerate inputs,
+    where the minimiser is not unique and the true derivative is unbounded, the pseudo-inverse is
+    damped (Tikhonov, relative ``DAMPING``), so gradients stay finite.
+
+Convention:
+    ``frames[..., i, :, k]`` is column ``k`` (``n``, ``t``, ``b``) of pixel ``i``'s frame; weights
+    multiply residuals (their squares multiply squared residuals). Noise-free data for a camera with
+    ``up = (0, -1, 0)`` (floor frames with layout ``(1, 0, 0)``, wall frames with ``(0, 1, 0)``)
+    returns ``(0, -1, 0)`` with ``lambda = 0``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import torch
+from torch import Tensor
+
+from uprightnet.geometry.checks import check_last_dim, check_matrix
+
+__all__ = [
+    "DAMPING",
+    "FALLBACK_UP",
+    "normal_equations",
+    "solve_unit_norm_lstsq",
+    "solve_up",
+]
+
+FALLBACK_UP = (0.0, -1.0, 0.0)
+"""Returned where a problem has no data (all weights zero): the up vector of a level camera."""
+
+DAMPING = 1e-6
+"""Relative Tikhonov damping of the backward pass's pseudo-inverse (relative to ``tr H + |g|``)."""
+
+NEWTON_STEPS = 60
+"""At most this many Newton steps; typically 4 to 7 reach machine precision."""
+
+
+def normal_equations(frames: Tensor, layout: Tensor, weights: Tensor | None = None) -> tuple[Tensor, Tensor]:
+    """Form ``H = A^T W^2 A`` and ``g = A^T W^2 b`` of the weighted problem.
+
+    Half-precision inputs are promoted to float32 (their rounding error is too large for the
+    solver); float32 and float64 are kept.
+
+    Args:
+        frames: ``(..., N, 3, 3)`` camera-frame surface frames, columns ``n, t, b``.
+        layout: ``(..., N, 3)`` scene layout vectors ``f``.
+        weights: ``(..., N, 3)`` per-column weights, or ``None`` for all ones. Zero weights remove
+            a pixel (use them as a validity mask).
+
+    Returns:
+        ``H`` ``(..., 3, 3)`` and ``g`` ``(..., 3)``.
+    """
+    check_matrix(frames, 3, 3, "frames")
+    check_last_dim(layout, 3, "layout")
+    if layout.shape != frames.shape[:-1]:
+        raise ValueError(
+            f"layout must have shape {tuple(frames.shape[:-1])} to match frames "
+            f"{tuple(frames.shape)}, got {tuple(layout.shape)}"
+        )
+    if weights is not None and weights.shape != layout.shape:
+        raise ValueError(
+            f"weights must have shape {tuple(layout.shape)} to match frames, got {tuple(weights.shape)}"
+        )
+    dtype = torch.promote_types(torch.promote_types(frames.dtype, layout.dtype), torch.float32)
+    if weights is not None:
+        dtype = torch.promote_types(dtype, weights.dtype)
+    lead, n = frames.shape[:-3], frames.shape[-3]
+    # Work in the channel-first layout (column k, component c, pixel i) of the network's maps,
+    # where the per-column weighting and the pixel reductions are contiguous: a no-copy view for
+    # frames that come from maps (see ``frame_map_to_frames``), one transposing copy otherwise.
+    cols = frames.reshape(-1, n, 3, 3).permute(0, 3, 2, 1).to(dtype).contiguous()  # (B, k, c, N)
+    rhs = layout.reshape(-1, n, 3).transpose(-1, -2).to(dtype).contiguous()  # (B, k, N)
+    if weights is not None:
+        w = weights.reshape(-1, n, 3).transpose(-1, -2).to(dtype).contiguous()  # (B, k, N)
+        cols = cols * w.unsqueeze(2)
+        rhs = rhs * w
+    batch = cols.shape[0]
+    cols3 = cols.reshape(batch * 3, 3, n)  # (B * 3, c, N): one 3xN block per column k
+    H = torch.bmm(cols3, cols3.transpose(-1, -2)).reshape(batch, 3, 3, 3).sum(1)
+    g = torch.bmm(rhs.reshape(batch * 3, 1, n), cols3.transpose(-1, -2)).reshape(batch, 3, 3).sum(1)
+    return H.reshape(*lead, 3, 3), g.reshape(*lead, 3)
+
+
+def solve_up(
+    frames: Tensor,
+    layout: Tensor,
+    weights: Tensor | None = None,
+    method: Literal["secular", "gander"] = "secular",
+) -> Tensor:
+    """Up vector that best aligns camera-frame surface frames with scene layout vectors.
+
+    Solves ``min_{|u|=1} sum_i sum_k (w_ik (F_ik . u - f_ik))^2`` exactly (the global minimum),
+    batched over the leading dimensions, differentiable in ``frames``, ``layout`` and ``weights``.
+
+    Args:
+        frames: ``(..., N, 3, 3)`` camera-frame surface frames, columns ``n, t, b``.
+        layout: ``(..., N, 3)`` scene layout vectors ``f = (n_z, t_z, b_z)`` of the upright frame.
+        weights: ``(..., N, 3)`` non-negative weights, or ``None`` (all ones).
+        method: ``"secular"`` (default, robust everywhere) or ``"gander"``, the paper's 6x6
+            eigenproblem (a reference: ill-conditioned in the hard case).
+
+    Returns:
+        ``(..., 3)`` unit up vectors in camera coordinates, in the (promoted) input dtype. Where a
+        problem has no data (all weights zero) the result is :data:`FALLBACK_UP` with zero gradient.
+        Where the minimiser is not unique (e.g. ``g = 0`` with a repeated smallest eigenvalue) it is
+        one of the minimisers.
+    """
+    H, g = normal_equations(frames, layout, weights)
+    return solve_unit_norm_lstsq(H, g, method=method)[0]
+
+
+def solve_unit_norm_lstsq(
+    H: Tensor, g: Tensor, method: Literal["secular", "gander"] = "secular"
+) -> tuple[Tensor, Tensor]:
+    """Global minimiser of ``u^T H u - 2 g^T u`` over unit vectors ``u``.
+
+    Args:
+        H: ``(..., 3, 3)`` symmetric positive semi-definite (it is symmetrised here).
+        g: ``(..., 3)``.
+        method: see :func:`solve_up`.
+
+    Returns:
+        ``u`` ``(..., 3)`` (differentiable) and the Lagrange multiplier ``lambda`` ``(...)``
+        (not differentiable), with ``(H - lambda I) u = g``.
+    """
+    check_matrix(H, 3, 3, "H")
+    check_last_dim(g, 3, "g")
+    if method not in ("secular", "gander"):
+        raise ValueError(f"method must be 'secular' or 'gander', got {method!r}")
+    H, g = torch.broadcast_tensors(H, g.unsqueeze(-1))
+    g = g[..., 0]
+    return _UnitNormLstsq.apply(H, g, method)  # type: ignore[no-any-return]
+
+
+def _work_dtype(device: torch.device) -> torch.dtype:
+    return torch.float32 if device.type == "mps" else torch.float64
+
+
+def _scale(H: Tensor, g: Tensor) -> Tensor:
+    """``tr H + |g|``: a scale of the problem, ``0`` exactly when it has no data."""
+    return H.diagonal(dim1=-2, dim2=-1).sum(-1).abs() + torch.linalg.vector_norm(g, dim=-1)
+
+
+def _secular_solve(H: Tensor, g: Tensor) -> tuple[Tensor, Tensor]:
+    """Forward solve on the eigenbasis of ``H`` (already scaled so that ``tr H + |g| = 1``)."""
+    sigma, Q = torch.linalg.eigh(H)  # ascending; (..., 3), (..., 3, 3)
+    gp = (Q.transpose(-1, -2) @ g.unsqueeze(-1)).squeeze(-1)  # g' = Q^T g
+    gp2 = gp * gp
+    delta = (sigma - sigma[..., :1]).clamp_min(0)  # gaps to the smallest eigenvalue
+    lo = (gp.abs() - delta).amax(-1).clamp_min(0)
+    hi = torch.maximum(torch.linalg.vector_norm(g, dim=-1), lo)
+    mu = lo
+    for _ in range(NEWTON_STEPS):  # vectorised; no gradient flows through it (see backward)
+        den = delta + mu.unsqueeze(-1)
+        safe = den > 0
+        inv = torch.where(safe, 1 / torch.where(safe, den, 1), 0)
+        terms = gp2 * inv * inv
+        phi = terms.sum(-1)
+        dphi = -2 * (terms * inv).sum(-1)
+        # Newton on h = phi^-1/2 - 1: step = -h / h' with h' = -phi' / (2 phi^3/2)
+        step = (phi.rsqrt() - 1) * 2 * phi * phi.sqrt() / dphi
+        new = torch.where(torch.isfinite(step), mu + step, mu).clamp(min=mu).minimum(hi)
+        moved = new - mu
+        mu = new
+        if not bool((moved > 1e-15 * mu).any()):  # converged everywhere (one sync per step)
+            break
+    den = delta + mu.unsqueeze(-1)
+    safe = den > 0
+    coef = torch.where(safe, gp / torch.where(safe, den, 1), 0)  # |coef_k| <= 1 by the bracket
+    rest = (coef[..., 1:] ** 2).sum(-1)
+    first = torch.sqrt(torch.maximum(coef[..., 0] ** 2, (1 - rest).clamp_min(0)))
+    # tie-break where the sign is free (hard case): prefer the level camera's side (u_y < 0)
+    sign = torch.where(
+        coef[..., 0] != 0, torch.sign(coef[..., 0]), torch.where(Q[..., 1, 0] > 0, -1.0, 1.0)
+    ).to(H.dtype)
+    coef = torch.cat(((sign * first).unsqueeze(-1), coef[..., 1:]), -1)
+    u = (Q @ coef.unsqueeze(-1)).squeeze(-1)
+    return u, sigma[..., 0] - mu
+
+
+def _gander_solve(H: Tensor, g: Tensor) -> tuple[Tensor, Tensor]:
+    """The paper's route: ``lambda`` = smallest real eigenvalue of ``[[H, -I], [-g g^T, H]]``."""
+    eye = torch.eye(3, dtype=H.dtype, device=H.device).expand_as(H)
+    block = torch.cat((torch.cat((H, -eye), -1), torch.cat((-g.unsqueeze(-1) * g.unsqueeze(-2), H), -1)), -2)
+    eig = torch.linalg.eigvals(block)  # (..., 6) complex
+    real = eig.real
+    tol = 1e-6 * (1 + real.abs())
+    lam = torch.where(eig.imag.abs() <= tol, real, torch.full_like(real, torch.inf)).amin(-1)
+    u = torch.linalg.solve(H - lam[..., None, None] * eye, g.unsqueeze(-1)).squeeze(-1)
+    return u / torch.linalg.vector_norm(u, dim=-1, keepdim=True), lam
+
+
+def _tangent_basis(u: Tensor) -> Tensor:
+    """``(..., 3) -> (..., 3, 2)``: an orthonormal basis of the plane orthogonal to unit ``u``."""
+    axis = torch.zeros_like(u)
+    axis.scatter_(-1, u.abs().argmin(-1, keepdim=True), 1.0)
+    t1 = axis - (axis * u).sum(-1, keepdim=True) * u
+    t1 = t1 / torch.linalg.vector_norm(t1, dim=-1, keepdim=True)
+    t2 = torch.linalg.cross(u, t1)
+    return torch.stack((t1, t2), -1)
+
+
+class _UnitNormLstsq(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx: Any, H: Tensor, g: Tensor, method: str) -> tuple[Tensor, Tensor]:
+        out_dtype = torch.promote_types(H.dtype, g.dtype)
+        work = _work_dtype(H.device)
+        Hw = H.to(work)
+        Hw = 0.5 * (Hw + Hw.transpose(-1, -2))
+        gw = g.to(work)
+        scale = _scale(Hw, gw)
+        empty = scale <= torch.finfo(work).tiny
+        scale = torch.where(empty, 1, scale)
+        Hn = Hw / scale[..., None, None]
+        gn = gw / scale[..., None]
+        u, lam = _gander_solve(Hn, gn) if method == "gander" else _secular_solve(Hn, gn)
+        fallback = torch.tensor(FALLBACK_UP, dtype=work, device=H.device)
+        u = torch.where(empty.unsqueeze(-1), fallback, u)
+        u = u / torch.linalg.vector_norm(u, dim=-1, keepdim=True)
+        lam = torch.where(empty, 0, lam)
+        ctx.save_for_backward(Hn, u, lam, scale, empty)
+        ctx.out_dtype = (H.dtype, g.dtype)
+        lam_out = (lam * scale).to(out_dtype)
+        ctx.mark_non_differentiable(lam_out)
+        return u.to(out_dtype), lam_out
+
+    @staticmethod
+    def backward(ctx: Any, grad_u: Tensor, _grad_lam: Tensor) -> tuple[Tensor, Tensor, None]:
+        Hn, u, lam, scale, empty = ctx.saved_tensors
+        v = grad_u.to(Hn.dtype)
+        eye = torch.eye(3, dtype=Hn.dtype, device=Hn.device)
+        basis = _tangent_basis(u)  # (..., 3, 2)
+        M = basis.transpose(-1, -2) @ (Hn - lam[..., None, None] * eye) @ basis  # (..., 2, 2)
+        evals, evecs = torch.linalg.eigh(M)
+        damped = evals / (evals * evals + DAMPING**2)  # pseudo-inverse, Tikhonov-damped
+        Mpinv = evecs @ (damped.unsqueeze(-1) * evecs.transpose(-1, -2))
+        a = basis @ (Mpinv @ (basis.transpose(-1, -2) @ v.unsqueeze(-1)))  # (..., 3, 1)
+        a = a.squeeze(-1) / scale.unsqueeze(-1)  # undo the scaling of H and g
+        a = torch.where(empty.unsqueeze(-1), 0, a)
+        grad_g = a
+        outer = a.unsqueeze(-1) * u.unsqueeze(-2)
+        grad_H = -0.5 * (outer + outer.transpose(-1, -2))
+        h_dtype, g_dtype = ctx.out_dtype
+        return grad_H.to(h_dtype), grad_g.to(g_dtype), None
