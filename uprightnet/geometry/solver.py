@@ -33,6 +33,13 @@ Gradients:
     where the minimiser is not unique and the true derivative is unbounded, the pseudo-inverse is
     damped (Tikhonov, relative ``DAMPING``), so gradients stay finite.
 
+Performance:
+    Forming ``H`` and ``g`` dominates; it is two batched matrix products over the pixels in the
+    channel-first layout of the network's maps (frames from ``frame_map_to_frames`` are views of
+    it, so no copy is made), about 8-9x the cost of merely reading the inputs on 2 CPU cores for 8
+    images of 384x288 (``benchmarks/solver.py``). Contiguous ``(..., N, 3, 3)`` tensors pay one
+    transposing copy first (roughly twice as slow). No per-sample Python loop.
+
 Convention:
     ``frames[..., i, :, k]`` is column ``k`` (``n``, ``t``, ``b``) of pixel ``i``'s frame; weights
     multiply residuals (their squares multiply squared residuals). Noise-free data for a camera with
