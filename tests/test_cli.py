@@ -5,49 +5,21 @@ import pytest
 from uprightnet.cli.main import main
 
 
+def horizon_json(capsys, pitch: str, roll: str) -> dict:
+    argv = ["horizon", "--pitch", pitch, "--roll", roll, "--focal", "500", "--size", "640x480", "--json"]
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
 def test_horizon_verb_worked_example(capsys):
-    assert (
-        main(
-            [
-                "horizon",
-                "--pitch",
-                "10",
-                "--roll",
-                "0",
-                "--focal",
-                "500",
-                "--size",
-                "640x480",
-                "--json",
-            ]
-        )
-        == 0
-    )
-    out = json.loads(capsys.readouterr().out)
+    out = horizon_json(capsys, "10", "0")
     assert out["horizon_left_y"] == pytest.approx(327.663, abs=1e-3)
     assert out["horizon_right_y"] == pytest.approx(327.663, abs=1e-3)
     assert out["up"] == pytest.approx([0.0, -0.984808, 0.173648], abs=1e-6)
 
 
 def test_horizon_rolled_descends_right(capsys):
-    assert (
-        main(
-            [
-                "horizon",
-                "--pitch",
-                "0",
-                "--roll",
-                "5",
-                "--focal",
-                "500",
-                "--size",
-                "640x480",
-                "--json",
-            ]
-        )
-        == 0
-    )
-    out = json.loads(capsys.readouterr().out)
+    out = horizon_json(capsys, "0", "5")
     assert out["horizon_right_y"] > out["horizon_left_y"]
 
 
