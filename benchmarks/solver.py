@@ -1,6 +1,6 @@
 """Cost of the up-vector solver against one pass that merely reads its inputs.
 
-Run: ``python benchmarks/solver.py [--batch 8] [--size 384x288] [--backward]``. Prints the median
+Run: ``python -m benchmarks.solver [--batch 8] [--size 384x288] [--backward]``. Prints the median
 time of ``solve_up`` (forming ``H`` and ``g`` and solving) and of summing the same inputs, and their
 ratio (the foundation issue asks for at most 10 on the CPU), for the two memory layouts a caller
 can hand it: frames viewed from the network's channel-first maps (``frame_map_to_frames``, what the
@@ -10,14 +10,10 @@ model does; no copy) and contiguous ``(B, N, 3, 3)`` tensors (one transposing co
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import header, time_call
-
+from benchmarks.common import header, time_call
 from uprightnet import solve_up
 from uprightnet.geometry import frame_map_to_frames
 
@@ -57,7 +53,7 @@ def main() -> None:
 
         def solve(inputs: tuple[torch.Tensor, ...] = inputs) -> None:
             with torch.no_grad():
-                solve_up(*inputs)
+                solve_up(inputs[0], inputs[1], inputs[2])
             sync()
 
         t_read = time_call(read, args.repeats)
@@ -70,7 +66,7 @@ def main() -> None:
             params = [t.detach().clone().requires_grad_() for t in inputs]
 
             def solve_backward(params: list[torch.Tensor] = params) -> None:
-                solve_up(*params).sum().backward()
+                solve_up(params[0], params[1], params[2]).sum().backward()
                 sync()
 
             t_back = time_call(solve_backward, args.repeats)

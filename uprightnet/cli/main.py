@@ -12,10 +12,10 @@ import sys
 from collections.abc import Sequence
 
 from uprightnet import __version__
-from uprightnet.cli import horizon
+from uprightnet.cli import horizon, synth
 from uprightnet.cli.errors import CliError
 
-VERBS = (horizon,)
+VERBS = (horizon, synth)
 
 
 def build_parser() -> argparse.ArgumentParser:

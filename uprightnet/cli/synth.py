@@ -1,0 +1,76 @@
+"""``uprightnet synth``: write a synthetic indoor dataset to disk (resumable).
+
+Example: ``uprightnet synth --out /tmp/s --count 16 --seed 0 --size 256x192 --workers 2``.
+Running the same command again after an interruption renders only the missing samples.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from dataclasses import replace
+from typing import Any
+
+from uprightnet.cli.errors import CliError
+from uprightnet.cli.horizon import parse_size
+
+log = logging.getLogger(__name__)
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "synth",
+        help="render a synthetic indoor dataset",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--count", type=int, required=True, help="number of samples")
+    p.add_argument("--seed", type=int, default=0, help="dataset seed (default 0)")
+    p.add_argument("--size", default="256x192", help="WxH (default 256x192)")
+    p.add_argument("--workers", type=int, default=1, help="parallel processes (default 1)")
+    p.add_argument("--spp", type=int, default=None, help="path-traced samples per pixel (default 4)")
+    p.add_argument("--format", choices=("png", "jpg"), default="png", help="image format (default png)")
+    p.add_argument("--depth", action="store_true", help="also write depth maps")
+    p.add_argument("--no-effects", action="store_true", help="no exposure/white-balance/camera effects")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from uprightnet.data.synthetic.config import EffectsConfig, SynthConfig
+    from uprightnet.data.synthetic.writer import DatasetMismatchError, write_dataset
+
+    width, height = parse_size(args.size)
+    if args.count < 0:
+        raise CliError(f"count must be non-negative, got {args.count}")
+    if args.workers < 1:
+        raise CliError(f"workers must be at least 1, got {args.workers}")
+    try:
+        config = SynthConfig(width=width, height=height, image_format=args.format, write_depth=args.depth)
+        if args.spp is not None:
+            config = replace(config, spp=args.spp)
+        if args.no_effects:
+            config = replace(config, effects=EffectsConfig(enabled=False))
+    except ValueError as error:
+        raise CliError(str(error)) from None
+
+    def progress(it, total):
+        if args.no_progress or not sys.stderr.isatty():
+            return it
+        from tqdm import tqdm
+
+        return tqdm(it, total=total, unit="img", desc="synth")
+
+    try:
+        report = write_dataset(args.out, config, args.count, args.seed, args.workers, progress)
+    except (DatasetMismatchError, NotADirectoryError, PermissionError) as error:
+        raise CliError(str(error)) from None
+    print(
+        f"{args.out}: {len(report.written)} written, {len(report.skipped)} already there, "
+        f"{len(report.failed)} failed"
+    )
+    for index, message in sorted(report.failed.items()):
+        print(f"  sample {index}: {message}", file=sys.stderr)
+    return 1 if report.failed else 0
