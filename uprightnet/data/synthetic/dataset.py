@@ -31,15 +31,13 @@ def sample_to_tensors(arrays: dict[str, np.ndarray], K: np.ndarray, up: np.ndarr
     bool, ``K`` ``(3, 3)``, ``up`` ``(3,)`` (all float32).
     """
     out: dict[str, Any] = {
-        "image": torch.from_numpy(np.ascontiguousarray(arrays["image"])).permute(2, 0, 1).float() / 255,
+        "image": torch.from_numpy(np.array(arrays["image"])).permute(2, 0, 1).float() / 255,
         "K": torch.from_numpy(np.asarray(K, dtype=np.float32)),
         "up": torch.from_numpy(np.asarray(up, dtype=np.float32)),
     }
     if "normals" in arrays:
-        out["normals"] = torch.from_numpy(np.ascontiguousarray(arrays["normals"], dtype=np.float32)).permute(
-            2, 0, 1
-        )
-        out["mask"] = torch.from_numpy(np.ascontiguousarray(arrays["mask"]))
+        out["normals"] = torch.from_numpy(np.array(arrays["normals"], dtype=np.float32)).permute(2, 0, 1)
+        out["mask"] = torch.from_numpy(np.array(arrays["mask"]))
     return out
 
 
