@@ -53,7 +53,9 @@ def test_rooms_generate_for_many_seeds():
 
 @pytest.fixture(scope="module")
 def samples():
-    return [render_sample(SMALL, 7, i) for i in range(6)]
+    looking_up = replace(SMALL, camera=replace(SMALL.camera, pitch_deg=Range(15.0, 30.0)))
+    looking_down = replace(SMALL, camera=replace(SMALL.camera, pitch_deg=Range(-30.0, -15.0)))
+    return [render_sample(c, 7, i) for c in (looking_up, looking_down) for i in range(3)]
 
 
 def test_floor_normals_equal_up_and_ceiling_normals_minus_up(samples):
@@ -232,3 +234,21 @@ def test_synth_cli(tmp_path, capsys):
     (tmp_path / "file").write_text("x")
     assert main(["synth", "--out", str(tmp_path / "file"), "--count", "1", "--size", "64x48"]) == 2
     assert Path(out / "manifest.json").exists()
+
+
+def test_camera_parameters_follow_the_configured_distributions_unselected():
+    # pitch, roll and FoV are the first draws of the camera stream: the position retries that
+    # follow cannot bias them (a view-quality filter on them would skew the distributions)
+    from uprightnet.data.synthetic.sample import sample_camera
+
+    bank = texture_bank()
+    cfg = SMALL.camera
+    for i in range(5):
+        scene = generate_room(np.random.default_rng([4, i]), bank)
+        cam, params = sample_camera(np.random.default_rng(i), scene.room, RayScene(scene.mesh), cfg, 64, 48)
+        replay = np.random.default_rng(i)
+        pitch, roll, vfov = (r.sample(replay) for r in (cfg.pitch_deg, cfg.roll_deg, cfg.vfov_deg))
+        np.testing.assert_allclose(pitch_roll_deg(cam.up), (pitch, roll), atol=1e-9)
+        assert params["vfov_deg"] == pytest.approx(vfov)
+        inside = any(a <= cam.position[0] <= c and b <= cam.position[1] <= d for a, b, c, d in scene.room.rects)
+        assert inside and 0 < cam.position[2] < scene.room.height

@@ -39,6 +39,10 @@ class Camera:
         px = np.stack((xs.ravel(), ys.ravel()), -1).astype(np.float64)
         if jitter is not None:
             px = px + jitter
+        return self.rays(px)
+
+    def rays(self, px: np.ndarray) -> np.ndarray:
+        """World directions ``(N, 3)`` through pixels ``(N, 2)`` (x, y)."""
         d_cam = np.stack(
             (
                 (px[:, 0] - self.K[0, 2]) / self.K[0, 0],

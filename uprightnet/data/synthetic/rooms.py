@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uprightnet.data.synthetic.furniture import FLOOR_ITEMS, Materials, Placement, place_clutter
+from uprightnet.data.synthetic.furniture import FLOOR_ITEMS, Materials, Placement, decorate, place_clutter
 from uprightnet.data.synthetic.mesh import Material, MeshBuilder, Surface, TriangleMesh
 from uprightnet.data.synthetic.textures import TextureBank
 
@@ -173,6 +173,8 @@ def generate_room(rng: np.random.Generator, bank: TextureBank) -> Scene:
     _add_furniture(rng, mb, room, mats)
     _add_wall_decor(rng, mb, room, mats, bank)
     _add_skirting(rng, mb, room, mats)
+    if rng.random() < 0.4:
+        _add_cornice(rng, mb, room, mats)
     params = {
         "room_shape": "L" if len(rects) > 1 else "rectangle",
         "room_size": [
@@ -302,7 +304,7 @@ def _add_ceiling_lights(
 def _add_furniture(rng: np.random.Generator, mb: MeshBuilder, room: Room, mats: Materials) -> None:
     names = list(FLOOR_ITEMS)
     weights = np.array([FLOOR_ITEMS[k].weight for k in names])
-    attempts = int(rng.integers(12, 26))
+    attempts = int(rng.integers(20, 36))
     for _ in range(attempts):
         item = FLOOR_ITEMS[names[rng.choice(len(names), p=weights / weights.sum())]]
         width, depth = item.size(rng)
@@ -345,6 +347,20 @@ def _add_wall_decor(
             continue
         wall.reserve(s0, s0 + w, low=False, high=True)
         t, n, yaw = wall.tangent, wall.inward, wall.yaw
+        if rng.random() < 0.25:  # a floating shelf with things on it
+            shelf_depth = rng.uniform(0.18, 0.28)
+            board = Placement(wall.point(s0 + w / 2), yaw, w, shelf_depth)
+            board.box(mb, (0, shelf_depth / 2, zc - h / 2), (w, shelf_depth, 0.03), mats.wood)
+            decorate(
+                rng,
+                mb,
+                mats,
+                board,
+                (-w / 2, 0.0, w / 2, shelf_depth),
+                zc - h / 2 + 0.015,
+                int(rng.integers(1, 4)),
+            )
+            continue
         centre = wall.point(s0 + w / 2) + EZ * zc
         depth = rng.uniform(0.015, 0.04)
         mb.add_box(centre + n * depth / 2, (w, depth, h), mats.picture_frame, yaw)
@@ -379,3 +395,15 @@ def _add_skirting(rng: np.random.Generator, mb: MeshBuilder, room: Room, mats: M
                     wall.yaw,
                 )
             start = b
+
+
+def _add_cornice(rng: np.random.Generator, mb: MeshBuilder, room: Room, mats: Materials) -> None:
+    """A moulding where the walls meet the ceiling."""
+    h, d = rng.uniform(0.05, 0.12), rng.uniform(0.03, 0.08)
+    for wall in room.walls:
+        mb.add_box(
+            wall.point(wall.length / 2) + wall.inward * d / 2 + EZ * (room.height - h / 2),
+            (wall.length, d, h),
+            mats.skirting if rng.random() < 0.5 else mats.paper,
+            wall.yaw,
+        )

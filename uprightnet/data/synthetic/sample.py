@@ -18,6 +18,7 @@ import numpy as np
 from uprightnet.data.manifest import pitch_roll_deg
 from uprightnet.data.synthetic.camera import Camera, camera_rotation, intrinsics
 from uprightnet.data.synthetic.config import CameraConfig, SynthConfig
+from uprightnet.data.synthetic.mesh import Surface
 from uprightnet.data.synthetic.post import develop
 from uprightnet.data.synthetic.render import PathTracer, RayScene
 from uprightnet.data.synthetic.rooms import Room, generate_room
@@ -45,13 +46,18 @@ def sample_camera(
     rng: np.random.Generator, room: Room, scene: RayScene, cfg: CameraConfig, width: int, height: int
 ) -> tuple[Camera, dict[str, float]]:
     """A camera inside ``room``, clear of furniture, looking into the room (not at a near wall)."""
+    # the camera's own parameters are drawn once, so that the retries below (which look for a good
+    # position and heading) cannot bias their distributions
+    pitch = math.radians(cfg.pitch_deg.sample(rng))
+    roll = math.radians(cfg.roll_deg.sample(rng))
+    vfov = math.radians(cfg.vfov_deg.sample(rng))
+    z = min(cfg.height_m.sample(rng), room.height - 0.3)
     best: tuple[float, Camera, dict[str, float]] | None = None
     for attempt in range(60):
         strict = attempt < 40  # then relax: a crowded room may leave no free spot
         x, y = room.random_point(rng, 0.45)
         if strict and not room.clear((x - 0.3, y - 0.3, x + 0.3, y + 0.3), gap=0.0):
             continue
-        z = min(cfg.height_m.sample(rng), room.height - 0.3)
         if room.footprints and rng.random() < 0.85:
             a, b, c, d = room.footprints[rng.integers(len(room.footprints))]
             target = np.array([(a + c) / 2, (b + d) / 2])
@@ -60,9 +66,6 @@ def sample_camera(
         if strict and math.hypot(target[0] - x, target[1] - y) < 1.5:  # step back from the target
             continue
         yaw = math.atan2(target[1] - y, target[0] - x) + rng.normal(0, 0.25)
-        pitch = math.radians(cfg.pitch_deg.sample(rng))
-        roll = math.radians(cfg.roll_deg.sample(rng))
-        vfov = math.radians(cfg.vfov_deg.sample(rng))
         camera = Camera(
             intrinsics(width, height, vfov),
             camera_rotation(yaw, pitch, roll),
@@ -72,9 +75,10 @@ def sample_camera(
         )
         # distance along a coarse grid of view rays: the view should not be blocked
         px = np.stack(np.meshgrid(np.linspace(0.1, 0.9, 5) * width, np.linspace(0.1, 0.9, 5) * height), -1)
-        d = camera.pixel_rays()[(px[..., 1].astype(int) * width + px[..., 0].astype(int)).ravel()]
-        _, dist = scene.intersect(np.broadcast_to(camera.position, d.shape), d)
-        score = float(np.median(dist))
+        d = camera.rays(px.reshape(-1, 2))
+        tri, dist = scene.intersect(np.broadcast_to(camera.position, d.shape), d)
+        things = int((scene.mesh.surface[np.maximum(tri, 0)] == Surface.OBJECT).sum())
+        score = float(np.median(dist)) if things >= 4 or not strict else 0.0  # something in view
         params = {
             "yaw_deg": math.degrees(yaw),
             "vfov_deg": math.degrees(vfov),
