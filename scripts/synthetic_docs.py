@@ -18,16 +18,16 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from PIL import Image  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from PIL import Image
 
-from uprightnet.data.manifest import load_arrays, pitch_roll_deg, read_manifest  # noqa: E402
-from uprightnet.data.synthetic.config import SynthConfig  # noqa: E402
-from uprightnet.data.synthetic.render import RayScene  # noqa: E402
-from uprightnet.data.synthetic.rooms import generate_room  # noqa: E402
-from uprightnet.data.synthetic.sample import render_sample, sample_camera  # noqa: E402
-from uprightnet.data.synthetic.textures import texture_bank  # noqa: E402
+from uprightnet.data.manifest import load_arrays, pitch_roll_deg, read_manifest
+from uprightnet.data.synthetic.config import SynthConfig
+from uprightnet.data.synthetic.render import RayScene
+from uprightnet.data.synthetic.rooms import generate_room
+from uprightnet.data.synthetic.sample import render_sample, sample_camera
+from uprightnet.data.synthetic.textures import texture_bank
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL_SETS = ("sunrgbd", "yud_train", "pano_crops_dev")
@@ -130,8 +130,8 @@ def main() -> None:
     keys = list(stats["synthetic"][0])
     fig, axes = plt.subplots(1, len(keys), figsize=(16, 3.2))
     for k, key in enumerate(keys):
-        for name, values in stats.items():
-            axes[k].hist([v[key] for v in values], bins=12, density=True, histtype="step", lw=1.5, label=name)
+        for name, rows in stats.items():
+            axes[k].hist([v[key] for v in rows], bins=12, density=True, histtype="step", lw=1.5, label=name)
         axes[k].set_title(key)
     axes[0].legend(fontsize=7)
     fig.tight_layout()
@@ -143,8 +143,8 @@ def main() -> None:
         rl = np.concatenate([tile(im, 256, 192) for im in real_imgs[:6]], 1)
         Image.fromarray(np.concatenate((syn, rl), 0)).save(build / "synthetic_vs_real.jpg", quality=85)
     print("mean image statistics:")
-    for name, values in stats.items():
-        print(f"  {name:16s} " + "  ".join(f"{key} {np.mean([v[key] for v in values]):.3f}" for key in keys))
+    for name, rows in stats.items():
+        print(f"  {name:16s} " + "  ".join(f"{key} {np.mean([v[key] for v in rows]):.3f}" for key in keys))
     print(
         f"cameras: pitch {cams_a[:, 0].min():.1f}..{cams_a[:, 0].max():.1f}, roll {cams_a[:, 1].min():.1f}.."
         f"{cams_a[:, 1].max():.1f}, vfov {cams_a[:, 2].min():.1f}..{cams_a[:, 2].max():.1f}, "

@@ -24,5 +24,5 @@ def test_ruff_lint_and_format():
 
 def test_mypy():
     pytest.importorskip("mypy")
-    result = run(sys.executable, "-m", "mypy", "uprightnet")
+    result = run(sys.executable, "-m", "mypy", "uprightnet", "benchmarks", "scripts")
     assert result.returncode == 0, result.stdout + result.stderr

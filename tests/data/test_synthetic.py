@@ -250,5 +250,7 @@ def test_camera_parameters_follow_the_configured_distributions_unselected():
         pitch, roll, vfov = (r.sample(replay) for r in (cfg.pitch_deg, cfg.roll_deg, cfg.vfov_deg))
         np.testing.assert_allclose(pitch_roll_deg(cam.up), (pitch, roll), atol=1e-9)
         assert params["vfov_deg"] == pytest.approx(vfov)
-        inside = any(a <= cam.position[0] <= c and b <= cam.position[1] <= d for a, b, c, d in scene.room.rects)
+        inside = any(
+            a <= cam.position[0] <= c and b <= cam.position[1] <= d for a, b, c, d in scene.room.rects
+        )
         assert inside and 0 < cam.position[2] < scene.room.height

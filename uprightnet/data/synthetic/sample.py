@@ -75,8 +75,8 @@ def sample_camera(
         )
         # distance along a coarse grid of view rays: the view should not be blocked
         px = np.stack(np.meshgrid(np.linspace(0.1, 0.9, 5) * width, np.linspace(0.1, 0.9, 5) * height), -1)
-        d = camera.rays(px.reshape(-1, 2))
-        tri, dist = scene.intersect(np.broadcast_to(camera.position, d.shape), d)
+        probe = camera.rays(px.reshape(-1, 2))
+        tri, dist = scene.intersect(np.broadcast_to(camera.position, probe.shape), probe)
         things = int((scene.mesh.surface[np.maximum(tri, 0)] == Surface.OBJECT).sum())
         score = float(np.median(dist)) if things >= 4 or not strict else 0.0  # something in view
         params = {
