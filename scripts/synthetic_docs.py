@@ -131,7 +131,9 @@ def main() -> None:
     fig, axes = plt.subplots(1, len(keys), figsize=(16, 3.2))
     for k, key in enumerate(keys):
         for name, per_image in stats.items():
-            axes[k].hist([v[key] for v in per_image], bins=12, density=True, histtype="step", lw=1.5, label=name)
+            axes[k].hist(
+                [v[key] for v in per_image], bins=12, density=True, histtype="step", lw=1.5, label=name
+            )
         axes[k].set_title(key)
     axes[0].legend(fontsize=7)
     fig.tight_layout()
@@ -144,7 +146,9 @@ def main() -> None:
         Image.fromarray(np.concatenate((syn, rl), 0)).save(build / "synthetic_vs_real.jpg", quality=85)
     print("mean image statistics:")
     for name, per_image in stats.items():
-        print(f"  {name:16s} " + "  ".join(f"{key} {np.mean([v[key] for v in per_image]):.3f}" for key in keys))
+        print(
+            f"  {name:16s} " + "  ".join(f"{key} {np.mean([v[key] for v in per_image]):.3f}" for key in keys)
+        )
     print(
         f"cameras: pitch {cams_a[:, 0].min():.1f}..{cams_a[:, 0].max():.1f}, roll {cams_a[:, 1].min():.1f}.."
         f"{cams_a[:, 1].max():.1f}, vfov {cams_a[:, 2].min():.1f}..{cams_a[:, 2].max():.1f}, "
