@@ -34,12 +34,26 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--format", choices=("png", "jpg"), default="png", help="image format (default png)")
     p.add_argument("--depth", action="store_true", help="also write depth maps")
     p.add_argument("--no-effects", action="store_true", help="no exposure/white-balance/camera effects")
+    p.add_argument("--pitch", default=None, metavar="LO,HI", help="camera pitch range in degrees (-30,30)")
+    p.add_argument("--roll", default=None, metavar="LO,HI", help="camera roll range in degrees (-20,20)")
+    p.add_argument("--vfov", default=None, metavar="LO,HI", help="vertical field of view range (35,60)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
 
+def parse_range(text: str, name: str) -> tuple[float, float]:
+    """``"-10,10" -> (-10.0, 10.0)``; raises :class:`CliError` on anything else."""
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise CliError(f"{name} must look like LOW,HIGH (e.g. -10,10), got {text!r}") from None
+    if lo > hi:
+        raise CliError(f"{name} range must have LOW <= HIGH, got {text!r}")
+    return lo, hi
+
+
 def run(args: argparse.Namespace) -> int:
-    from uprightnet.data.synthetic.config import EffectsConfig, SynthConfig
+    from uprightnet.data.synthetic.config import EffectsConfig, Range, SynthConfig
     from uprightnet.data.synthetic.writer import DatasetMismatchError, write_dataset
 
     width, height = parse_size(args.size)
@@ -53,6 +67,11 @@ def run(args: argparse.Namespace) -> int:
             config = replace(config, spp=args.spp)
         if args.no_effects:
             config = replace(config, effects=EffectsConfig(enabled=False))
+        ranges = {k: parse_range(getattr(args, k), k) for k in ("pitch", "roll", "vfov") if getattr(args, k)}
+        if ranges:
+            names = {"pitch": "pitch_deg", "roll": "roll_deg", "vfov": "vfov_deg"}
+            camera = replace(config.camera, **{names[k]: Range(*v) for k, v in ranges.items()})
+            config = replace(config, camera=camera)
     except ValueError as error:
         raise CliError(str(error)) from None
 
