@@ -236,7 +236,7 @@ def test_synth_cli(tmp_path, capsys):
     assert Path(out / "manifest.json").exists()
     level = tmp_path / "level"
     argv = ["synth", "--out", str(level), "--count", "2", "--size", "64x48", "--spp", "1", "--pitch", "0,0"]
-    assert main([*argv, "--roll", "-1,1", "--no-progress"]) == 0
+    assert main([*argv, "--roll=-1,1", "--no-progress"]) == 0
     for entry in read_manifest(level)[1]:
         assert abs(entry.pitch_deg) < 1e-6 and abs(entry.roll_deg) <= 1 + 1e-6
     assert main(["synth", "--out", str(level), "--count", "1", "--pitch", "5"]) == 2

@@ -34,9 +34,15 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--format", choices=("png", "jpg"), default="png", help="image format (default png)")
     p.add_argument("--depth", action="store_true", help="also write depth maps")
     p.add_argument("--no-effects", action="store_true", help="no exposure/white-balance/camera effects")
-    p.add_argument("--pitch", default=None, metavar="LO,HI", help="camera pitch range in degrees (-30,30)")
-    p.add_argument("--roll", default=None, metavar="LO,HI", help="camera roll range in degrees (-20,20)")
-    p.add_argument("--vfov", default=None, metavar="LO,HI", help="vertical field of view range (35,60)")
+    p.add_argument(
+        "--pitch", default=None, metavar="LO,HI", help="camera pitch range in degrees, e.g. --pitch=-30,30"
+    )
+    p.add_argument(
+        "--roll", default=None, metavar="LO,HI", help="camera roll range in degrees, e.g. --roll=-20,20"
+    )
+    p.add_argument(
+        "--vfov", default=None, metavar="LO,HI", help="vertical field of view range, e.g. --vfov=35,60"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
