@@ -12,10 +12,10 @@ import sys
 from collections.abc import Sequence
 
 from uprightnet import __version__
-from uprightnet.cli import horizon, synth
+from uprightnet.cli import evaluate, horizon, synth, train
 from uprightnet.cli.errors import CliError
 
-VERBS = (horizon, synth)
+VERBS = (horizon, synth, train, evaluate)
 
 
 def build_parser() -> argparse.ArgumentParser:

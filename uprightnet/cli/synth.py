@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         ranges = {k: parse_range(getattr(args, k), k) for k in ("pitch", "roll", "vfov") if getattr(args, k)}
         if ranges:
             names = {"pitch": "pitch_deg", "roll": "roll_deg", "vfov": "vfov_deg"}
-            camera = replace(config.camera, **{names[k]: Range(*v) for k, v in ranges.items()})
+            camera = replace(config.camera, **{names[k]: Range(*v) for k, v in ranges.items()})  # type: ignore[arg-type]
             config = replace(config, camera=camera)
     except ValueError as error:
         raise CliError(str(error)) from None

@@ -1,0 +1,148 @@
+import os
+import socket
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+import torch
+import torch.multiprocessing as mp
+
+from uprightnet.cli.train import load_train_config
+from uprightnet.config import ConfigError, apply_overrides, from_dict, to_dict
+from uprightnet.models import ModelConfig
+from uprightnet.training.config import DataConfig, OptimConfig, TrainConfig
+from uprightnet.training.loop import EpochBatches, Trainer
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.parametrize("preset", sorted(p.name for p in (ROOT / "configs").glob("*.yaml")))
+def test_every_preset_loads(preset):
+    config = load_train_config(str(ROOT / "configs" / preset), [])
+    assert isinstance(config, TrainConfig)
+    assert from_dict(TrainConfig, to_dict(config)) == config  # the saved form round-trips
+
+
+def test_paper_preset_has_the_papers_settings():
+    c = load_train_config(str(ROOT / "configs" / "paper.yaml"), [])
+    assert (c.model.encoder, c.model.decoder_width, c.model.pretrained) == ("resnet50", 64, True)
+    assert (c.optim.lr, c.optim.batch_size, c.optim.lr_half_every) == (4e-4, 8, 5)
+    assert (c.data.width, c.data.height, c.data.fov_crop) == (384, 288, (35.0, 45.0))
+
+
+def test_config_rejects_unknown_keys_and_bad_types():
+    with pytest.raises(ConfigError, match="unknown key"):
+        from_dict(TrainConfig, {"optim": {"learning_rate": 1.0}})
+    with pytest.raises(ConfigError, match="must be"):
+        from_dict(TrainConfig, {"optim": {"batch_size": "eight"}})
+    with pytest.raises(ConfigError):
+        from_dict(TrainConfig, {"model": {"encoder": "vgg16"}})
+    data = apply_overrides(
+        {"optim": {"lr": 1.0}}, ["optim.lr=2e-4", "model.encoder=resnet34", "data.fov_crop=null"]
+    )
+    c = from_dict(TrainConfig, data)
+    assert c.optim.lr == 2e-4 and c.model.encoder == "resnet34" and c.data.fov_crop is None
+    with pytest.raises(ConfigError):
+        apply_overrides({}, ["no_equals_sign"])
+
+
+def test_epoch_batches_split_global_batches_between_processes():
+    one = list(EpochBatches(20, 4, 0, 1, seed=3, epoch=1))
+    halves = [list(EpochBatches(20, 4, r, 2, seed=3, epoch=1)) for r in range(2)]
+    assert len(one) == 5
+    for b, batch in enumerate(one):
+        assert halves[0][b] + halves[1][b] == batch
+    assert list(EpochBatches(20, 4, 0, 1, seed=3, epoch=1, start=2)) == one[2:]
+    assert one != list(EpochBatches(20, 4, 0, 1, seed=3, epoch=2))
+    with pytest.raises(ValueError):
+        EpochBatches(20, 3, 0, 2, seed=0, epoch=0)
+
+
+def tiny_config(out, **optim) -> TrainConfig:
+    return TrainConfig(
+        model=ModelConfig(decoder_width=8, norm="group"),
+        data=DataConfig(
+            train="synthetic",
+            synthetic_length=8,
+            synthetic_seed=4,
+            width=64,
+            height=48,
+            fov_crop=None,
+            workers=0,
+            val=None,
+        ),
+        optim=OptimConfig(batch_size=4, epochs=100, **optim),
+        out=str(out),
+        precision="fp32",
+        checkpoint_every=1,
+        progress=False,
+    )
+
+
+def test_two_step_smoke_and_loss_goes_down(tmp_path):
+    trainer = Trainer(tiny_config(tmp_path / "run", lr=1e-3, max_steps=2))
+    metrics = trainer.fit()
+    assert trainer.step == 2 and (tmp_path / "run" / "last.pt").exists()
+    assert (tmp_path / "run" / "train.csv").read_text().count("\n") >= 2
+    assert {"loss", "pose", "frame", "grad"} <= set(metrics)
+    # a few more steps on the same 8 images: the loss comes down
+    batch = next(iter(torch.utils.data.DataLoader(trainer.train_set, batch_size=4)))
+    losses = [trainer.train_step(batch)["loss"] for _ in range(16)]
+    assert sum(losses[-2:]) / 2 < 0.9 * sum(losses[:2]) / 2
+
+
+def params(trainer: Trainer) -> dict[str, torch.Tensor]:
+    return {k: v.detach().clone() for k, v in trainer.model.state_dict().items()}
+
+
+def test_resume_after_interruption_continues_identically(tmp_path):
+    straight = Trainer(tiny_config(tmp_path / "a", max_steps=4))
+    straight.fit()
+    interrupted = Trainer(tiny_config(tmp_path / "b", max_steps=3))  # stops mid-epoch 1
+    interrupted.fit()
+    resumed = Trainer(tiny_config(tmp_path / "b", max_steps=4))  # a new process would do the same
+    resumed.fit()
+    assert resumed.step == 4 and resumed.epoch == straight.epoch
+    for key, value in params(straight).items():
+        torch.testing.assert_close(params(resumed)[key], value, rtol=0, atol=0, msg=key)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _ddp_worker(rank: int, world: int, port: int, out: str, result: str) -> None:
+    import torch.distributed as dist
+
+    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port))
+    torch.set_num_threads(1)
+    dist.init_process_group("gloo", rank=rank, world_size=world)
+    trainer = Trainer(tiny_config(out, max_steps=2, lr=1e-2, optimizer="sgd"), rank=rank, world=world)
+    trainer.fit()
+    if rank == 0:
+        torch.save(params(trainer), result)
+    dist.destroy_process_group()
+
+
+def test_ddp_two_gloo_processes_equal_one_process(tmp_path):
+    torch.set_num_threads(1)
+    # SGD: Adam's first steps are +-lr wherever a gradient is tiny, whatever its rounding, which
+    # would make the comparison meaningless for parameters with near-zero gradients
+    single = Trainer(tiny_config(tmp_path / "single", max_steps=2, lr=1e-2, optimizer="sgd"))
+    single.fit()
+    result = tmp_path / "ddp.pt"
+    mp.spawn(_ddp_worker, args=(2, _free_port(), str(tmp_path / "ddp"), str(result)), nprocs=2, join=True)
+    ddp = torch.load(result, weights_only=True)
+    for key, value in params(single).items():
+        torch.testing.assert_close(ddp[key], value, rtol=1e-4, atol=1e-5, msg=key)
+    assert any((ddp[k] - v).abs().max() > 0 for k, v in params(Trainer(tiny_config(tmp_path / "x"))).items())
+
+
+def test_resume_refuses_another_model(tmp_path):
+    Trainer(tiny_config(tmp_path / "r", max_steps=1)).fit()
+    other = tiny_config(tmp_path / "r", max_steps=2)
+    other = replace(other, model=replace(other.model, decoder_width=4))
+    with pytest.raises(ValueError, match="another run folder"):
+        Trainer(other).fit()

@@ -1,0 +1,1 @@
+"""Evaluation: predict on a set (write per-image predictions), then score them."""

@@ -1,0 +1,185 @@
+"""UprightNet (Xian et al., ICCV 2019): a ResNet U-Net with three decoders and the up-vector solver.
+
+The encoder is a torchvision ResNet (18, 34 or 50; ImageNet weights optional). Its five feature
+maps (strides 2 to 32) are first projected by 1x1 convolutions to the decoder widths (shared by
+the decoders; this keeps slim decoders small for the CPU model), then three separate decoders — one
+for the camera-frame surface frames (9 channels), one for the scene layout vector (3), one for the
+weights (3) — each go up the pyramid with a 3x3 convolution, batch norm and ReLU per level,
+bilinear upsampling and skip connections, as in the paper. Columns of the frames and the layout
+vector are normalised to unit length; the weights pass a sigmoid and are divided by their mean.
+The up vector is the closed-form solution of :func:`uprightnet.geometry.solve_up` over all pixels,
+always in float32 or better (the solver's 3x3 part runs in float64).
+
+Decoder width ``w`` gives the widths ``(8w, 4w, 2w, w, w/2)`` from the deepest level up:
+``w = 64`` is the paper's full width (512 ... 32), ``w = 16`` the slim CPU model.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+import torch
+import torch.nn.functional as F
+import torchvision
+from torch import Tensor, nn
+
+from uprightnet.geometry import frame_map_to_frames, solve_up
+
+IMAGENET_MEAN = (0.485, 0.456, 0.406)
+IMAGENET_STD = (0.229, 0.224, 0.225)
+ENCODER_CHANNELS = {
+    "resnet18": (64, 64, 128, 256, 512),
+    "resnet34": (64, 64, 128, 256, 512),
+    "resnet50": (64, 256, 512, 1024, 2048),
+}
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """The network's architecture (saved inside every checkpoint)."""
+
+    encoder: Literal["resnet18", "resnet34", "resnet50"] = "resnet18"
+    """Backbone: a torchvision ResNet."""
+    decoder_width: int = 16
+    """``w``: decoder widths are (8w, 4w, 2w, w, w/2); 64 is the paper's full width."""
+    pretrained: bool = False
+    """Start the encoder from torchvision's ImageNet weights (needs them on disk or a download)."""
+    predict_weights: bool = True
+    """False: the paper's "without weights" ablation (all weights fixed to 1)."""
+    norm: Literal["batch", "group"] = "batch"
+    """Normalisation layers. ``group`` makes multi-process CPU training (Gloo, where SyncBatchNorm
+    does not run) exactly equal to one process on the same global batch; ImageNet weights need
+    ``batch``."""
+
+    def __post_init__(self) -> None:
+        if self.encoder not in ENCODER_CHANNELS:
+            raise ValueError(f"encoder must be one of {sorted(ENCODER_CHANNELS)}, got {self.encoder!r}")
+        if self.decoder_width < 2 or self.decoder_width % 2:
+            raise ValueError(f"decoder_width must be an even number >= 2, got {self.decoder_width}")
+        if self.norm not in ("batch", "group"):
+            raise ValueError(f"norm must be 'batch' or 'group', got {self.norm!r}")
+        if self.pretrained and self.norm != "batch":
+            raise ValueError("ImageNet weights come with batch norm: use norm='batch' with pretrained=True")
+
+
+@dataclass
+class Prediction:
+    """What the network predicts for a batch (maps at the input resolution)."""
+
+    frames: Tensor  # (B, 9, H, W) camera-frame surface frames, columns n, t, b, each unit length
+    layout: Tensor  # (B, 3, H, W) unit scene layout vectors
+    weights: Tensor  # (B, 3, H, W) positive, mean 1 per image
+    up: Tensor  # (B, 3) unit up vectors in camera coordinates (float32 or float64)
+
+
+def _norm_layer(kind: str) -> Callable[[int], nn.Module]:
+    if kind == "group":
+        return lambda c: nn.GroupNorm(math.gcd(8, c), c)
+    return nn.BatchNorm2d
+
+
+def _block(cin: int, cout: int, norm: Callable[[int], nn.Module], kernel: int = 3) -> nn.Sequential:
+    conv = nn.Conv2d(cin, cout, kernel, padding=kernel // 2, bias=False)
+    return nn.Sequential(conv, norm(cout), nn.ReLU(inplace=True))
+
+
+class Decoder(nn.Module):
+    """Up the pyramid: at each level ``conv3x3(cat(upsample(x), skip))``; then a 1x1 head."""
+
+    def __init__(self, widths: tuple[int, ...], out_channels: int, norm: Callable[[int], nn.Module]) -> None:
+        super().__init__()
+        # widths: projected encoder widths from stride 2 to stride 32
+        self.levels = nn.ModuleList(
+            _block(widths[i + 1] + widths[i], widths[i], norm) for i in reversed(range(len(widths) - 1))
+        )
+        self.final = _block(widths[0], widths[0], norm)
+        self.head = nn.Conv2d(widths[0], out_channels, 1)
+
+    def forward(self, feats: list[Tensor], size: tuple[int, int]) -> Tensor:
+        x = feats[-1]
+        for level, skip in zip(self.levels, reversed(feats[:-1]), strict=True):
+            x = F.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
+            x = level(torch.cat((x, skip), 1))
+        x = F.interpolate(x, size=size, mode="bilinear", align_corners=False)
+        return self.head(self.final(x))
+
+
+class UprightNet(nn.Module):
+    """Image ``(B, 3, H, W)`` RGB in [0, 1] -> :class:`Prediction`. ``H`` and ``W`` any size
+    (multiples of 32 avoid rounding in the encoder)."""
+
+    def __init__(self, config: ModelConfig | None = None) -> None:
+        super().__init__()
+        self.config = config or ModelConfig()
+        weights = "DEFAULT" if self.config.pretrained else None
+        norm = _norm_layer(self.config.norm)
+        resnet = getattr(torchvision.models, self.config.encoder)(weights=weights, norm_layer=norm)
+        self.stem = nn.Sequential(resnet.conv1, resnet.bn1, resnet.relu)
+        self.pool = resnet.maxpool
+        self.stages = nn.ModuleList([resnet.layer1, resnet.layer2, resnet.layer3, resnet.layer4])
+        w = self.config.decoder_width
+        widths = (w // 2, w, 2 * w, 4 * w, 8 * w)
+        self.lateral = nn.ModuleList(
+            _block(c, d, norm, kernel=1)
+            for c, d in zip(ENCODER_CHANNELS[self.config.encoder], widths, strict=True)
+        )
+        self.frames_decoder = Decoder(widths, 9, norm)
+        self.layout_decoder = Decoder(widths, 3, norm)
+        self.weights_decoder = Decoder(widths, 3, norm) if self.config.predict_weights else None
+        self.mean: Tensor
+        self.std: Tensor
+        self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
+
+    def maps(self, image: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """The raw-normalised maps: frames ``(B, 9, H, W)``, layout ``(B, 3, H, W)``, weights."""
+        if image.ndim != 4 or image.shape[1] != 3:
+            raise ValueError(f"image must be (B, 3, H, W), got {tuple(image.shape)}")
+        size = (image.shape[-2], image.shape[-1])
+        x = (image - self.mean) / self.std
+        x = self.stem(x)
+        feats = [x]
+        x = self.pool(x)
+        for stage in self.stages:
+            x = stage(x)
+            feats.append(x)
+        feats = [lat(f) for lat, f in zip(self.lateral, feats, strict=True)]
+        b = image.shape[0]
+        frames = self.frames_decoder(feats, size).float()
+        frames = F.normalize(frames.view(b, 3, 3, *size), dim=2, eps=1e-6).view(b, 9, *size)
+        layout = F.normalize(self.layout_decoder(feats, size).float(), dim=1, eps=1e-6)
+        if self.weights_decoder is None:
+            weights = torch.ones_like(layout)
+        else:
+            weights = torch.sigmoid(self.weights_decoder(feats, size).float())
+            weights = weights / weights.mean((1, 2, 3), keepdim=True).clamp_min(1e-6)
+        return frames, layout, weights
+
+    def forward(self, image: Tensor, mask: Tensor | None = None) -> Prediction:
+        """Args: ``image`` ``(B, 3, H, W)`` RGB in [0, 1]; ``mask`` optional ``(B, H, W)`` of pixels
+        the solver may use (default all)."""
+        frames, layout, weights = self.maps(image)
+        up = solve_from_maps(frames, layout, weights, mask)
+        return Prediction(frames, layout, weights, up)
+
+
+def solve_from_maps(frames: Tensor, layout: Tensor, weights: Tensor, mask: Tensor | None = None) -> Tensor:
+    """:func:`solve_up` over channel-first maps: ``(B, 9, H, W), (B, 3, H, W), (B, 3, H, W) -> (B, 3)``.
+
+    The maps are promoted to float32 (half-precision network outputs are too coarse for the solver).
+    """
+    b, _, h, w = frames.shape
+    n = h * w
+    with torch.autocast(frames.device.type, enabled=False):  # never in reduced precision
+        weights = weights.float()
+        if mask is not None:
+            weights = weights * mask.reshape(b, 1, h, w).to(weights.dtype)
+        per_pixel = frame_map_to_frames(frames.float()).reshape(b, n, 3, 3)  # a view: no copy
+        return solve_up(
+            per_pixel,
+            layout.float().reshape(b, 3, n).transpose(1, 2),
+            weights.reshape(b, 3, n).transpose(1, 2),
+        )

@@ -1,0 +1,44 @@
+"""Named models: ``load_model(name_or_path)`` maps a registry name or a checkpoint path to a model.
+
+Weights load with ``weights_only=True`` and ``strict=True`` (a mismatch is an error, never a
+silent partial load). The shipped model is stored in float16 inside the package and used in float32.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import torch
+
+if TYPE_CHECKING:
+    from uprightnet.models import UprightNet
+
+WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
+MODELS = {
+    "synthetic-r18": "uprightnet-synthetic-r18.pt",
+}
+DEFAULT_MODEL = "synthetic-r18"
+
+
+def resolve(name_or_path: str | None = None) -> Path:
+    """The checkpoint file of a registry name (default: :data:`DEFAULT_MODEL`) or a path."""
+    name = name_or_path or DEFAULT_MODEL
+    if name in MODELS:
+        path = WEIGHTS_DIR / MODELS[name]
+        if not path.exists():
+            raise FileNotFoundError(f"the packaged model {name!r} is missing ({path})")
+        return path
+    path = Path(name)
+    if not path.exists():
+        raise FileNotFoundError(
+            f"{name!r} is neither a model name ({', '.join(MODELS)}) nor a checkpoint file"
+        )
+    return path
+
+
+def load_model(name_or_path: str | None = None, device: str | torch.device = "cpu") -> UprightNet:
+    """An :class:`~uprightnet.models.UprightNet` in eval mode on ``device``."""
+    from uprightnet.training.loop import model_from_checkpoint
+
+    return model_from_checkpoint(resolve(name_or_path), device)

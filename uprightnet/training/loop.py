@@ -1,0 +1,382 @@
+"""The training loop: one step, one evaluation, one checkpoint at a time; exact resume; DDP.
+
+Data order: epoch ``e`` visits a permutation drawn from ``(seed, e)``, in global batches of
+``optim.batch_size``; under ``torchrun`` each of the ``W`` processes takes its ``1/W`` slice of every
+global batch, so the gradients DDP averages are those of the whole global batch. A checkpoint
+records the epoch and the batch reached, with the model, the optimiser and the RNG state, so a
+killed run resumes exactly where it stopped (``last.pt`` in the run folder is picked up by running
+the same command again).
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import math
+import os
+import time
+from collections.abc import Iterator
+from contextlib import nullcontext
+from pathlib import Path
+from typing import Any
+
+import torch
+import torch.distributed as dist
+from torch import Tensor
+from torch.utils.data import DataLoader, Sampler
+
+from uprightnet.config import to_dict
+from uprightnet.data.datasets import TrainView, open_source
+from uprightnet.data.synthetic.dataset import worker_init
+from uprightnet.geometry import angular_error, frames_to_frame_map, layout_from_frames, surface_frames
+from uprightnet.models.uprightnet import ModelConfig, Prediction, UprightNet
+from uprightnet.training.checkpoint import load_checkpoint, save_checkpoint
+from uprightnet.training.config import TrainConfig
+from uprightnet.training.losses import frame_loss, gradient_loss, orientation_loss
+
+log = logging.getLogger(__name__)
+
+
+class EpochBatches(Sampler[list[int]]):
+    """This process's share of each global batch of epoch ``epoch``, from batch ``start`` on."""
+
+    def __init__(
+        self, n: int, global_batch: int, rank: int, world: int, seed: int, epoch: int, start: int = 0
+    ):
+        if global_batch % world:
+            raise ValueError(f"batch_size {global_batch} must be divisible by the {world} processes")
+        self.n, self.global_batch, self.rank, self.world = n, global_batch, rank, world
+        self.seed, self.epoch, self.start = seed, epoch, start
+
+    def __len__(self) -> int:
+        return max(0, self.n // self.global_batch - self.start)
+
+    def __iter__(self) -> Iterator[list[int]]:
+        g = torch.Generator().manual_seed(self.seed * 100003 + self.epoch)
+        perm = torch.randperm(self.n, generator=g).tolist()
+        per_rank = self.global_batch // self.world
+        for b in range(self.start, self.n // self.global_batch):
+            lo = b * self.global_batch + self.rank * per_rank
+            yield perm[lo : lo + per_rank]
+
+
+def ground_truth(batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+    """Camera-frame surface frames ``(B, 9, H, W)`` and layout vectors ``(B, 3, H, W)`` from the
+    normals and the up vector (the conventions' tangent rule)."""
+    up = batch["up"][:, None, None, :]
+    frames = surface_frames(batch["normals"].permute(0, 2, 3, 1), up)  # (B, H, W, 3, 3)
+    layout = layout_from_frames(frames, up).permute(0, 3, 1, 2)
+    return frames_to_frame_map(frames), layout
+
+
+def compute_losses(pred: Prediction, batch: dict[str, Tensor], config: TrainConfig) -> dict[str, Tensor]:
+    frames_gt, layout_gt = ground_truth(batch)
+    mask = batch["mask"]
+    pose = orientation_loss(pred.up.float(), batch["up"].to(pred.up.dtype).float())
+    frame = frame_loss(pred.frames, frames_gt, pred.layout, layout_gt, mask)
+    grad = gradient_loss(pred.frames, frames_gt, pred.layout, layout_gt, mask, config.loss.scales)
+    total = pose + config.loss.frame * frame + config.loss.gradient * grad
+    return {"loss": total, "pose": pose, "frame": frame, "grad": grad}
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+def autocast_dtype(precision: str, device: torch.device) -> torch.dtype | None:
+    if precision == "fp32":
+        return None
+    if precision == "auto":
+        if device.type == "cuda":
+            return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float16
+        return torch.bfloat16
+    return {"bf16": torch.bfloat16, "fp16": torch.float16}[precision]
+
+
+class Trainer:
+    """Trains :class:`UprightNet` as ``config`` says; ``fit()`` runs (or resumes) the whole run."""
+
+    def __init__(self, config: TrainConfig, rank: int = 0, world: int = 1) -> None:
+        self.config, self.rank, self.world = config, rank, world
+        self.device = resolve_device(config.device)
+        if world > 1 and self.device.type == "cuda":
+            self.device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
+        torch.manual_seed(config.seed)
+        model = UprightNet(config.model)
+        if world > 1 and config.model.norm == "batch":
+            if self.device.type == "cuda":
+                model = torch.nn.SyncBatchNorm.convert_sync_batchnorm(model)
+            else:
+                log.warning(
+                    "batch norm statistics are per process on CPU (SyncBatchNorm needs GPUs); "
+                    "use model.norm=group for results equal to one process"
+                )
+        self.amp = autocast_dtype(config.precision, self.device)
+        memory_format = torch.channels_last if self.amp is not None else torch.contiguous_format
+        self.model = model.to(self.device).to(memory_format=memory_format)  # type: ignore[call-overload]
+        self.net: torch.nn.Module = self.model
+        if world > 1:
+            ids = [self.device.index] if self.device.type == "cuda" else None
+            self.net = torch.nn.parallel.DistributedDataParallel(self.model, device_ids=ids)
+        opt = config.optim
+        if opt.optimizer == "sgd":
+            self.optimizer: torch.optim.Optimizer = torch.optim.SGD(
+                self.model.parameters(), lr=opt.lr, momentum=0.9, weight_decay=opt.weight_decay
+            )
+        else:
+            self.optimizer = torch.optim.Adam(
+                self.model.parameters(), lr=opt.lr, weight_decay=opt.weight_decay
+            )
+        self.scaler = torch.amp.GradScaler(enabled=self.amp == torch.float16 and self.device.type == "cuda")
+        size = (config.data.width, config.data.height)
+        self.train_set = TrainView(
+            open_source(config.data.train, config.data), size, config.data.fov_crop, config.seed
+        )
+        self.val_set = None
+        if config.data.val is not None:
+            self.val_set = TrainView(open_source(config.data.val, config.data), size, None, config.seed)
+        self.steps_per_epoch = len(self.train_set) // config.optim.batch_size
+        if self.steps_per_epoch == 0:
+            raise ValueError(
+                f"the training set has {len(self.train_set)} samples, fewer than one batch of "
+                f"{config.optim.batch_size}"
+            )
+        self.step, self.epoch, self.batch_in_epoch = 0, 0, 0
+        self.best_val = math.inf
+        self.out = Path(config.out)
+
+    # ---------------------------------------------------------------- pieces
+
+    def lr_at(self, step: int) -> float:
+        epoch = step // self.steps_per_epoch
+        return self.config.optim.lr * 0.5 ** (epoch // max(self.config.optim.lr_half_every, 1))
+
+    def _autocast(self) -> Any:
+        if self.amp is None:
+            return nullcontext()
+        return torch.autocast(self.device.type, dtype=self.amp)
+
+    def _to_device(self, batch: dict[str, Any]) -> dict[str, Any]:
+        out = {
+            k: v.to(self.device, non_blocking=True) if isinstance(v, Tensor) else v for k, v in batch.items()
+        }
+        if self.amp is not None:
+            out["image"] = out["image"].contiguous(memory_format=torch.channels_last)
+        return out
+
+    def train_step(self, batch: dict[str, Any]) -> dict[str, float]:
+        """One optimisation step on one (per-process) batch; returns the losses as floats."""
+        self.net.train()
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.lr_at(self.step)
+        batch = self._to_device(batch)
+        with self._autocast():
+            pred = self.net(batch["image"])
+        losses = compute_losses(pred, batch, self.config)
+        self.optimizer.zero_grad(set_to_none=True)
+        self.scaler.scale(losses["loss"]).backward()
+        self.scaler.step(self.optimizer)
+        self.scaler.update()
+        self.step += 1
+        with torch.no_grad():
+            err = torch.rad2deg(angular_error(pred.up.detach().float(), batch["up"].float()))
+        out = {k: float(v.detach()) for k, v in losses.items()}
+        out["angle_deg"] = float(err.mean())
+        return out
+
+    @torch.no_grad()
+    def evaluate(self) -> dict[str, float]:
+        """Angular errors on (up to ``val_limit`` samples of) the validation set."""
+        if self.val_set is None:
+            return {}
+        self.model.eval()
+        n = min(len(self.val_set), self.config.data.val_limit)
+        subset = torch.utils.data.Subset(self.val_set, range(self.rank, n, self.world))
+        loader = DataLoader(
+            subset,
+            batch_size=self.config.optim.batch_size,
+            num_workers=self.config.data.workers,
+            worker_init_fn=worker_init,
+        )
+        errors = []
+        for batch in loader:
+            batch = self._to_device(batch)
+            with self._autocast():
+                pred = self.model(batch["image"])
+            errors.append(torch.rad2deg(angular_error(pred.up.float(), batch["up"].float())).cpu())
+        err = torch.cat(errors) if errors else torch.zeros(0)
+        if self.world > 1:
+            gathered: list[Any] = [None] * self.world
+            dist.all_gather_object(gathered, err)
+            err = torch.cat(gathered)
+        return {
+            "val_angle_mean_deg": float(err.mean()),
+            "val_angle_median_deg": float(err.median()),
+            "val_n": len(err),
+        }
+
+    def state(self) -> dict[str, Any]:
+        return {
+            "config": to_dict(self.config),
+            "model_config": to_dict(self.config.model),
+            "model": self.model.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "scaler": self.scaler.state_dict(),
+            "step": self.step,
+            "epoch": self.epoch,
+            "batch_in_epoch": self.batch_in_epoch,
+            "best_val": self.best_val,
+            "torch_rng": torch.get_rng_state(),
+        }
+
+    def save(self, name: str = "last.pt") -> None:
+        if self.rank == 0:
+            save_checkpoint(self.out / name, self.state())
+
+    def load(self, path: str | Path) -> None:
+        state = load_checkpoint(path, map_location=self.device)
+        if state["model_config"] != to_dict(self.config.model):
+            raise ValueError(
+                f"{path} was trained with model {state['model_config']}, not {to_dict(self.config.model)}; "
+                "use another run folder"
+            )
+        self.model.load_state_dict(state["model"], strict=True)
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.scaler.load_state_dict(state["scaler"])
+        self.step, self.epoch = int(state["step"]), int(state["epoch"])
+        self.batch_in_epoch, self.best_val = int(state["batch_in_epoch"]), float(state["best_val"])
+        torch.set_rng_state(state["torch_rng"].cpu())
+
+    # ---------------------------------------------------------------- the run
+
+    def fit(self) -> dict[str, float]:
+        cfg = self.config
+        self.out.mkdir(parents=True, exist_ok=True)
+        if (self.out / "last.pt").exists():
+            self.load(self.out / "last.pt")
+            log.info(
+                "resumed from %s at step %d (epoch %d, batch %d)",
+                self.out / "last.pt",
+                self.step,
+                self.epoch,
+                self.batch_in_epoch,
+            )
+        elif self.rank == 0:
+            import yaml
+
+            (self.out / "config.yaml").write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
+        writer = _TensorBoard(self.out) if self.rank == 0 else None
+        max_steps = (
+            cfg.optim.max_steps
+            if cfg.optim.max_steps is not None
+            else cfg.optim.epochs * self.steps_per_epoch
+        )
+        last: dict[str, float] = {}
+        while self.epoch < cfg.optim.epochs and self.step < max_steps:
+            self.train_set.set_epoch(self.epoch)
+            sampler = EpochBatches(
+                len(self.train_set),
+                cfg.optim.batch_size,
+                self.rank,
+                self.world,
+                cfg.seed,
+                self.epoch,
+                self.batch_in_epoch,
+            )
+            loader = DataLoader(
+                self.train_set,
+                batch_sampler=sampler,
+                num_workers=cfg.data.workers,
+                worker_init_fn=worker_init,
+            )
+            bar = _progress(loader, cfg.progress and self.rank == 0, self.epoch, len(sampler))
+            t0 = time.perf_counter()
+            for batch in bar:
+                last = self.train_step(batch)
+                self.batch_in_epoch += 1
+                if self.rank == 0 and (self.step % cfg.log_every == 0 or self.step == 1):
+                    row = {
+                        "step": self.step,
+                        "epoch": self.epoch,
+                        "lr": self.lr_at(self.step - 1),
+                        **last,
+                        "sec_per_step": (time.perf_counter() - t0) / max(self.batch_in_epoch, 1),
+                    }
+                    _append_csv(self.out / "train.csv", row)
+                    if writer:
+                        writer.scalars("train", row, self.step)
+                    if hasattr(bar, "set_postfix"):
+                        bar.set_postfix(loss=f"{last['loss']:.3f}", angle=f"{last['angle_deg']:.1f}")
+                if self.step % cfg.checkpoint_every == 0:
+                    self.save()
+                if self.step >= max_steps:
+                    break
+            if self.batch_in_epoch >= self.steps_per_epoch:
+                self.epoch, self.batch_in_epoch = self.epoch + 1, 0
+                metrics = self.evaluate()
+                if metrics and self.rank == 0:
+                    _append_csv(self.out / "val.csv", {"step": self.step, "epoch": self.epoch, **metrics})
+                    if writer:
+                        writer.scalars("val", metrics, self.step)
+                    if metrics["val_angle_mean_deg"] < self.best_val:
+                        self.best_val = metrics["val_angle_mean_deg"]
+                        self.save("best.pt")
+                    last.update(metrics)
+            self.save()
+        if writer:
+            writer.close()
+        return last
+
+
+def _progress(loader: DataLoader, enabled: bool, epoch: int, total: int) -> Any:
+    if not enabled:
+        return loader
+    from tqdm import tqdm
+
+    return tqdm(loader, total=total, desc=f"epoch {epoch}", unit="step", leave=False)
+
+
+def _append_csv(path: Path, row: dict[str, Any]) -> None:
+    new = not path.exists()
+    with path.open("a", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(row))
+        if new:
+            w.writeheader()
+        w.writerow(row)
+
+
+class _TensorBoard:
+    """TensorBoard scalars when the ``tensorboard`` package is there; nothing otherwise."""
+
+    def __init__(self, out: Path) -> None:
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self.writer: Any = SummaryWriter(str(out / "tb"))
+        except ImportError:
+            log.info("tensorboard is not installed: logging to CSV only")
+            self.writer = None
+
+    def scalars(self, group: str, row: dict[str, Any], step: int) -> None:
+        if self.writer is None:
+            return
+        for key, value in row.items():
+            if isinstance(value, int | float) and key not in ("step",):
+                self.writer.add_scalar(f"{group}/{key}", value, step)
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+
+
+def model_from_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> UprightNet:
+    """An :class:`UprightNet` in eval mode with the weights of a checkpoint (strict)."""
+    from uprightnet.config import from_dict
+
+    state = load_checkpoint(path, map_location=device)
+    model = UprightNet(from_dict(ModelConfig, state["model_config"]))
+    weights = {k: v.float() if v.is_floating_point() else v for k, v in state["model"].items()}
+    model.load_state_dict(weights, strict=True)
+    return model.to(device).eval()
