@@ -98,8 +98,8 @@ def pitch_roll_deg(up: np.ndarray) -> tuple[float, float]:
     return math.degrees(float(pitch)), math.degrees(float(roll))
 
 
-def read_manifest(folder: str | Path) -> tuple[dict[str, Any], list[Entry]]:
-    """The header (everything but ``entries``) and the entries of a set."""
+def read_manifest_raw(folder: str | Path) -> dict[str, Any]:
+    """The parsed ``manifest.json`` of a folder (any schema with an ``entries`` list)."""
     path = Path(folder) / "manifest.json"
     try:
         data = json.loads(path.read_text())
@@ -109,6 +109,12 @@ def read_manifest(folder: str | Path) -> tuple[dict[str, Any], list[Entry]]:
         raise ManifestError(f"{path} is not valid JSON: {error}") from None
     if not isinstance(data, dict) or not isinstance(data.get("entries"), list):
         raise ManifestError(f"{path} has no 'entries' list")
+    return data
+
+
+def read_manifest(folder: str | Path) -> tuple[dict[str, Any], list[Entry]]:
+    """The header (everything but ``entries``) and the entries of a set."""
+    data = read_manifest_raw(folder)
     header = {k: v for k, v in data.items() if k != "entries"}
     return header, [Entry.from_json(e) for e in data["entries"]]
 

@@ -26,15 +26,19 @@ COLUMNS = ("id", "pitch_deg", "roll_deg", "up_x", "up_y", "up_z")
 
 
 def prepare_image(image: np.ndarray, area: int = 256 * 192, multiple: int = 32) -> np.ndarray:
-    """Resize isotropically to about ``area`` pixels, then centre-crop to multiples of ``multiple``.
+    """Resize isotropically and centre-crop to about ``area`` pixels with sides multiples of ``multiple``.
 
-    Neither step rotates the camera, so the up vector of the result is the original's.
+    The output size is the multiple-of-32 size nearest to the image scaled to ``area``; the image is
+    scaled to cover it and the overhang cropped. Neither step rotates the camera, so the up vector of
+    the result is the original's.
     """
     h, w = image.shape[:2]
     s = math.sqrt(area / (w * h))
-    nw, nh = max(multiple, round(w * s)), max(multiple, round(h * s))
+    cw = max(multiple, round(w * s / multiple) * multiple)
+    ch = max(multiple, round(h * s / multiple) * multiple)
+    cover = max(cw / w, ch / h)
+    nw, nh = max(cw, round(w * cover)), max(ch, round(h * cover))
     resized = np.asarray(Image.fromarray(image).resize((nw, nh), Image.Resampling.BILINEAR))
-    cw, ch = nw // multiple * multiple, nh // multiple * multiple
     x0, y0 = (nw - cw) // 2, (nh - ch) // 2
     return resized[y0 : y0 + ch, x0 : x0 + cw]
 

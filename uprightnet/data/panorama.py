@@ -1,0 +1,127 @@
+"""Perspective crops of equirectangular panoramas with exact ground truth (the paper's SUN360 protocol).
+
+Convention (that of ``shared/realdata/panos_dev``): column ``u`` -> ``lon = (u + 0.5) / W 2 pi - pi``,
+row ``v`` -> ``lat = pi / 2 - (v + 0.5) / H pi``; direction ``d = (cos lat sin lon, sin lat,
+cos lat cos lon)``: the panorama frame is x right, y up, z forward (at ``lon = 0``). A crop with yaw
+``psi`` (about the panorama's y axis, towards +x), pitch and roll has camera-to-panorama rotation
+
+    R_pc = Y(psi) D L,   D = diag(1, -1, 1),   L = leveling_rotation(up_from_pitch_roll(pitch, roll)),
+
+and its ground-truth up vector is ``R_pc^T up_pano`` with the panorama's measured up (nominally
+``(0, 1, 0)``, for which it is exactly ``up_from_pitch_roll(pitch, roll)``). A level crop with yaw 0
+looks at the panorama's centre column.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from PIL import Image
+
+from uprightnet.data.synthetic.config import Range
+from uprightnet.geometry import leveling_rotation, up_from_pitch_roll
+
+D = np.diag([1.0, -1.0, 1.0])
+
+
+def yaw_rotation(yaw: float) -> np.ndarray:
+    """Rotation by ``yaw`` about the panorama's y (up) axis, turning z (forward) towards x."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def crop_rotation(yaw: float, pitch: float, roll: float) -> np.ndarray:
+    """``R_pc`` (camera -> panorama frame) of a crop (radians)."""
+    up = up_from_pitch_roll(torch.tensor(pitch, dtype=torch.float64), torch.tensor(roll, dtype=torch.float64))
+    return yaw_rotation(yaw) @ D @ leveling_rotation(up).numpy()
+
+
+def crop_panorama(pano: np.ndarray, K: np.ndarray, R_pc: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Render the perspective view ``(K, R_pc)`` of size ``(W, H)`` from an equirectangular image.
+
+    Bilinear sampling, wrapping around in longitude. ``pano``: ``(Hp, Wp, 3)`` uint8.
+    """
+    w, h = size
+    ys, xs = np.mgrid[0:h, 0:w].astype(np.float64)
+    rays = np.stack(((xs - K[0, 2]) / K[0, 0], (ys - K[1, 2]) / K[1, 1], np.ones_like(xs)), -1) @ R_pc.T
+    rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
+    lon = np.arctan2(rays[..., 0], rays[..., 2])
+    lat = np.arcsin(np.clip(rays[..., 1], -1, 1))
+    hp, wp = pano.shape[:2]
+    u = (lon + math.pi) / (2 * math.pi) * wp - 0.5  # continuous column, pixel centres at integers
+    v = (math.pi / 2 - lat) / math.pi * hp - 0.5
+    # wrap: pad one column on each side, then normalise to grid_sample's [-1, 1] (align_corners=True)
+    img = (
+        torch.from_numpy(np.concatenate((pano[:, -1:], pano, pano[:, :1]), 1)).permute(2, 0, 1)[None].float()
+    )
+    gx = (u + 1) / (wp + 1) * 2 - 1
+    gy = v / (hp - 1) * 2 - 1
+    grid = torch.from_numpy(np.stack((gx, gy), -1)[None]).float()
+    out = F.grid_sample(img, grid, mode="bilinear", padding_mode="border", align_corners=True)
+    return out[0].permute(1, 2, 0).round().clamp(0, 255).byte().numpy()
+
+
+@dataclass(frozen=True)
+class CropConfig:
+    """Distributions of the crops' parameters (degrees); yaw is uniform over the full circle."""
+
+    pitch_deg: Range = Range(-30.0, 30.0)
+    roll_deg: Range = Range(-20.0, 20.0)
+    hfov_deg: Range = Range(50.0, 90.0)
+    width: int = 640
+    height: int = 480
+
+
+def random_crop(
+    pano: np.ndarray, up_pano: np.ndarray, rng: np.random.Generator, config: CropConfig
+) -> dict[str, Any]:
+    """A random crop: ``image``, ``K``, ``up`` (exact), and its parameters."""
+    yaw = float(rng.uniform(-math.pi, math.pi))
+    pitch = math.radians(config.pitch_deg.sample(rng))
+    roll = math.radians(config.roll_deg.sample(rng))
+    hfov = math.radians(config.hfov_deg.sample(rng))
+    f = (config.width / 2) / math.tan(hfov / 2)
+    K = np.array([[f, 0, (config.width - 1) / 2], [0, f, (config.height - 1) / 2], [0, 0, 1.0]])
+    R = crop_rotation(yaw, pitch, roll)
+    up = R.T @ (np.asarray(up_pano, dtype=np.float64) / np.linalg.norm(up_pano))
+    return {
+        "image": crop_panorama(pano, K, R, (config.width, config.height)),
+        "K": K,
+        "up": up,
+        "params": {"yaw_deg": math.degrees(yaw), "hfov_deg": math.degrees(hfov)},
+    }
+
+
+class PanoramaCrops:
+    """``per_pano`` random crops of each panorama of a ``panos_dev``-style folder (manifest with
+    ``up_pano``); crop ``i`` is the same for a given seed in any process."""
+
+    def __init__(
+        self, folder: str | Path, per_pano: int, seed: int = 0, config: CropConfig | None = None
+    ) -> None:
+        from uprightnet.data.manifest import read_manifest_raw
+
+        self.folder = Path(folder)
+        self.panos = read_manifest_raw(self.folder)["entries"]
+        self.per_pano, self.seed, self.config = per_pano, seed, config or CropConfig()
+        self._cache: dict[int, np.ndarray] = {}
+
+    def __len__(self) -> int:
+        return len(self.panos) * self.per_pano
+
+    def __getitem__(self, index: int) -> dict[str, Any]:
+        if not 0 <= index < len(self):
+            raise IndexError(index)
+        p = index // self.per_pano
+        if p not in self._cache:
+            self._cache = {p: np.asarray(Image.open(self.folder / self.panos[p]["image"]).convert("RGB"))}
+        rng = np.random.default_rng([self.seed, index])
+        crop = random_crop(self._cache[p], np.asarray(self.panos[p]["up_pano"]), rng, self.config)
+        crop["id"] = f"{self.panos[p]['id']}_{index % self.per_pano:02d}"
+        return crop
