@@ -37,7 +37,7 @@ def fabricate(yaw=0.3, pitch=0.25, roll=-0.15):
 
 
 def test_normals_from_depth_recover_planes():
-    _, depth, floor, normals, _, _ = fabricate()
+    _, depth, _, normals, _, _ = fabricate()
     est, valid = normals_from_depth(depth, K)
     assert valid.mean() > 0.7
     err = np.degrees(np.arccos(np.clip((est * normals).sum(-1), -1, 1)))[valid]
@@ -88,7 +88,7 @@ def test_scannet_layout(tmp_path, with_normals):
 
 
 def test_interiornet_layout(tmp_path):
-    R, depth, floor, normals, up, image = fabricate(yaw=-1.0, pitch=-0.3, roll=0.2)
+    R, depth, _, normals, up, image = fabricate(yaw=-1.0, pitch=-0.3, roll=0.2)
     scene = tmp_path / "3FO4IDEI1LAV_Bedroom"
     data = scene / "original_1_1"
     for sub in ("cam0/data", "depth0/data"):
@@ -98,7 +98,7 @@ def test_interiornet_layout(tmp_path):
         "#timestamp [ns], position.x, position.y, position.z, look_at.x, look_at.y, look_at.z, up.x, up.y, up.z"
     ]
     ccam = ["#<camera info: f, cx, cy, dist.coeff[0],dist.coeff[1],dist.coeff[2]> <orientation: w,x,y,z> ..."]
-    for k, stamp in enumerate((31666668, 71666664)):
+    for stamp in (31666668, 71666664):
         name = f"{stamp:019d}.png"
         Image.fromarray(image).save(data / "cam0" / "data" / name)
         write_png16(data / "depth0" / "data" / name, np.round(depth * 1000))

@@ -7,7 +7,7 @@ import torch
 from PIL import Image
 
 from uprightnet.data.manifest import read_manifest, read_manifest_raw
-from uprightnet.data.panorama import D, CropConfig, PanoramaCrops, crop_panorama, crop_rotation, yaw_rotation
+from uprightnet.data.panorama import CropConfig, D, PanoramaCrops, crop_panorama, crop_rotation, yaw_rotation
 from uprightnet.geometry import leveling_rotation, up_from_pitch_roll
 
 REAL = Path(__file__).resolve().parents[3] / "shared" / "realdata"
