@@ -95,7 +95,7 @@ def test_interiornet_layout(tmp_path):
         (data / sub).mkdir(parents=True)
     (scene / "velocity_angular_1_1").mkdir(parents=True)
     lines = [
-        "#timestamp [ns], position.x, position.y, position.z, look_at.x, look_at.y, look_at.z, up.x, up.y, up.z"
+        "#timestamp [ns], position.x, position.y, position.z, look_at.x, look_at.y, look_at.z, up.x, ..."
     ]
     ccam = ["#<camera info: f, cx, cy, dist.coeff[0],dist.coeff[1],dist.coeff[2]> <orientation: w,x,y,z> ..."]
     for stamp in (31666668, 71666664):
