@@ -100,3 +100,33 @@ def test_panorama_crops_dataset_is_deterministic():
     np.testing.assert_array_equal(a["image"], b["image"])
     np.testing.assert_array_equal(a["up"], b["up"])
     assert a["image"].shape == (48, 64, 3) and a["id"].endswith("_01")
+
+
+@needs_real
+def test_pano_crops_cli_writes_a_manifest_set(tmp_path):
+    from uprightnet.cli.main import main
+
+    out = tmp_path / "crops"
+    assert (
+        main(
+            [
+                "pano-crops",
+                "--panos",
+                str(REAL / "panos_dev"),
+                "--out",
+                str(out),
+                "--per-pano",
+                "1",
+                "--size",
+                "64x48",
+                "--pitch=-5,5",
+            ]
+        )
+        == 0
+    )
+    header, entries = read_manifest(out)
+    assert header["count"] == 6 and len(entries) == 6
+    for e in entries:
+        assert abs(e.pitch_deg) <= 5 + 1.0  # up to the panoramas' measured residual tilt
+        assert (out / e.image).exists() and e.width == 64
+    assert main(["pano-crops", "--panos", str(tmp_path), "--out", str(out)]) == 2

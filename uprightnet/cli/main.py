@@ -12,10 +12,10 @@ import sys
 from collections.abc import Sequence
 
 from uprightnet import __version__
-from uprightnet.cli import evaluate, horizon, synth, train
+from uprightnet.cli import evaluate, horizon, pano_crops, synth, train
 from uprightnet.cli.errors import CliError
 
-VERBS = (horizon, synth, train, evaluate)
+VERBS = (horizon, synth, train, evaluate, pano_crops)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -125,3 +125,31 @@ class PanoramaCrops:
         crop = random_crop(self._cache[p], np.asarray(self.panos[p]["up_pano"]), rng, self.config)
         crop["id"] = f"{self.panos[p]['id']}_{index % self.per_pano:02d}"
         return crop
+
+
+def write_crops(
+    panos: str | Path, out: str | Path, per_pano: int, seed: int = 0, config: CropConfig | None = None
+) -> int:
+    """Cut ``per_pano`` random crops of every panorama into a set in the manifest format."""
+    from uprightnet.data.manifest import CONVENTION, Entry, pitch_roll_deg, write_manifest
+
+    out = Path(out)
+    (out / "images").mkdir(parents=True, exist_ok=True)
+    crops = PanoramaCrops(panos, per_pano, seed, config)
+    entries = []
+    for i in range(len(crops)):
+        c = crops[i]
+        name = f"images/{c['id']}.jpg"
+        Image.fromarray(c["image"]).save(out / name, quality=95)
+        pitch, roll = pitch_roll_deg(c["up"])
+        h, w = c["image"].shape[:2]
+        entries.append(Entry(c["id"], name, w, h, c["K"], c["up"], pitch, roll, True, params=c["params"]))
+    header = {
+        "name": out.name,
+        "source": f"perspective crops of the panoramas in {Path(panos).name}",
+        "license": "as the panoramas'",
+        "convention": CONVENTION,
+        "seed": seed,
+    }
+    write_manifest(out, header, entries)
+    return len(entries)
