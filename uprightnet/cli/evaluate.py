@@ -15,16 +15,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from uprightnet.cli.errors import CliError
+from uprightnet.cli.common import CliError, progress, verb_parser
 
 
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser(
-        "evaluate",
-        help="evaluate a model on a dataset folder",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = verb_parser(sub, "evaluate", "evaluate a model on a dataset folder", __doc__)
     p.add_argument("--data", required=True, help="dataset folder with manifest.json")
     p.add_argument(
         "--checkpoint", default=None, help="checkpoint file or model name (default: the shipped model)"
@@ -56,14 +51,10 @@ def run(args: argparse.Namespace) -> int:
         except (FileNotFoundError, ValueError) as error:
             raise CliError(str(error)) from None
 
-        def progress(items):
-            if args.no_progress or not sys.stderr.isatty():
-                return items
-            from tqdm import tqdm
+        def bar(items):
+            return progress(items, not args.no_progress, desc="evaluate")
 
-            return tqdm(items, desc="evaluate", unit="img")
-
-        report = predict_set(model, args.data, preds, args.device, progress=progress)
+        report = predict_set(model, args.data, preds, args.device, progress=bar)
         failed = report.failed
     elif not preds.exists():
         raise CliError(f"--score-only needs {preds}")

@@ -12,16 +12,13 @@ from typing import Any
 
 import torch
 
-from uprightnet.cli.errors import CliError
+from uprightnet.cli.common import CliError, verb_parser
 from uprightnet.geometry import horizon_line, up_from_pitch_roll, vertical_vanishing_point
 
 
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser(
-        "horizon",
-        help="up vector, horizon and vertical vanishing point from pitch and roll",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+    p = verb_parser(
+        sub, "horizon", "up vector, horizon and vertical vanishing point from pitch and roll", __doc__
     )
     p.add_argument("--pitch", type=float, required=True, help="degrees, > 0 looks up")
     p.add_argument("--roll", type=float, required=True, help="degrees, > 0 horizon descends right")

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 from uprightnet import __version__
 from uprightnet.cli import evaluate, horizon, pano_crops, synth, train
-from uprightnet.cli.errors import CliError
+from uprightnet.cli.common import CliError
 
 VERBS = (horizon, synth, train, evaluate, pano_crops)
 

@@ -10,16 +10,11 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from uprightnet.cli.errors import CliError
+from uprightnet.cli.common import CliError, verb_parser
 
 
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser(
-        "pano-crops",
-        help="cut perspective crops of panoramas",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = verb_parser(sub, "pano-crops", "cut perspective crops of panoramas", __doc__)
     p.add_argument("--panos", required=True, help="folder with manifest.json (entries with up_pano)")
     p.add_argument("--out", required=True)
     p.add_argument("--per-pano", type=int, default=12)

@@ -12,19 +12,14 @@ import sys
 from dataclasses import replace
 from typing import Any
 
-from uprightnet.cli.errors import CliError
+from uprightnet.cli.common import CliError, progress, verb_parser
 from uprightnet.cli.horizon import parse_size
 
 log = logging.getLogger(__name__)
 
 
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser(
-        "synth",
-        help="render a synthetic indoor dataset",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = verb_parser(sub, "synth", "render a synthetic indoor dataset", __doc__)
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--count", type=int, required=True, help="number of samples")
     p.add_argument("--seed", type=int, default=0, help="dataset seed (default 0)")
@@ -81,15 +76,11 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as error:
         raise CliError(str(error)) from None
 
-    def progress(it, total):
-        if args.no_progress or not sys.stderr.isatty():
-            return it
-        from tqdm import tqdm
-
-        return tqdm(it, total=total, unit="img", desc="synth")
+    def bar(it, total):
+        return progress(it, not args.no_progress, total, "synth")
 
     try:
-        report = write_dataset(args.out, config, args.count, args.seed, args.workers, progress)
+        report = write_dataset(args.out, config, args.count, args.seed, args.workers, bar)
     except (DatasetMismatchError, NotADirectoryError, PermissionError) as error:
         raise CliError(str(error)) from None
     print(

@@ -16,18 +16,13 @@ import logging
 import os
 from typing import Any
 
-from uprightnet.cli.errors import CliError
+from uprightnet.cli.common import CliError, verb_parser
 
 log = logging.getLogger(__name__)
 
 
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser(
-        "train",
-        help="train a model from a YAML config",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = verb_parser(sub, "train", "train a model from a YAML config", __doc__)
     p.add_argument("config", help="YAML preset (see configs/)")
     p.add_argument("overrides", nargs="*", help="key.sub=value overrides, e.g. optim.lr=1e-4")
     p.set_defaults(run=run)
