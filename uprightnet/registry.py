@@ -38,7 +38,13 @@ def resolve(name_or_path: str | None = None) -> Path:
 
 
 def load_model(name_or_path: str | None = None, device: str | torch.device = "cpu") -> UprightNet:
-    """An :class:`~uprightnet.models.UprightNet` in eval mode on ``device``."""
-    from uprightnet.training.loop import model_from_checkpoint
+    """An :class:`~uprightnet.models.UprightNet` in eval mode on ``device`` (float32 weights)."""
+    from uprightnet.config import from_dict
+    from uprightnet.models import ModelConfig, UprightNet
+    from uprightnet.training.checkpoint import load_checkpoint
 
-    return model_from_checkpoint(resolve(name_or_path), device)
+    state = load_checkpoint(resolve(name_or_path), map_location=device)
+    model = UprightNet(from_dict(ModelConfig, state["model_config"]))
+    weights = {k: v.float() if v.is_floating_point() else v for k, v in state["model"].items()}
+    model.load_state_dict(weights, strict=True)
+    return model.to(device).eval()

@@ -29,7 +29,7 @@ from uprightnet.config import to_dict
 from uprightnet.data.datasets import TrainView, open_source
 from uprightnet.data.synthetic.dataset import worker_init
 from uprightnet.geometry import angular_error, frames_to_frame_map, layout_from_frames, surface_frames
-from uprightnet.models.uprightnet import ModelConfig, Prediction, UprightNet
+from uprightnet.models.uprightnet import Prediction, UprightNet
 from uprightnet.training.checkpoint import load_checkpoint, save_checkpoint
 from uprightnet.training.config import TrainConfig
 from uprightnet.training.losses import frame_loss, gradient_loss, orientation_loss
@@ -369,14 +369,3 @@ class _TensorBoard:
     def close(self) -> None:
         if self.writer is not None:
             self.writer.close()
-
-
-def model_from_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> UprightNet:
-    """An :class:`UprightNet` in eval mode with the weights of a checkpoint (strict)."""
-    from uprightnet.config import from_dict
-
-    state = load_checkpoint(path, map_location=device)
-    model = UprightNet(from_dict(ModelConfig, state["model_config"]))
-    weights = {k: v.float() if v.is_floating_point() else v for k, v in state["model"].items()}
-    model.load_state_dict(weights, strict=True)
-    return model.to(device).eval()
