@@ -18,6 +18,7 @@ from uprightnet.geometry import (
     up_from_pitch_roll,
     vertical_vanishing_point,
 )
+from uprightnet.registry import load_model
 
 __version__ = "0.1.0"
 
@@ -27,6 +28,7 @@ __all__ = [
     "horizon_line",
     "layout_from_frames",
     "leveling_rotation",
+    "load_model",
     "pitch_roll_errors",
     "pitch_roll_from_up",
     "solve_up",

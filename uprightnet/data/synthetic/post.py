@@ -41,7 +41,7 @@ def develop(radiance: np.ndarray, rng: np.random.Generator, effects: EffectsConf
     if rng.random() < effects.jpeg_prob:
         buf = io.BytesIO()
         Image.fromarray(out8).save(buf, format="JPEG", quality=int(rng.integers(*effects.jpeg_quality)))
-        out8 = np.asarray(Image.open(io.BytesIO(buf.getvalue())).convert("RGB"))
+        out8 = np.array(Image.open(io.BytesIO(buf.getvalue())).convert("RGB"))
     return out8
 
 
