@@ -125,9 +125,9 @@ def score_predictions(predictions: str | Path, folder: str | Path) -> dict[str, 
 
 
 def error_table(metrics: dict[str, Any]) -> str:
-    """The paper's table layout (mean / median of pitch, roll and angle errors, in degrees)."""
+    """The paper's table layout: angular, pitch and roll errors (mean and median, degrees), then AUC."""
     lines = [
-        "| set | n | pitch mean | pitch median | roll mean | roll median | angle mean | angle median "
+        "| set | n | angle mean | angle median | pitch mean | pitch median | roll mean | roll median "
         "| AUC@1 | AUC@5 | AUC@10 |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
@@ -137,9 +137,9 @@ def error_table(metrics: dict[str, Any]) -> str:
         m = metrics[group]
         name = metrics["set"] if group == "all" else f"{metrics['set']} ({group})"
         lines.append(
-            f"| {name} | {m['count']} | {m['pitch_mean_deg']:.2f} | {m['pitch_median_deg']:.2f} | "
-            f"{m['roll_mean_deg']:.2f} | {m['roll_median_deg']:.2f} | {m['angle_mean_deg']:.2f} | "
-            f"{m['angle_median_deg']:.2f} | {m['auc@1']:.3f} | {m['auc@5']:.3f} | {m['auc@10']:.3f} |"
+            f"| {name} | {m['count']} | {m['angle_mean_deg']:.2f} | {m['angle_median_deg']:.2f} | "
+            f"{m['pitch_mean_deg']:.2f} | {m['pitch_median_deg']:.2f} | {m['roll_mean_deg']:.2f} | "
+            f"{m['roll_median_deg']:.2f} | {m['auc@1']:.3f} | {m['auc@5']:.3f} | {m['auc@10']:.3f} |"
         )
     return "\n".join(lines)
 
