@@ -92,9 +92,7 @@ class Placement:
     centred: bool = False
 
     def to_world(self, local: np.ndarray) -> np.ndarray:
-        x, y, z = local
-        if not self.centred:
-            y = y  # local y runs from the wall (0) into the room (depth)
+        x, y, z = local  # for wall pieces local y runs from the wall (0) into the room
         c, s = np.cos(self.yaw), np.sin(self.yaw)
         return self.origin + np.array([c * x - s * y, s * x + c * y, z])
 

@@ -5,7 +5,8 @@ implementation here, :class:`PathTracer`, casts rays with Embree (``embreex``), 
 (diffuse and glossy bounces, next-event estimation towards the emitters: ceiling lights, lamps,
 glowing windows) and denoises with Intel Open Image Denoise (``pyoidn``), guided by albedo and
 normals. Measured on this project's 2-core machine it gives soft shadows and light bouncing off
-walls at about 0.3 s per 256x192 image, far more realistic per CPU-second than rasterisation.
+walls at about 0.5 s per 256x192 image (4 samples per pixel), far more realistic per CPU-second than
+rasterisation.
 
 Ground truth (normals, depth, mask, surface classes) comes from one ray through each pixel centre:
 the normal is the hit triangle's geometric normal, turned to face the camera, never blended.
