@@ -1,5 +1,7 @@
 # The paper's settings (Xian et al. 2019, section 4.2): ResNet-50 from ImageNet, full-width decoders,
 # 384x288 inputs, Adam at 4e-4, batch 8, learning rate halved every 5 epochs. For GPUs.
+# The paper's loss weights are in its supplementary material, which we do not have: the defaults
+# of LossConfig (alpha_F = 1, alpha_grad = 0.25) are ours.
 model:
   encoder: resnet50
   decoder_width: 64
