@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from uprightnet.io import atomic_write
 
 CONVENTION = (
     "camera: x right, y down, z forward (OpenCV). up: unit world-up direction in camera coordinates "
@@ -121,10 +122,8 @@ def read_manifest(folder: str | Path) -> tuple[dict[str, Any], list[Entry]]:
 
 def write_json_atomic(path: str | Path, data: Any) -> None:
     """Write JSON to ``path`` by writing a temporary file beside it and renaming it."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(json.dumps(data, indent=1))
-    os.replace(tmp, path)
+    text = json.dumps(data, indent=1)
+    atomic_write(path, lambda tmp: tmp.write_text(text))
 
 
 def write_manifest(folder: str | Path, header: dict[str, Any], entries: list[Entry]) -> None:

@@ -27,6 +27,7 @@ import numpy as np
 
 from uprightnet.data.manifest import CONVENTION, Entry, pitch_roll_deg, write_json_atomic, write_manifest
 from uprightnet.data.synthetic.config import SynthConfig
+from uprightnet.io import atomic_write
 
 log = logging.getLogger(__name__)
 
@@ -56,17 +57,17 @@ def write_sample(out: Path, config: SynthConfig, seed: int, index: int) -> Entry
     sid = sample_id(index)
     ext = "jpg" if config.image_format == "jpg" else "png"
     image_rel, normals_rel = f"images/{sid}.{ext}", f"normals/{sid}.npy"
-    _atomic(
+    atomic_write(
         out / image_rel,
         lambda p: Image.fromarray(sample.image).save(
             p, format="JPEG" if ext == "jpg" else "PNG", **({"quality": 95} if ext == "jpg" else {})
         ),
     )
-    _atomic(out / normals_rel, lambda p: np.save(p, sample.normals.astype(np.float16)))
+    atomic_write(out / normals_rel, lambda p: np.save(p, sample.normals.astype(np.float16)))
     depth_rel = None
     if config.write_depth:
         depth_rel = f"depth/{sid}.npy"
-        _atomic(out / depth_rel, lambda p: np.save(p, sample.depth.astype(np.float16)))
+        atomic_write(out / depth_rel, lambda p: np.save(p, sample.depth.astype(np.float16)))
     pitch, roll = pitch_roll_deg(sample.up)
     entry = Entry(
         id=sid,
@@ -84,12 +85,6 @@ def write_sample(out: Path, config: SynthConfig, seed: int, index: int) -> Entry
     )
     write_json_atomic(out / "meta" / f"{sid}.json", entry.to_json())
     return entry
-
-
-def _atomic(path: Path, write: Callable[[Path], None]) -> None:
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
-    write(tmp)
-    os.replace(tmp, path)
 
 
 def _header(config: SynthConfig, seed: int) -> dict:
