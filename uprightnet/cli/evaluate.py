@@ -33,7 +33,7 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from uprightnet.data.manifest import ManifestError, read_manifest
-    from uprightnet.evaluation.run import error_table, plot_cdf, predict_set, score_predictions
+    from uprightnet.evaluation.run import error_table, matched_errors, plot_cdf, predict_set, score_errors
     from uprightnet.registry import load_model, resolve
 
     out = Path(args.out)
@@ -58,11 +58,12 @@ def run(args: argparse.Namespace) -> int:
         failed = report.failed
     elif not preds.exists():
         raise CliError(f"--score-only needs {preds}")
-    metrics = score_predictions(preds, args.data)
+    scored, total, errors = matched_errors(preds, args.data)
+    metrics = score_errors(Path(args.data).name, scored, total, errors)
     metrics["checkpoint"] = checkpoint
     metrics["failed"] = failed
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
-    plot_cdf(preds, args.data, out / "cdf.png")
+    plot_cdf(errors, Path(args.data).name, out / "cdf.png")
     print(error_table(metrics))
     for image_id, message in failed.items():
         print(f"  {image_id}: {message}", file=sys.stderr)

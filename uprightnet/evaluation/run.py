@@ -104,24 +104,36 @@ def read_predictions(path: str | Path) -> dict[str, np.ndarray]:
         return {r["id"]: np.array([float(r["up_x"]), float(r["up_y"]), float(r["up_z"])]) for r in reader}
 
 
-def score_predictions(predictions: str | Path, folder: str | Path) -> dict[str, Any]:
-    """Metrics of saved predictions against a set's manifest: all images, and indoor / outdoor
-    apart where the manifest says which."""
+def matched_errors(
+    predictions: str | Path, folder: str | Path
+) -> tuple[list[Entry], int, dict[str, np.ndarray]]:
+    """The set's entries that have a saved prediction, the set's size, and their errors (degrees)."""
     preds = read_predictions(predictions)
     _, entries = read_manifest(folder)
     scored = [e for e in entries if e.id in preds]
-    groups: dict[str, list[Entry]] = {"all": scored}
+    if not scored:
+        return scored, len(entries), {k: np.zeros(0) for k in ("angle", "pitch", "roll")}
+    errors = errors_deg(np.stack([preds[e.id] for e in scored]), np.stack([e.up for e in scored]))
+    return scored, len(entries), errors
+
+
+def score_errors(name: str, scored: list[Entry], total: int, errors: dict[str, np.ndarray]) -> dict[str, Any]:
+    """Metrics of all images, and of indoor / outdoor apart where the manifest says which."""
+    indoor = np.array([e.indoor for e in scored], dtype=object)
+    groups = {"all": np.ones(len(scored), dtype=bool)}
     if any(e.indoor is not None for e in scored) and len({e.indoor for e in scored}) > 1:
-        groups["indoor"] = [e for e in scored if e.indoor]
-        groups["outdoor"] = [e for e in scored if e.indoor is False]
-    out: dict[str, Any] = {"set": Path(folder).name, "missing": len(entries) - len(scored)}
-    for name, group in groups.items():
-        if not group:
-            continue
-        up = np.stack([preds[e.id] for e in group])
-        gt = np.stack([e.up for e in group])
-        out[name] = summarize(errors_deg(up, gt))
+        groups["indoor"] = indoor == True  # noqa: E712 (an object array: None stays out)
+        groups["outdoor"] = indoor == False  # noqa: E712
+    out: dict[str, Any] = {"set": name, "missing": total - len(scored)}
+    for group, keep in groups.items():
+        if keep.any():
+            out[group] = summarize({k: v[keep] for k, v in errors.items()})
     return out
+
+
+def score_predictions(predictions: str | Path, folder: str | Path) -> dict[str, Any]:
+    """Metrics of saved predictions against a set's manifest (see :func:`score_errors`)."""
+    return score_errors(Path(folder).name, *matched_errors(predictions, folder))
 
 
 def error_table(metrics: dict[str, Any]) -> str:
@@ -144,8 +156,8 @@ def error_table(metrics: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def plot_cdf(predictions: str | Path, folder: str | Path, out_png: str | Path, max_deg: float = 20.0) -> bool:
-    """Error CDFs (angle, pitch, roll); False when matplotlib is not installed."""
+def plot_cdf(errors: dict[str, np.ndarray], title: str, out_png: str | Path, max_deg: float = 20.0) -> bool:
+    """Error CDFs (angle, pitch, roll; degrees); False when matplotlib is not installed."""
     try:
         import matplotlib
 
@@ -154,19 +166,15 @@ def plot_cdf(predictions: str | Path, folder: str | Path, out_png: str | Path, m
     except ImportError:
         log.warning("matplotlib is not installed: no CDF plot")
         return False
-    preds = read_predictions(predictions)
-    _, entries = read_manifest(folder)
-    scored = [e for e in entries if e.id in preds]
-    errs = errors_deg(np.stack([preds[e.id] for e in scored]), np.stack([e.up for e in scored]))
     fig, ax = plt.subplots(figsize=(5, 3.5))
-    for key, values in errs.items():
+    for key, values in errors.items():
         x = np.sort(values)
         ax.plot(np.r_[0, x], np.r_[0, np.arange(1, len(x) + 1) / len(x)], label=key)
     ax.set_xlim(0, max_deg)
     ax.set_ylim(0, 1)
     ax.set_xlabel("error (degrees)")
     ax.set_ylabel("fraction of images")
-    ax.set_title(Path(folder).name)
+    ax.set_title(title)
     ax.legend()
     ax.grid(alpha=0.3)
     fig.tight_layout()
