@@ -72,7 +72,7 @@ def ground_truth(batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
 def compute_losses(pred: Prediction, batch: dict[str, Tensor], config: TrainConfig) -> dict[str, Tensor]:
     frames_gt, layout_gt = ground_truth(batch)
     mask = batch["mask"]
-    pose = orientation_loss(pred.up.float(), batch["up"].to(pred.up.dtype).float())
+    pose = orientation_loss(pred.up.float(), batch["up"].float())
     frame = frame_loss(pred.frames, frames_gt, pred.layout, layout_gt, mask)
     grad = gradient_loss(pred.frames, frames_gt, pred.layout, layout_gt, mask, config.loss.scales)
     total = pose + config.loss.frame * frame + config.loss.gradient * grad
