@@ -115,3 +115,66 @@ def test_config_rejects_bad_values():
         EstimatorConfig(method="magic")  # type: ignore[arg-type]
     with pytest.raises(ValueError):
         EstimatorConfig(default_hfov_deg=0.0)
+
+
+def model_that_says(tmp_path, turned: int, strength: float = 20.0):
+    """The shipped network with an orientation head that always answers ``turned``."""
+    import dataclasses
+
+    from uprightnet.config import to_dict
+    from uprightnet.models import UprightNet
+    from uprightnet.registry import load_model
+    from uprightnet.training.checkpoint import save_checkpoint
+
+    base = load_model()
+    config = dataclasses.replace(base.config, orientation_head=True)
+    model = UprightNet(config)
+    model.load_state_dict(base.state_dict(), strict=False)
+    with torch.no_grad():
+        model.orientation.weight.zero_()
+        model.orientation.bias.copy_(torch.nn.functional.one_hot(torch.tensor(turned), 4) * strength)
+    path = tmp_path / f"turned{turned}.pt"
+    save_checkpoint(path, {"model": model.state_dict(), "model_config": to_dict(config)})
+    return path
+
+
+@pytest.mark.parametrize("turned", [1, 2, 3])
+def test_a_turned_photo_is_estimated_upright_and_reported_in_its_own_frame(tmp_path, turned):
+    from uprightnet.geometry import quarter_turn
+
+    K = intrinsics(520.0, 640, 480)
+    up = up_deg(8.0, 5.0)
+    img = draw_room(up, K)
+    photo = np.ascontiguousarray(np.rot90(img, turned))  # taken sideways, no EXIF to say so
+    K_t, R, _ = (m.numpy() for m in quarter_turn(torch.from_numpy(K), 640, 480, turned))
+    up_t = R @ up
+    estimator = Estimator(EstimatorConfig(model=str(model_that_says(tmp_path, turned))))
+    for kwargs in ({"K": K_t}, {}):
+        est = estimator.estimate(photo, return_maps=True, **kwargs)
+        assert est.turned == turned and est.to_json()["turned"] == turned
+        assert (est.width, est.height) == (photo.shape[1], photo.shape[0])
+        assert math.degrees(math.acos(min(1.0, float(est.up @ up_t)))) < (0.5 if kwargs else 3.0)
+        assert abs(est.roll_deg - math.degrees(math.atan2(up_t[0], -up_t[1]))) < (0.5 if kwargs else 3.0)
+        if kwargs:
+            np.testing.assert_allclose(est.K, K_t)
+        # the horizon and the segments are in the photo's pixels: the vertical inliers meet at K up
+        assert est.segments is not None and est.vertical is not None and est.vertical.sum() >= 10
+        m = np.cross(
+            np.c_[est.segments[:, :2], np.ones(len(est.segments))],
+            np.c_[est.segments[:, 2:], np.ones(len(est.segments))],
+        )
+        m /= np.linalg.norm(m, axis=1, keepdims=True)
+        vp = est.vertical_vanishing_point / np.linalg.norm(est.vertical_vanishing_point)
+        assert np.median(np.abs(m[est.vertical] @ vp)) < 0.01
+        assert est.maps["frames"].shape[1:] in ((256, 192), (192, 256))
+        tall = est.maps["frames"].shape[1] > est.maps["frames"].shape[2]
+        assert tall == (photo.shape[0] > photo.shape[1])
+    plain = Estimator(EstimatorConfig(model=str(model_that_says(tmp_path, turned)), detect_turns=False))
+    assert plain.estimate(photo, K=K_t).turned == 0
+
+
+def test_an_unsure_head_leaves_the_photo_as_it_is(tmp_path):
+    K = intrinsics(520.0, 640, 480)
+    img = draw_room(up_deg(8.0, 5.0), K)
+    est = Estimator(EstimatorConfig(model=str(model_that_says(tmp_path, 1, strength=1.0)))).estimate(img, K=K)
+    assert est.turned == 0 and abs(est.pitch_deg - 8.0) < 0.5

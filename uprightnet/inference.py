@@ -35,7 +35,7 @@ import torch
 from PIL import Image
 
 from uprightnet.data.images import DEFAULT_MAX_PIXELS, ImageError, LoadedImage, load_image, to_rgb8
-from uprightnet.geometry import horizon_line, pitch_roll_from_up, vertical_vanishing_point
+from uprightnet.geometry import horizon_line, pitch_roll_from_up, quarter_turn, vertical_vanishing_point
 from uprightnet.lines.fit import LineConfig, fit_up
 from uprightnet.lines.focal import FocalSearch, estimate_focal, intrinsics
 
@@ -80,6 +80,11 @@ class EstimatorConfig:
     """LSD's internal scale."""
     max_pixels: int | None = DEFAULT_MAX_PIXELS
     """Image files larger than this are refused (a decompression bomb?); ``None``: no limit."""
+    detect_turns: bool = True
+    """``network`` and ``hybrid``: tell a photo taken sideways or upside down (no EXIF orientation)
+    by the network's orientation head, when it has one, and estimate on the photo turned upright."""
+    turn_threshold: float = 0.9
+    """The head's probability of one non-zero quarter-turn needed to turn the photo."""
     lines: LineConfig = field(default_factory=LineConfig)
     focal: FocalSearch = field(default_factory=FocalSearch)
 
@@ -90,6 +95,8 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if not 0 < self.turn_threshold <= 1:
+            raise ValueError(f"turn_threshold must be in (0, 1], got {self.turn_threshold!r}")
         if not 0 < self.default_hfov_deg < 180:
             raise ValueError(f"default_hfov_deg must be in (0, 180), got {self.default_hfov_deg}")
 
@@ -118,6 +125,9 @@ class Estimate:
     maps: dict[str, np.ndarray] | None = None  # frames (9, h, w), layout (3, h, w), weights (3, h, w)
     timings: dict[str, float] = field(default_factory=dict)  # seconds: decode, resize, network, lines, solver
     image: str | None = None  # the file, when one was given
+    turned: int = (
+        0  # quarter-turns (counter-clockwise) the photo was found turned from upright: roll near -90 k
+    )
 
     @property
     def pitch_deg(self) -> float:
@@ -185,6 +195,7 @@ class Estimate:
             "method": self.method,
             "n_vertical": self.n_vertical,
             "n_vanishing": self.n_vanishing,
+            "turned": self.turned,
             "width": self.width,
             "height": self.height,
         }
@@ -298,7 +309,9 @@ class Estimator:
 
     def _network(
         self, rgb: np.ndarray, maps: bool, times: dict[str, float]
-    ) -> tuple[np.ndarray, dict[str, np.ndarray] | None]:
+    ) -> tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None]:
+        """The network's up vector, its maps (on request) and its quarter-turn probabilities
+        ``(4,)`` (``None`` without an orientation head)."""
         device = torch.device(self.config.device)
         t = time.perf_counter()
         small = prepare_image(rgb, self.config.network_area)
@@ -314,8 +327,11 @@ class Estimator:
         out = None
         if maps:
             out = {k: getattr(pred, k)[0].float().cpu().numpy() for k in ("frames", "layout", "weights")}
+        turns = None
+        if pred.orientation is not None:
+            turns = torch.softmax(pred.orientation[0].double(), 0).cpu().numpy()
         times["network"] = time.perf_counter() - t
-        return up / np.linalg.norm(up), out
+        return up / np.linalg.norm(up), out, turns
 
     def _intrinsics(
         self,
@@ -433,12 +449,74 @@ class Estimator:
         return_maps: bool,
     ) -> Estimate:
         config = self.config
-        rgb, loaded, segments, times = prepared.rgb, prepared.loaded, prepared.segments, dict(prepared.times)
+        rgb, loaded, times = prepared.rgb, prepared.loaded, dict(prepared.times)
         h, w = rgb.shape[:2]
         Kp, source = self._intrinsics((w, h), K, focal_px, fov_deg, loaded.focal_35mm if loaded else None)
-        net_up, maps = None, None
+        net: tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None] | None = None
         if config.method != "lines" or return_maps:
-            net_up, maps = self._network(rgb, return_maps, times)
+            net = self._network(rgb, return_maps, times)
+            probs = net[2]
+            if config.method != "lines" and config.detect_turns and probs is not None:
+                turned = int(np.argmax(probs))
+                if turned and probs[turned] >= config.turn_threshold:
+                    return self._turned(prepared, turned, Kp, source, return_maps, times)
+        return self._solve(prepared, Kp, source, net, times)
+
+    def _turned(
+        self,
+        prepared: _Prepared,
+        turned: int,
+        Kp: np.ndarray | None,
+        source: str,
+        return_maps: bool,
+        times: dict[str, float],
+    ) -> Estimate:
+        """The estimate of a photo found turned by ``turned`` quarter-turns: made on the photo
+        turned upright, then every quantity turned back into the photo's frame."""
+        h, w = prepared.rgb.shape[:2]
+        eye = torch.eye(3, dtype=torch.float64)
+        K_up, R, A = (
+            m.numpy() for m in quarter_turn(torch.from_numpy(Kp) if Kp is not None else eye, w, h, -turned)
+        )
+        segments = prepared.segments
+        if segments is not None:  # endpoints through the pixel map A
+            ends = segments.reshape(-1, 2) @ A[:2, :2].T + A[:2, 2]
+            segments = ends.reshape(-1, 4).astype(segments.dtype)
+        upright = _Prepared(
+            np.ascontiguousarray(np.rot90(prepared.rgb, -turned)), prepared.loaded, segments, {}
+        )
+        net = self._network(upright.rgb, return_maps, times)
+        est = self._solve(upright, K_up if Kp is not None else None, source, net, times)
+        A_inv = np.linalg.inv(A)
+        est.up = R.T @ est.up
+        est.pitch, est.roll = (float(a) for a in pitch_roll_from_up(torch.from_numpy(est.up)))
+        if est.network_up is not None:
+            est.network_up = R.T @ est.network_up
+        est.K = Kp if Kp is not None else A_inv @ est.K @ R
+        if est.segments is not None and len(est.segments):
+            ends = est.segments.reshape(-1, 2) @ A_inv[:2, :2].T + A_inv[:2, 2]
+            est.segments = ends.reshape(-1, 4)
+        if est.maps is not None:  # back to the photo's pixels; frame vectors into its camera frame
+            maps = {k: np.ascontiguousarray(np.rot90(v, turned, axes=(1, 2))) for k, v in est.maps.items()}
+            f = maps["frames"]
+            maps["frames"] = np.einsum("ij,cjhw->cihw", R.T, f.reshape(3, 3, *f.shape[1:])).reshape(f.shape)
+            est.maps = maps
+        est.width, est.height, est.turned = w, h, turned
+        return est
+
+    def _solve(
+        self,
+        prepared: _Prepared,
+        Kp: np.ndarray | None,
+        source: str,
+        net: tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None] | None,
+        times: dict[str, float],
+    ) -> Estimate:
+        """Intrinsics (estimated when unknown), the line fit with the network's prior, the result."""
+        config = self.config
+        rgb, loaded, segments = prepared.rgb, prepared.loaded, prepared.segments
+        h, w = rgb.shape[:2]
+        net_up, maps = (net[0], net[1]) if net is not None else (None, None)
         if config.method == "lines":
             prior, prior_sigma = None, config.level_prior_sigma_deg
         else:

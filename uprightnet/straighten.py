@@ -6,7 +6,9 @@ Convention:
     shift lens), with ``roll_only`` only the roll (the horizon becomes level). The output keeps the
     input's size and ``K`` before cropping; ``crop="max"`` then cuts the largest axis-aligned
     rectangle that holds only pixels from inside the photo, ``crop="none"`` keeps the whole canvas
-    (black outside the photo).
+    (black outside the photo). A photo rolled by more than 45 degrees (taken sideways or upside
+    down) is first turned by whole quarter-turns (losslessly, :func:`~uprightnet.geometry.quarter_turn`),
+    so that the output is upright, with the turned size.
 
 Worked example:
     A photo rolled by 5 degrees and a level pitch comes back rotated by -5 degrees about the
@@ -15,13 +17,14 @@ Worked example:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 import torch
 
-from uprightnet.geometry import straighten_homography
+from uprightnet.geometry import pitch_roll_from_up, quarter_turn, straighten_homography
 
 __all__ = ["Straightened", "largest_rectangle", "straighten"]
 
@@ -29,7 +32,7 @@ __all__ = ["Straightened", "largest_rectangle", "straighten"]
 @dataclass
 class Straightened:
     image: np.ndarray  # (h, w, 3) uint8, the straightened (and cropped) photo
-    homography: np.ndarray  # (3, 3) from input pixels to the uncropped output's pixels
+    homography: np.ndarray  # (3, 3) input pixels -> uncropped output pixels (any quarter-turn included)
     box: tuple[int, int, int, int]  # (x0, y0, w, h) of the crop in the uncropped output
 
 
@@ -81,12 +84,17 @@ def straighten(
 
     if crop not in ("max", "none"):
         raise ValueError(f"crop must be 'max' or 'none', got {crop!r}")
+    K_t = torch.as_tensor(np.asarray(K, dtype=np.float64))
+    up_t = torch.as_tensor(np.asarray(up, dtype=np.float64))
     h, w = image.shape[:2]
-    H = straighten_homography(
-        torch.as_tensor(np.asarray(K, dtype=np.float64)),
-        torch.as_tensor(np.asarray(up, dtype=np.float64)),
-        remove_pitch=not roll_only,
-    ).numpy()
+    turn = round(-math.degrees(float(pitch_roll_from_up(up_t)[1])) / 90) % 4
+    A = np.eye(3)
+    if turn:  # the photo shows the scene turned by `turn` quarter-turns: turn it back first
+        K_t, R, A_t = quarter_turn(K_t, w, h, -turn)
+        up_t, A = R @ up_t, A_t.numpy()
+        image = np.rot90(image, -turn)
+        h, w = image.shape[:2]
+    H = straighten_homography(K_t, up_t, remove_pitch=not roll_only).numpy()
     warped = cv2.warpPerspective(
         np.ascontiguousarray(image), H, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT
     )
@@ -115,4 +123,4 @@ def straighten(
         X1, Y1 = int(np.floor((x0 + bw) / s)), int(np.floor((y0 + bh) / s))
         box = (X0, Y0, max(1, min(w, X1) - X0), max(1, min(h, Y1) - Y0))
         warped = warped[box[1] : box[1] + box[3], box[0] : box[0] + box[2]]
-    return Straightened(np.ascontiguousarray(warped), H, box)
+    return Straightened(np.ascontiguousarray(warped), H @ A, box)

@@ -1,5 +1,6 @@
 import math
 
+import numpy as np
 import pytest
 import torch
 
@@ -11,7 +12,7 @@ from uprightnet import (
     up_from_pitch_roll,
     vertical_vanishing_point,
 )
-from uprightnet.geometry import pitch_roll_from_up
+from uprightnet.geometry import pitch_roll_from_up, quarter_turn
 
 K = torch.tensor([[500.0, 0.0, 319.5], [0.0, 500.0, 239.5], [0.0, 0.0, 1.0]], dtype=torch.float64)
 
@@ -115,3 +116,39 @@ def test_bad_shapes():
         horizon_line(torch.eye(2), torch.zeros(3))
     with pytest.raises(ValueError, match="up"):
         vertical_vanishing_point(K, torch.zeros(2))
+
+
+@pytest.mark.parametrize("turns", [0, 1, 2, 3, 5, -1])
+def test_quarter_turn_matches_numpy_rot90(turns: int) -> None:
+    """A 3D point seen at pixel p in the image is seen at A p in np.rot90(image, turns), and the
+    turned camera K' R projects it there; the turned image has the size np.rot90 gives it."""
+    w, h = 7, 4
+    K = torch.tensor([[5.0, 0.3, 2.9], [0.0, 6.0, 1.7], [0.0, 0.0, 1.0]], dtype=torch.float64)
+    Kt, R, A = quarter_turn(K, w, h, turns)
+    image = np.arange(w * h).reshape(h, w)
+    turned = np.rot90(image, turns)
+    for y in range(h):
+        for x in range(w):
+            q = A @ torch.tensor([x, y, 1.0], dtype=torch.float64)
+            assert q[2] == 1
+            assert turned[int(q[1]), int(q[0])] == image[y, x]
+    X = torch.tensor([[0.4, -0.7, 3.0], [-1.2, 0.5, 2.0]], dtype=torch.float64)
+    for point in X:
+        p = K @ point
+        expected = A @ (p / p[2])
+        seen = Kt @ (R @ point)
+        torch.testing.assert_close(seen / seen[2], expected)
+    torch.testing.assert_close(R @ R.T, torch.eye(3, dtype=torch.float64))
+    assert torch.linalg.det(R) == pytest.approx(1.0)
+
+
+def test_quarter_turn_worked_example() -> None:
+    Kt, R, _ = quarter_turn(K, 640, 480, 1)
+    up = R @ torch.tensor([0.0, -1.0, 0.0], dtype=torch.float64)
+    torch.testing.assert_close(up, torch.tensor([-1.0, 0.0, 0.0], dtype=torch.float64))
+    _, roll = pitch_roll_from_up(up)
+    assert math.degrees(float(roll)) == pytest.approx(-90.0)
+    torch.testing.assert_close(Kt[:2, 2], torch.tensor([239.5, 319.5], dtype=torch.float64))
+    # batched
+    Kb, Rb, Ab = quarter_turn(K.expand(2, 3, 3), 640, 480, 3)
+    assert Kb.shape == Rb.shape == Ab.shape == (2, 3, 3)

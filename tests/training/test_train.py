@@ -3,6 +3,7 @@ import socket
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 import torch.multiprocessing as mp
@@ -12,6 +13,7 @@ from uprightnet.config import ConfigError, apply_overrides, from_dict, to_dict
 from uprightnet.models import ModelConfig
 from uprightnet.training.config import DataConfig, OptimConfig, TrainConfig
 from uprightnet.training.loop import EpochBatches, Trainer
+from uprightnet.training.turns import turned_squares
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -146,3 +148,60 @@ def test_resume_refuses_another_model(tmp_path):
     other = replace(other, model=replace(other.model, decoder_width=4))
     with pytest.raises(ValueError, match="another run folder"):
         Trainer(other).fit()
+
+
+def test_turned_squares_turn_square_crops_like_numpy():
+    images = torch.rand(3, 3, 6, 10)
+    squares, turns = turned_squares(images, torch.tensor([0, 1, 3]))
+    assert squares.shape == (3, 3, 6, 6) and turns.tolist() == [0, 1, 3]
+    for i, k in enumerate([0, 1, 3]):
+        centre = images[i, :, :, 2:8].numpy()
+        expected = np.rot90(centre, k, axes=(1, 2))
+        np.testing.assert_array_equal(squares[i].numpy(), expected)
+    squares, turns = turned_squares(torch.rand(64, 3, 4, 5), generator=torch.Generator().manual_seed(0))
+    assert squares.shape == (64, 3, 4, 4) and set(turns.tolist()) == {0, 1, 2, 3}
+
+
+def turns_config(out, **optim) -> TrainConfig:
+    base = tiny_config(out, **optim)
+    return replace(
+        base,
+        model=replace(base.model, orientation_head=True),
+        loss=replace(base.loss, turns=1.0),
+    )
+
+
+def test_turn_loss_trains_the_orientation_head(tmp_path):
+    trainer = Trainer(turns_config(tmp_path / "t", lr=3e-3, max_steps=1))
+    metrics = trainer.fit()
+    assert {"turn", "turn_acc"} <= set(metrics)
+    batch = next(iter(torch.utils.data.DataLoader(trainer.train_set, batch_size=8)))
+    torch.manual_seed(0)
+    turn = [trainer.train_step(batch)["turn"] for _ in range(30)]
+    assert sum(turn[-5:]) / 5 < 0.7 * sum(turn[:5]) / 5  # ln 4 = 1.39 at chance
+    pred = trainer.model.eval()(batch["image"])
+    assert pred.orientation is not None and pred.orientation.shape == (8, 4)
+
+
+def test_turn_loss_needs_a_head_and_a_model_without_one_has_none(tmp_path):
+    with pytest.raises(ValueError, match="orientation_head"):
+        replace(tiny_config(tmp_path), loss=replace(tiny_config(tmp_path).loss, turns=0.5))
+    model = Trainer(tiny_config(tmp_path / "n")).model.eval()
+    assert model(torch.rand(1, 3, 32, 64)).orientation is None
+    with pytest.raises(ValueError, match="orientation head"):
+        model.turn_logits(torch.rand(1, 3, 32, 32))
+
+
+def test_init_starts_from_a_checkpoint_and_adds_a_new_head(tmp_path):
+    source = Trainer(tiny_config(tmp_path / "src", max_steps=1))
+    source.fit()
+    config = replace(turns_config(tmp_path / "dst", max_steps=1), init=str(tmp_path / "src" / "last.pt"))
+    started = Trainer(config)
+    started._init_from(config.init)
+    for key, value in params(source).items():
+        torch.testing.assert_close(params(started)[key], value, rtol=0, atol=0, msg=key)
+    assert "orientation.weight" in params(started)
+    Trainer(config).fit()  # and a run with init gets going
+    wrong = replace(config, model=replace(config.model, decoder_width=4), out=str(tmp_path / "w"))
+    with pytest.raises(ValueError, match="do not fit"):
+        Trainer(wrong).fit()

@@ -13,6 +13,7 @@ from uprightnet.geometry.angles import (
 from uprightnet.geometry.camera import (
     horizon_line,
     leveling_rotation,
+    quarter_turn,
     straighten_homography,
     vertical_vanishing_point,
 )
@@ -43,6 +44,7 @@ __all__ = [
     "pitch_roll_errors",
     "pitch_roll_from_up",
     "pitch_roll_std",
+    "quarter_turn",
     "segment_normals",
     "segment_residual_std",
     "segment_residuals",

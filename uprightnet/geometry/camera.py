@@ -23,6 +23,7 @@ from uprightnet.geometry.vectors import normalize
 __all__ = [
     "horizon_line",
     "leveling_rotation",
+    "quarter_turn",
     "straighten_homography",
     "vertical_vanishing_point",
 ]
@@ -134,3 +135,30 @@ def straighten_homography(K: Tensor, up: Tensor, remove_pitch: bool = False) -> 
     H = K @ R @ torch.linalg.inv(K)
     scale = H[..., 2:3, 2:3]
     return torch.where(scale.abs() > 1e-12, H / scale, H)
+
+
+def quarter_turn(K: Tensor, width: int, height: int, turns: int) -> tuple[Tensor, Tensor, Tensor]:
+    """The camera of an image turned by ``turns`` quarter-turns counter-clockwise (``numpy.rot90``).
+
+    Turning a ``width x height`` image rotates its camera about the optical axis. Returns
+    ``(K_turned, R, A)``, each ``(..., 3, 3)`` in ``K``'s dtype: a camera-frame vector ``v`` becomes
+    ``R v`` (so ``up_turned = R up``), a homogeneous pixel ``p`` becomes ``A p``, and
+    ``K_turned = A K R^T`` (the turned image is ``height x width`` for an odd ``turns``).
+
+    Convention:
+        One turn maps pixel ``(x, y)`` to ``(y, width - 1 - x)`` and a vector ``(v_x, v_y, v_z)`` to
+        ``(v_y, -v_x, v_z)``. Worked example: a level camera's ``up = (0, -1, 0)`` becomes
+        ``(-1, 0, 0)`` after one turn: the sky is on the left, a roll of -90 deg.
+    """
+    check_matrix(K, 3, 3, "K")
+    one = torch.tensor([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], dtype=K.dtype, device=K.device)
+    R = torch.eye(3, dtype=K.dtype, device=K.device)
+    A = R.clone()
+    w, h = width, height
+    for _ in range(turns % 4):
+        step = one.clone()
+        step[1, 2] = w - 1  # the pixel map of a turn of the current (w x h) image
+        A = step @ A
+        R = one @ R
+        w, h = h, w
+    return A @ K @ R.transpose(-1, -2), R.expand_as(K).clone(), A.expand_as(K).clone()

@@ -78,9 +78,12 @@ class LossConfig:
     gradient: float = 0.25
     """Weight of the multi-scale gradient loss (alpha_grad)."""
     scales: int = 4
+    turns: float = 0.0
+    """Weight of the orientation head's cross-entropy on square crops of half of each batch, turned
+    by random quarter-turns (:mod:`uprightnet.training.turns`); needs ``model.orientation_head``."""
 
     def __post_init__(self) -> None:
-        for name in ("frame", "gradient"):
+        for name in ("frame", "gradient", "turns"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"loss.{name} must be >= 0, got {value}")
@@ -104,10 +107,15 @@ class TrainConfig:
     """Write ``last.pt`` every this many steps (and at every epoch's end)."""
     log_every: int = 10
     progress: bool = True
+    init: str | None = None
+    """Start from this checkpoint's weights (a file or a registry name) when the run folder has no
+    ``last.pt``; parts it lacks (a new head) keep their fresh initialisation."""
 
     def __post_init__(self) -> None:
         _at_least(self, ("checkpoint_every", "log_every"), 1)
         check_device(self.device, allow_auto=True)
+        if self.loss.turns > 0 and not self.model.orientation_head:
+            raise ValueError("loss.turns needs an orientation head: set model.orientation_head=true")
 
 
 def check_device(name: str, allow_auto: bool = False) -> None:

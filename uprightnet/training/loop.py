@@ -33,6 +33,7 @@ from uprightnet.models.uprightnet import Prediction, UprightNet
 from uprightnet.training.checkpoint import load_checkpoint, save_checkpoint
 from uprightnet.training.config import TrainConfig
 from uprightnet.training.losses import frame_loss, gradient_loss, orientation_loss
+from uprightnet.training.turns import turned_squares
 
 log = logging.getLogger(__name__)
 
@@ -179,6 +180,17 @@ class Trainer:
         with self._autocast():
             pred = self.net(batch["image"])
         losses = compute_losses(pred, batch, self.config)
+        turn_acc = None
+        if self.config.loss.turns > 0:
+            # the same graph and one backward: every weight's gradient is accumulated once (DDP-safe)
+            half = batch["image"][: max(1, batch["image"].shape[0] // 2)]
+            squares, turns = turned_squares(half)
+            with self._autocast():
+                logits = self.model.turn_logits(squares)
+            turns = turns.to(logits.device)
+            losses["turn"] = torch.nn.functional.cross_entropy(logits.float(), turns)
+            losses["loss"] = losses["loss"] + self.config.loss.turns * losses["turn"]
+            turn_acc = float((logits.argmax(1) == turns).float().mean())
         self.optimizer.zero_grad(set_to_none=True)
         self.scaler.scale(losses["loss"]).backward()
         self.scaler.step(self.optimizer)
@@ -188,6 +200,8 @@ class Trainer:
             err = torch.rad2deg(angular_error(pred.up.detach().float(), batch["up"].float()))
         out = {k: float(v.detach()) for k, v in losses.items()}
         out["angle_deg"] = float(err.mean())
+        if turn_acc is not None:
+            out["turn_acc"] = turn_acc
         return out
 
     @torch.no_grad()
@@ -204,22 +218,31 @@ class Trainer:
             num_workers=self.config.data.workers,
             worker_init_fn=worker_init,
         )
-        errors = []
-        for batch in loader:
+        errors, hits = [], []
+        for i, batch in enumerate(loader):
             batch = self._to_device(batch)
             with self._autocast():
                 pred = self.model(batch["image"])
             errors.append(torch.rad2deg(angular_error(pred.up.float(), batch["up"].float())).cpu())
+            if self.model.orientation is not None:  # every turn, centred squares: the same each time
+                b = batch["image"].shape[0]
+                squares, turns = turned_squares(batch["image"], (torch.arange(b) + i) % 4)
+                with self._autocast():
+                    logits = self.model.turn_logits(squares)
+                hits.append((logits.argmax(1).cpu() == turns).float())
         err = torch.cat(errors) if errors else torch.zeros(0)
         if self.world > 1:
             gathered: list[Any] = [None] * self.world
             dist.all_gather_object(gathered, err)
             err = torch.cat(gathered)
-        return {
+        metrics = {
             "val_angle_mean_deg": float(err.mean()),
             "val_angle_median_deg": float(err.median()),
             "val_n": len(err),
         }
+        if hits:
+            metrics["val_turn_acc"] = float(torch.cat(hits).mean())  # this process's share
+        return metrics
 
     def state(self) -> dict[str, Any]:
         return {
@@ -261,6 +284,26 @@ class Trainer:
                 self.step,
             )
 
+    def _init_from(self, name: str) -> None:
+        """Weights from a checkpoint or registry model; keys it lacks must be new heads."""
+        from uprightnet.registry import dequantize, resolve
+
+        path = resolve(name)
+        state = dequantize(load_checkpoint(path, map_location="cpu")["model"])
+        try:
+            result = self.model.load_state_dict(state, strict=False)
+        except RuntimeError as error:  # shapes that differ
+            first = str(error).strip().splitlines()[-1].strip()
+            raise ValueError(f"{path}: its weights do not fit this model ({first})") from None
+        if result.unexpected_keys or any(not k.startswith("orientation.") for k in result.missing_keys):
+            raise ValueError(
+                f"{path}: its weights do not fit this model (missing {result.missing_keys[:3]}, "
+                f"unexpected {result.unexpected_keys[:3]})"
+            )
+        log.info(
+            "started from the weights of %s%s", path, " (new: orientation head)" * bool(result.missing_keys)
+        )
+
     # ---------------------------------------------------------------- the run
 
     def fit(self) -> dict[str, float]:
@@ -282,10 +325,13 @@ class Trainer:
                 self.epoch,
                 self.batch_in_epoch,
             )
-        elif self.rank == 0:
-            import yaml
+        else:
+            if cfg.init is not None:
+                self._init_from(cfg.init)
+            if self.rank == 0:
+                import yaml
 
-            (self.out / "config.yaml").write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
+                (self.out / "config.yaml").write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
         if self.rank == 0:  # rows logged after the checkpoint we resume from are logged again
             for name in ("train.csv", "val.csv"):
                 _truncate_csv(self.out / name, self.step)
@@ -365,9 +411,10 @@ def _progress(loader: DataLoader, enabled: bool, epoch: int, total: int) -> Any:
 
 
 def _changed_keys(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> list[str]:
-    """``key: old -> new`` for every leaf that differs between two config dicts."""
+    """``key: old -> new`` for every leaf that differs between two config dicts (not the display
+    setting ``progress``)."""
     out = []
-    for key in sorted(set(old) | set(new)):
+    for key in sorted((set(old) | set(new)) - {"progress"}):
         a, b = old.get(key), new.get(key)
         if isinstance(a, dict) and isinstance(b, dict):
             out += _changed_keys(a, b, f"{prefix}{key}.")
