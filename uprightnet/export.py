@@ -42,6 +42,8 @@ def export_onnx(
     """
     from uprightnet.io import atomic_write
 
+    if not hasattr(model, "maps"):
+        raise ValueError("ONNX export covers UprightNet networks (per-pixel maps), not the baselines")
     wrapper = _Maps(model).eval().float()
     example = torch.rand(1, 3, size[1], size[0])
     dims = {0: "batch", 2: "height", 3: "width"}

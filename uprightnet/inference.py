@@ -47,6 +47,7 @@ __all__ = [
     "ImageError",
     "estimate",
     "focal_from_35mm",
+    "input_intrinsics",
     "prepare_image",
 ]
 
@@ -201,22 +202,38 @@ class Estimate:
         }
 
 
-def prepare_image(image: np.ndarray, area: int = 256 * 192, multiple: int = 32) -> np.ndarray:
-    """Resize isotropically and centre-crop to about ``area`` pixels with sides multiples of ``multiple``.
-
-    The output size is the multiple-of-32 size nearest to the image scaled to ``area``; the image is
-    scaled to cover it and the overhang cropped. Neither step rotates the camera, so the up vector of
-    the result is the original's.
-    """
-    h, w = image.shape[:2]
+def _input_geometry(h: int, w: int, area: int, multiple: int) -> tuple[int, int, int, int, int, int]:
+    """How :func:`prepare_image` maps a ``w x h`` photo: resized to ``nw x nh``, then the
+    ``cw x ch`` window at ``(x0, y0)`` cut. Returns ``(nw, nh, x0, y0, cw, ch)``."""
     s = math.sqrt(area / (w * h))
     cw = max(multiple, round(w * s / multiple) * multiple)
     ch = max(multiple, round(h * s / multiple) * multiple)
     cover = max(cw / w, ch / h)
     nw, nh = max(cw, round(w * cover)), max(ch, round(h * cover))
+    return nw, nh, (nw - cw) // 2, (nh - ch) // 2, cw, ch
+
+
+def prepare_image(image: np.ndarray, area: int = 256 * 192, multiple: int = 32) -> np.ndarray:
+    """Resize isotropically and centre-crop to about ``area`` pixels with sides multiples of ``multiple``.
+
+    The output size is the multiple-of-32 size nearest to the image scaled to ``area``; the image is
+    scaled to cover it and the overhang cropped. Neither step rotates the camera, so the up vector of
+    the result is the original's (its intrinsics are :func:`input_intrinsics`).
+    """
+    h, w = image.shape[:2]
+    nw, nh, x0, y0, cw, ch = _input_geometry(h, w, area, multiple)
     resized = np.asarray(Image.fromarray(image).resize((nw, nh), Image.Resampling.BILINEAR))
-    x0, y0 = (nw - cw) // 2, (nh - ch) // 2
     return resized[y0 : y0 + ch, x0 : x0 + cw]
+
+
+def input_intrinsics(
+    K: np.ndarray, width: int, height: int, area: int = 256 * 192, multiple: int = 32
+) -> np.ndarray:
+    """``(3, 3)`` intrinsics of :func:`prepare_image`'s output for a photo with intrinsics ``K``."""
+    nw, nh, x0, y0, _, _ = _input_geometry(height, width, area, multiple)
+    sx, sy = nw / width, nh / height  # pixel centres: x' = sx (x + 0.5) - 0.5 - x0
+    T = np.array([[sx, 0, 0.5 * sx - 0.5 - x0], [0, sy, 0.5 * sy - 0.5 - y0], [0, 0, 1.0]])
+    return T @ np.asarray(K, dtype=np.float64)
 
 
 def focal_from_35mm(focal_35mm: float, width: int, height: int) -> float:
@@ -308,10 +325,11 @@ class Estimator:
         return self._model
 
     def _network(
-        self, rgb: np.ndarray, maps: bool, times: dict[str, float]
+        self, rgb: np.ndarray, maps: bool, times: dict[str, float], K: np.ndarray | None = None
     ) -> tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None]:
-        """The network's up vector, its maps (on request) and its quarter-turn probabilities
-        ``(4,)`` (``None`` without an orientation head)."""
+        """The network's up vector, its maps (on request; UprightNet only) and its quarter-turn
+        probabilities ``(4,)`` (``None`` without an orientation head). ``K``: the photo's
+        intrinsics, for a baseline that needs them (else it uses its own or the default FoV)."""
         device = torch.device(self.config.device)
         t = time.perf_counter()
         small = prepare_image(rgb, self.config.network_area)
@@ -321,17 +339,31 @@ class Estimator:
         x = torch.from_numpy(small.copy())
         x = x.permute(2, 0, 1)[None].float().div(255).to(device).contiguous(memory_format=torch.channels_last)
         bf16 = self.config.bf16 and device.type == "cpu"
+        kwargs = {}
+        if getattr(model, "takes_intrinsics", False):
+            K_in = self._input_intrinsics(rgb.shape[:2], K)
+            kwargs = {"K": torch.from_numpy(K_in).float()[None].to(device)} if K_in is not None else {}
         with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
-            pred = model(x)
+            pred = model(x, **kwargs)
         up = pred.up[0].double().cpu().numpy()
         out = None
-        if maps:
+        if maps and hasattr(pred, "frames"):
             out = {k: getattr(pred, k)[0].float().cpu().numpy() for k in ("frames", "layout", "weights")}
         turns = None
         if pred.orientation is not None:
             turns = torch.softmax(pred.orientation[0].double(), 0).cpu().numpy()
         times["network"] = time.perf_counter() - t
         return up / np.linalg.norm(up), out, turns
+
+    def _input_intrinsics(self, size: tuple[int, int], K: np.ndarray | None) -> np.ndarray | None:
+        """``K`` of the network's input for a ``size = (h, w)`` photo; an unknown ``K`` stays
+        unknown for a model that predicts its own field of view, else it is the default's."""
+        h, w = size
+        if K is None:
+            if getattr(getattr(self.model, "config", None), "head", None) == "holdgeoffroy":
+                return None
+            K = intrinsics((w / 2) / math.tan(math.radians(self.config.default_hfov_deg) / 2), w, h)
+        return input_intrinsics(K, w, h, self.config.network_area)
 
     def _intrinsics(
         self,
@@ -454,7 +486,7 @@ class Estimator:
         Kp, source = self._intrinsics((w, h), K, focal_px, fov_deg, loaded.focal_35mm if loaded else None)
         net: tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None] | None = None
         if config.method != "lines" or return_maps:
-            net = self._network(rgb, return_maps, times)
+            net = self._network(rgb, return_maps, times, Kp)
             probs = net[2]
             if config.method != "lines" and config.detect_turns and probs is not None:
                 turned = int(np.argmax(probs))
@@ -485,7 +517,7 @@ class Estimator:
         upright = _Prepared(
             np.ascontiguousarray(np.rot90(prepared.rgb, -turned)), prepared.loaded, segments, {}
         )
-        net = self._network(upright.rgb, return_maps, times)
+        net = self._network(upright.rgb, return_maps, times, K_up if Kp is not None else None)
         est = self._solve(upright, K_up if Kp is not None else None, source, net, times)
         A_inv = np.linalg.inv(A)
         est.up = R.T @ est.up

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import torch
 
 if TYPE_CHECKING:
-    from uprightnet.models import UprightNet
+    from torch import nn
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 MODELS = {
@@ -56,10 +56,11 @@ def dequantize(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     return out
 
 
-def load_model(name_or_path: str | None = None, device: str | torch.device = "cpu") -> UprightNet:
-    """An :class:`~uprightnet.models.UprightNet` in eval mode on ``device`` (float32 weights)."""
+def load_model(name_or_path: str | None = None, device: str | torch.device = "cpu") -> nn.Module:
+    """The checkpoint's network (an :class:`~uprightnet.models.UprightNet`, or a baseline of
+    :mod:`uprightnet.models.baselines`) in eval mode on ``device`` (float32 weights)."""
     from uprightnet.config import ConfigError, from_dict
-    from uprightnet.models import ModelConfig, UprightNet
+    from uprightnet.models import ModelConfig, build_model
     from uprightnet.training.checkpoint import load_checkpoint
     from uprightnet.training.config import check_device
 
@@ -69,7 +70,7 @@ def load_model(name_or_path: str | None = None, device: str | torch.device = "cp
     try:
         config = from_dict(ModelConfig, state.get("model_config"))
         # the checkpoint holds every weight: never fetch ImageNet weights only to overwrite them
-        model = UprightNet(dataclasses.replace(config, pretrained=False))
+        model = build_model(dataclasses.replace(config, pretrained=False))
         weights = dequantize(state["model"])
         model.load_state_dict(weights, strict=True)
     except (ConfigError, RuntimeError, AttributeError, TypeError) as error:

@@ -12,7 +12,7 @@ from uprightnet import (
     up_from_pitch_roll,
     vertical_vanishing_point,
 )
-from uprightnet.geometry import pitch_roll_from_up, quarter_turn
+from uprightnet.geometry import horizon_parameters, pitch_roll_from_up, quarter_turn, up_from_horizon
 
 K = torch.tensor([[500.0, 0.0, 319.5], [0.0, 500.0, 239.5], [0.0, 0.0, 1.0]], dtype=torch.float64)
 
@@ -152,3 +152,21 @@ def test_quarter_turn_worked_example() -> None:
     # batched
     Kb, Rb, Ab = quarter_turn(K.expand(2, 3, 3), 640, 480, 3)
     assert Kb.shape == Rb.shape == Ab.shape == (2, 3, 3)
+
+
+def test_horizon_parameters_worked_example_and_round_trip():
+    up = up_from_pitch_roll(torch.tensor(math.radians(10.0), dtype=torch.float64), torch.tensor(0.0).double())
+    slope, offset = horizon_parameters(K, up, 640, 480)
+    assert float(slope) == pytest.approx(0.0, abs=1e-12)
+    assert float(offset) == pytest.approx(500 * math.tan(math.radians(10)) / 480)
+    # rolled right: the horizon descends to the right
+    up = up_from_pitch_roll(torch.tensor(0.0).double(), torch.tensor(math.radians(7.0)).double())
+    slope, offset = horizon_parameters(K, up, 640, 480)
+    assert math.degrees(float(slope)) == pytest.approx(7.0) and float(offset) == pytest.approx(0.0, abs=1e-12)
+    g = torch.Generator().manual_seed(0)
+    pitch = (torch.rand(200, generator=g, dtype=torch.float64) - 0.5) * 2.6  # +-75 deg
+    roll = (torch.rand(200, generator=g, dtype=torch.float64) - 0.5) * 2.6
+    ups = up_from_pitch_roll(pitch, roll)
+    Ks = K.expand(200, 3, 3)
+    back = up_from_horizon(Ks, *horizon_parameters(Ks, ups, 640, 480), 640, 480)
+    torch.testing.assert_close(back, ups)

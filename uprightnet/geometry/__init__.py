@@ -12,9 +12,11 @@ from uprightnet.geometry.angles import (
 )
 from uprightnet.geometry.camera import (
     horizon_line,
+    horizon_parameters,
     leveling_rotation,
     quarter_turn,
     straighten_homography,
+    up_from_horizon,
     vertical_vanishing_point,
 )
 from uprightnet.geometry.frames import (
@@ -37,6 +39,7 @@ __all__ = [
     "frame_map_to_frames",
     "frames_to_frame_map",
     "horizon_line",
+    "horizon_parameters",
     "layout_from_frames",
     "leveling_rotation",
     "normal_equations",
@@ -53,6 +56,7 @@ __all__ = [
     "straighten_homography",
     "surface_frames",
     "up_covariance",
+    "up_from_horizon",
     "up_from_pitch_roll",
     "vertical_vanishing_point",
     "wrap_angle",

@@ -22,9 +22,11 @@ from uprightnet.geometry.vectors import normalize
 
 __all__ = [
     "horizon_line",
+    "horizon_parameters",
     "leveling_rotation",
     "quarter_turn",
     "straighten_homography",
+    "up_from_horizon",
     "vertical_vanishing_point",
 ]
 
@@ -162,3 +164,38 @@ def quarter_turn(K: Tensor, width: int, height: int, turns: int) -> tuple[Tensor
         R = one @ R
         w, h = h, w
     return A @ K @ R.transpose(-1, -2), R.expand_as(K).clone(), A.expand_as(K).clone()
+
+
+def horizon_parameters(K: Tensor, up: Tensor, width: int, height: int) -> tuple[Tensor, Tensor]:
+    """The horizon as ``(slope, offset)``, the parameters DeepHorizon and Hold-Geoffroy et al. classify.
+
+    ``slope`` is the horizon's angle in the image (radians, ``atan(dy/dx)``; > 0: it descends to the
+    right); ``offset`` is where it crosses the centre column ``x = (width - 1) / 2``, below the
+    centre row, in image heights. Shapes: ``K (..., 3, 3)``, ``up (..., 3)`` -> two ``(...)``.
+
+    Convention:
+        Worked example: level camera, ``K = [[500, 0, 319.5], [0, 500, 239.5], [0, 0, 1]]``, pitched
+        up 10 degrees: slope 0, offset ``500 tan(10 deg) / 480 = 0.1837`` (the horizon below the centre).
+    """
+    line = horizon_line(K, up)
+    a, b, c = line.unbind(-1)
+    cx, cy = (width - 1) / 2, (height - 1) / 2
+    slope = torch.atan(-a / b)
+    y = -(a * cx + c) / b
+    return slope, (y - cy) / height
+
+
+def up_from_horizon(K: Tensor, slope: Tensor, offset: Tensor, width: int, height: int) -> Tensor:
+    """The inverse of :func:`horizon_parameters`: the unit up vector ``(..., 3)`` whose horizon has
+    this ``slope`` and ``offset`` (the sign chosen so that the sky is above the horizon, ``up_y < 0``
+    for rolls within +-90 degrees)."""
+    cx, cy = (width - 1) / 2, (height - 1) / 2
+    y = cy + offset * height
+    point = torch.stack((torch.full_like(y, cx), y, torch.ones_like(y)), -1)
+    direction = torch.stack((torch.cos(slope), torch.sin(slope), torch.zeros_like(slope)), -1)
+    line = torch.linalg.cross(point, direction)
+    up = normalize((K.transpose(-1, -2) @ line[..., None])[..., 0])
+    # K^-T up . p > 0 for a pixel p above the horizon (towards -y, turned with the slope)
+    above = point + torch.stack((torch.sin(slope), -torch.cos(slope), torch.zeros_like(slope)), -1)
+    sign = torch.where((line * above).sum(-1) > 0, 1.0, -1.0).to(up.dtype)
+    return up * sign[..., None]

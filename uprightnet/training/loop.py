@@ -29,7 +29,9 @@ from uprightnet.config import to_dict
 from uprightnet.data.datasets import TrainView, open_source
 from uprightnet.data.synthetic.dataset import worker_init
 from uprightnet.geometry import angular_error, frames_to_frame_map, layout_from_frames, surface_frames
-from uprightnet.models.uprightnet import Prediction, UprightNet
+from uprightnet.models import build_model
+from uprightnet.models.baselines import BaselinePrediction, baseline_losses
+from uprightnet.models.uprightnet import Prediction
 from uprightnet.training.checkpoint import load_checkpoint, save_checkpoint
 from uprightnet.training.config import TrainConfig
 from uprightnet.training.losses import frame_loss, gradient_loss, orientation_loss
@@ -70,7 +72,13 @@ def ground_truth(batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
     return frames_to_frame_map(frames), layout
 
 
-def compute_losses(pred: Prediction, batch: dict[str, Tensor], config: TrainConfig) -> dict[str, Tensor]:
+def compute_losses(
+    pred: Prediction | BaselinePrediction, batch: dict[str, Tensor], config: TrainConfig
+) -> dict[str, Tensor]:
+    """UprightNet's losses (the paper's three, weighted by ``config.loss``), or a baseline's own."""
+    if isinstance(pred, BaselinePrediction):
+        size = (batch["image"].shape[-1], batch["image"].shape[-2])
+        return baseline_losses(pred, batch["up"].float(), batch["K"].float(), size)
     frames_gt, layout_gt = ground_truth(batch)
     mask = batch["mask"]
     pose = orientation_loss(pred.up.float(), batch["up"].float())
@@ -105,7 +113,7 @@ class Trainer:
         if world > 1 and self.device.type == "cuda":
             self.device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
         torch.manual_seed(config.seed)
-        model = UprightNet(config.model)
+        model = build_model(config.model)
         if world > 1 and config.model.norm == "batch":
             if self.device.type == "cuda":
                 model = torch.nn.SyncBatchNorm.convert_sync_batchnorm(model)
@@ -171,6 +179,11 @@ class Trainer:
             out["image"] = out["image"].contiguous(memory_format=torch.channels_last)
         return out
 
+    def _forward(self, net: torch.nn.Module, batch: dict[str, Any]) -> Prediction | BaselinePrediction:
+        if getattr(self.model, "takes_intrinsics", False):  # a baseline: the horizon needs K
+            return net(batch["image"], K=batch["K"])  # type: ignore[no-any-return]
+        return net(batch["image"])  # type: ignore[no-any-return]
+
     def train_step(self, batch: dict[str, Any]) -> dict[str, float]:
         """One optimisation step on one (per-process) batch; returns the losses as floats."""
         self.net.train()
@@ -178,7 +191,7 @@ class Trainer:
             group["lr"] = self.lr_at(self.step)
         batch = self._to_device(batch)
         with self._autocast():
-            pred = self.net(batch["image"])
+            pred = self._forward(self.net, batch)
         losses = compute_losses(pred, batch, self.config)
         turn_acc = None
         if self.config.loss.turns > 0:
@@ -186,7 +199,7 @@ class Trainer:
             half = batch["image"][: max(1, batch["image"].shape[0] // 2)]
             squares, turns = turned_squares(half)
             with self._autocast():
-                logits = self.model.turn_logits(squares)
+                logits = self.model.turn_logits(squares)  # type: ignore[operator]
             turns = turns.to(logits.device)
             losses["turn"] = torch.nn.functional.cross_entropy(logits.float(), turns)
             losses["loss"] = losses["loss"] + self.config.loss.turns * losses["turn"]
@@ -222,13 +235,15 @@ class Trainer:
         for i, batch in enumerate(loader):
             batch = self._to_device(batch)
             with self._autocast():
-                pred = self.model(batch["image"])
+                pred = self._forward(self.model, batch)
             errors.append(torch.rad2deg(angular_error(pred.up.float(), batch["up"].float())).cpu())
-            if self.model.orientation is not None:  # every turn, centred squares: the same each time
+            if (
+                getattr(self.model, "orientation", None) is not None
+            ):  # every turn, centred squares: the same each time
                 b = batch["image"].shape[0]
                 squares, turns = turned_squares(batch["image"], (torch.arange(b) + i) % 4)
                 with self._autocast():
-                    logits = self.model.turn_logits(squares)
+                    logits = self.model.turn_logits(squares)  # type: ignore[operator]
                 hits.append((logits.argmax(1).cpu() == turns).float())
         err = torch.cat(errors) if errors else torch.zeros(0)
         if self.world > 1:

@@ -1,0 +1,66 @@
+"""Photos taken sideways or upside down, without EXIF to say so: does the estimate find the turn?
+
+Run: ``python -m benchmarks.turns --sets ../shared/realdata/{pano_crops_dev,yud_train,sunrgbd}``.
+Every photo of each set is turned by 0, 1, 2 and 3 quarter-turns counter-clockwise
+(``numpy.rot90``, so a roll near -90 k deg) and estimated (``hybrid`` by default; with the set's
+``K`` turned the same way, or ``--intrinsics none``). Prints, per set and turn, how often the
+estimate reports the right turn, how often an upright photo is wrongly turned, and the angular
+error against the turned ground truth (mean / median, degrees).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from benchmarks.common import header
+from uprightnet.data.images import load_image
+from uprightnet.data.manifest import read_manifest, resolve_image_path
+from uprightnet.geometry import quarter_turn
+from uprightnet.inference import METHODS, Estimator, EstimatorConfig
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--sets", nargs="+", required=True)
+    parser.add_argument("--method", default="hybrid", choices=METHODS)
+    parser.add_argument("--intrinsics", default="manifest", choices=("manifest", "none"))
+    parser.add_argument("--checkpoint", default=None, help="the network (default: the shipped model)")
+    parser.add_argument("--limit", type=int, default=None, help="at most this many photos per set")
+    args = parser.parse_args()
+    estimator = Estimator(EstimatorConfig(method=args.method, model=args.checkpoint))
+    print(header(f"turned photos, {args.method}, intrinsics {args.intrinsics}"))
+    print("| set | turn | n | turn found | turned wrongly | mean | median |")
+    print("|---|---|---|---|---|---|---|")
+    for data in args.sets:
+        folder = Path(data)
+        _, entries = read_manifest(folder)
+        entries = entries[: args.limit]
+        images = [load_image(resolve_image_path(folder, e)) for e in entries]
+        for turn in range(4):
+            found, wrong, errors = 0, 0, []
+            for entry, loaded in zip(entries, images, strict=True):
+                h, w = loaded.rgb.shape[:2]
+                K_t, R, _ = (m.numpy() for m in quarter_turn(torch.from_numpy(entry.K), w, h, turn))
+                photo = np.ascontiguousarray(np.rot90(loaded.rgb, turn))
+                K = K_t if args.intrinsics == "manifest" else None
+                est = estimator.estimate(photo, K=K)
+                found += est.turned == turn
+                wrong += est.turned not in (turn, 0)  # for turn 0: any turn at all
+                truth = R @ entry.up
+                errors.append(math.degrees(math.acos(float(np.clip(est.up @ truth, -1, 1)))))
+            n = len(entries)
+            e = np.array(errors)
+            print(
+                f"| {folder.name} | {turn} | {n} | {found / n:.2f} | {wrong / n:.2f} | "
+                f"{e.mean():.2f} | {np.median(e):.2f} |",
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,109 @@
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from uprightnet.geometry import horizon_parameters
+from uprightnet.inference import Estimator, EstimatorConfig, input_intrinsics, prepare_image
+from uprightnet.lines.focal import intrinsics
+from uprightnet.models import ModelConfig, build_model
+from uprightnet.models.baselines import BINS, RANGES, BaselineNet, bin_centres, bin_index
+from uprightnet.training.config import DataConfig, OptimConfig, TrainConfig
+from uprightnet.training.loop import Trainer
+
+HEADS = ["regression", "deephorizon", "holdgeoffroy"]
+
+
+def test_bins_cover_their_ranges():
+    for name, (lo, hi) in RANGES.items():
+        centres = bin_centres(name)
+        assert len(centres) == BINS and lo < float(centres[0]) < float(centres[-1]) < hi
+        values = torch.linspace(lo, hi, 57)[1:-1]
+        idx = bin_index(name, values)
+        assert (torch.abs(centres[idx] - values) <= (hi - lo) / BINS / 2 + 1e-6).all()
+        assert bin_index(name, torch.tensor([lo - 5.0, hi + 5.0])).tolist() == [0, BINS - 1]
+
+
+@pytest.mark.parametrize("head", HEADS)
+def test_baseline_forward_and_its_horizon(head):
+    model = build_model(ModelConfig(head=head, norm="group")).eval()
+    assert isinstance(model, BaselineNet)
+    K = torch.from_numpy(intrinsics(200.0, 128, 96)).float().expand(2, 3, 3)
+    with torch.no_grad():
+        pred = model(torch.rand(2, 3, 96, 128), K=K)
+        free = model(torch.rand(2, 3, 96, 128))
+    for p in (pred, free):
+        assert p.up.shape == (2, 3) and torch.allclose(p.up.norm(dim=1), torch.ones(2), atol=1e-5)
+        assert (p.up[:, 1] < 0).all()  # the sky above the horizon
+    if head != "regression":  # the up vector has the predicted horizon, through the given K
+        slope, offset = horizon_parameters(K.double(), pred.up.double(), 128, 96)
+        for name, value in (("slope", slope), ("offset", offset)):
+            expected = torch.softmax(pred.outputs[name], 1) @ bin_centres(name)
+            torch.testing.assert_close(value.float(), expected, atol=1e-4, rtol=0)
+    with pytest.raises(ValueError, match="baseline"):
+        from uprightnet.models import UprightNet
+
+        UprightNet(ModelConfig(head=head))
+
+
+def tiny(out, head) -> TrainConfig:
+    return TrainConfig(
+        model=ModelConfig(decoder_width=8, norm="group", head=head),
+        data=DataConfig(
+            train="synthetic",
+            synthetic_length=8,
+            synthetic_seed=4,
+            width=64,
+            height=48,
+            fov_crop=None,
+            workers=0,
+        ),
+        optim=OptimConfig(batch_size=4, epochs=100, lr=2e-3, max_steps=1),
+        out=str(out),
+        precision="fp32",
+        checkpoint_every=1,
+        progress=False,
+    )
+
+
+@pytest.mark.parametrize("head", HEADS)
+def test_baselines_train_with_the_same_machinery(tmp_path, head):
+    trainer = Trainer(tiny(tmp_path / head, head))
+    metrics = trainer.fit()
+    assert math.isfinite(metrics["loss"]) and "angle_deg" in metrics
+    batch = next(iter(torch.utils.data.DataLoader(trainer.train_set, batch_size=8)))
+    losses = [trainer.train_step(batch)["loss"] for _ in range(20)]
+    assert sum(losses[-3:]) / 3 < 0.8 * sum(losses[:3]) / 3
+    # and the checkpoint estimates photos through the one inference path, with or without K
+    image = (np.random.default_rng(0).random((120, 160, 3)) * 255).astype(np.uint8)
+    for method in ("network", "hybrid"):
+        estimator = Estimator(EstimatorConfig(method=method, model=str(tmp_path / head / "last.pt")))
+        for kwargs in ({}, {"fov_deg": 70.0}):
+            est = estimator.estimate(image, **kwargs)
+            assert np.isfinite(est.up).all() and est.maps is None
+
+
+def test_input_intrinsics_follow_prepare_image():
+    """A 3D point drawn as a dot in the photo is where input_intrinsics projects it in the network's input."""
+    w, h = 400, 300
+    K = intrinsics(330.0, w, h)
+    X = np.array([0.3, -0.2, 2.0])
+    p = K @ X
+    x, y = p[:2] / p[2]
+    photo = np.zeros((h, w, 3), np.uint8)
+    photo[round(y) - 3 : round(y) + 4, round(x) - 3 : round(x) + 4] = 255
+    small = prepare_image(photo, 256 * 192)
+    Ks = input_intrinsics(np.eye(3) @ K, w, h, 256 * 192)
+    q = Ks @ X
+    mass = small[..., 0].astype(float)
+    ys, xs = np.mgrid[: small.shape[0], : small.shape[1]]
+    found = (xs * mass).sum() / mass.sum(), (ys * mass).sum() / mass.sum()
+    assert abs(found[0] - (q[0] / q[2] + (round(x) - x) * Ks[0, 0] / K[0, 0])) < 0.3
+    assert abs(found[1] - (q[1] / q[2] + (round(y) - y) * Ks[1, 1] / K[1, 1])) < 0.3
+
+
+def test_orientation_head_is_for_uprightnet_only():
+    with pytest.raises(ValueError, match="orientation head"):
+        replace(ModelConfig(head="regression"), orientation_head=True)

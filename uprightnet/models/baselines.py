@@ -1,0 +1,132 @@
+"""The paper's learned baselines (its Tables 1 and 2), on the same encoders as UprightNet.
+
+The encoder's deepest feature map is averaged to one vector, then linear heads predict:
+
+- ``regression``: pitch and roll (radians), trained with an L1 loss;
+- ``deephorizon`` (Workman et al., BMVC 2016): the horizon's slope and offset, each classified into
+  :data:`BINS` bins (cross-entropy);
+- ``holdgeoffroy`` (Hold-Geoffroy et al., CVPR 2018): slope, offset and the vertical field of view,
+  each into bins (cross-entropy, their loss).
+
+A classified parameter is the softmax-weighted mean of its bin centres. The horizon baselines give
+an up vector through the intrinsics (:func:`uprightnet.geometry.up_from_horizon`): ``K`` when the
+caller knows it, else Hold-Geoffroy's own field of view, else a 60 deg horizontal field of view.
+Parameters are those of the network's input (its pixels and ``K``); the slope and offset are
+defined in :func:`uprightnet.geometry.horizon_parameters`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from uprightnet.geometry import horizon_parameters, pitch_roll_from_up, up_from_horizon, up_from_pitch_roll
+from uprightnet.models.uprightnet import ENCODER_CHANNELS, ModelConfig, make_encoder
+
+__all__ = ["BINS", "RANGES", "BaselineNet", "BaselinePrediction", "baseline_losses"]
+
+BINS = 100
+"""Bins per classified parameter."""
+RANGES = {
+    "slope": (-math.radians(45.0), math.radians(45.0)),
+    "offset": (-2.0, 2.0),  # image heights below the centre (pitch +-60 deg at a 50 deg vertical FoV)
+    "vfov": (math.radians(15.0), math.radians(110.0)),
+}
+"""The interval each classified parameter's bins cover (values outside go to the end bins)."""
+DEFAULT_HFOV_DEG = 60.0
+
+
+def bin_centres(name: str, device: torch.device | None = None) -> Tensor:
+    lo, hi = RANGES[name]
+    return lo + (torch.arange(BINS, dtype=torch.float32, device=device) + 0.5) * (hi - lo) / BINS
+
+
+def bin_index(name: str, value: Tensor) -> Tensor:
+    lo, hi = RANGES[name]
+    return ((value - lo) / (hi - lo) * BINS).floor().clamp(0, BINS - 1).long()
+
+
+@dataclass
+class BaselinePrediction:
+    """What a baseline predicts for a batch of network inputs."""
+
+    up: Tensor  # (B, 3) unit up vectors, camera frame
+    outputs: dict[str, Tensor] = field(default_factory=dict)
+    """``angles`` ``(B, 2)`` (pitch, roll) for regression; ``slope``, ``offset`` (and ``vfov``)
+    logits ``(B, BINS)`` for the horizon baselines."""
+    orientation: Tensor | None = None  # no quarter-turn head
+
+
+def _intrinsics(vfov: Tensor, width: int, height: int) -> Tensor:
+    f = (height / 2) / torch.tan(vfov / 2)
+    K = torch.zeros(*vfov.shape, 3, 3, dtype=vfov.dtype, device=vfov.device)
+    K[..., 0, 0], K[..., 1, 1] = f, f
+    K[..., 0, 2], K[..., 1, 2], K[..., 2, 2] = (width - 1) / 2, (height - 1) / 2, 1.0
+    return K
+
+
+class BaselineNet(nn.Module):
+    """Image ``(B, 3, H, W)`` RGB in [0, 1] (and optional ``K`` ``(B, 3, 3)`` of it) ->
+    :class:`BaselinePrediction`."""
+
+    takes_intrinsics = True
+
+    def __init__(self, config: ModelConfig) -> None:
+        super().__init__()
+        if config.head == "uprightnet":
+            raise ValueError("BaselineNet is for the baseline heads; use UprightNet")
+        self.config = config
+        self.encoder, mean, std = make_encoder(config)
+        channels = ENCODER_CHANNELS[config.encoder][-1]
+        names = {"regression": {"angles": 2}, "deephorizon": {"slope": BINS, "offset": BINS}}.get(
+            config.head, {"slope": BINS, "offset": BINS, "vfov": BINS}
+        )
+        self.heads = nn.ModuleDict({k: nn.Linear(channels, n) for k, n in names.items()})
+        self.mean: Tensor
+        self.std: Tensor
+        self.register_buffer("mean", torch.tensor(mean).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(std).view(1, 3, 1, 1), persistent=False)
+
+    def forward(self, image: Tensor, K: Tensor | None = None) -> BaselinePrediction:
+        if not isinstance(image, Tensor) or image.ndim != 4 or image.shape[1] != 3:
+            raise ValueError("image must be a (B, 3, H, W) tensor")
+        if not image.is_floating_point():
+            raise TypeError(f"image must be a float tensor of RGB in [0, 1], got {image.dtype}")
+        h, w = image.shape[-2:]
+        feat = self.encoder((image - self.mean) / self.std)[-1].float().mean((2, 3))
+        out = {k: head(feat).float() for k, head in self.heads.items()}
+        with torch.autocast(image.device.type, enabled=False):
+            if "angles" in out:
+                up = up_from_pitch_roll(out["angles"][:, 0], out["angles"][:, 1])
+                return BaselinePrediction(up, out)
+            value = {k: torch.softmax(v, 1) @ bin_centres(k, v.device) for k, v in out.items()}
+            if K is None:
+                vfov = value.get("vfov")
+                if vfov is None:
+                    vfov = torch.full_like(
+                        value["slope"], 2 * math.atan(h / w * math.tan(math.radians(30.0)))
+                    )
+                K = _intrinsics(vfov, w, h)
+            up = up_from_horizon(K.to(value["slope"]).float(), value["slope"], value["offset"], w, h)
+        return BaselinePrediction(up, out)
+
+
+def baseline_losses(
+    pred: BaselinePrediction, up: Tensor, K: Tensor, size: tuple[int, int]
+) -> dict[str, Tensor]:
+    """The baseline's own loss against the true ``up`` ``(B, 3)`` and ``K`` ``(B, 3, 3)`` of
+    inputs of ``size = (width, height)``: ``{"loss", ...}``."""
+    w, h = size
+    out = pred.outputs
+    if "angles" in out:
+        pitch, roll = pitch_roll_from_up(up.float())
+        loss = F.l1_loss(out["angles"], torch.stack((pitch, roll), 1))
+        return {"loss": loss, "l1": loss}
+    slope, offset = horizon_parameters(K.float(), up.float(), w, h)
+    targets = {"slope": slope, "offset": offset, "vfov": 2 * torch.atan((h / 2) / K[:, 1, 1].float())}
+    terms = {k: F.cross_entropy(v, bin_index(k, targets[k])) for k, v in out.items()}
+    return {"loss": sum(terms.values(), torch.zeros((), device=up.device)), **terms}
