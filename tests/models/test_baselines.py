@@ -107,3 +107,16 @@ def test_input_intrinsics_follow_prepare_image():
 def test_orientation_head_is_for_uprightnet_only():
     with pytest.raises(ValueError, match="orientation head"):
         replace(ModelConfig(head="regression"), orientation_head=True)
+
+
+@pytest.mark.parametrize("representation", ["n", "tb", "ntb"])
+def test_a_representation_gives_the_unused_columns_no_weight(representation):
+    from uprightnet.models import UprightNet
+
+    model = UprightNet(ModelConfig(decoder_width=4, norm="group", representation=representation)).eval()
+    with torch.no_grad():
+        pred = model(torch.rand(1, 3, 64, 64))
+    for c, name in enumerate("ntb"):
+        assert bool((pred.weights[:, c] == 0).all()) == (name not in representation)
+    with pytest.raises(ValueError, match="subset"):
+        ModelConfig(representation="nn")

@@ -119,3 +119,27 @@ def test_losses_backpropagate_and_reject_bad_shapes():
         gradient_loss(fm, fm, lm, lm, mask[:, :3])
     with pytest.raises(ValueError, match="up_pred"):
         orientation_loss(torch.zeros(2, 2), torch.zeros(2, 2))
+
+
+def test_ablation_weights_and_representations():
+    frames, layout = random_maps()
+    other_frames, other_layout = random_maps(seed=1)
+    mask = torch.ones(2, 6, 8, dtype=torch.bool)
+    full = frame_loss(other_frames, frames, other_layout, layout, mask)
+    cam = frame_loss(other_frames, frames, other_layout, layout, mask, camera=1.0, layout=0.0)
+    lay = frame_loss(other_frames, frames, other_layout, layout, mask, camera=0.0, layout=1.0)
+    torch.testing.assert_close(cam + lay, full)
+    assert cam > 0 and lay > 0
+    # only the normal column: a prediction right in n and the layout's n component costs nothing
+    wrong = other_frames.clone()
+    wrong[:, :3] = frames[:, :3]
+    wrong_layout = other_layout.clone()
+    wrong_layout[:, 0] = layout[:, 0]
+    assert float(frame_loss(wrong, frames, wrong_layout, layout, mask, columns="n")) == pytest.approx(
+        0, abs=1e-6
+    )
+    assert float(frame_loss(wrong, frames, wrong_layout, layout, mask)) > 0.1
+    assert float(gradient_loss(wrong, frames, wrong_layout, layout, mask, 2, columns="n")) == pytest.approx(0)
+    assert float(gradient_loss(wrong, frames, wrong_layout, layout, mask, 2, columns="tb")) > 0
+    with pytest.raises(ValueError, match="subset"):
+        frame_loss(wrong, frames, wrong_layout, layout, mask, columns="nx")

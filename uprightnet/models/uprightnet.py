@@ -64,6 +64,9 @@ class ModelConfig:
     """``uprightnet``, or one of the paper's learned baselines on the same encoder
     (:mod:`uprightnet.models.baselines`): pitch and roll by L1 regression, DeepHorizon's horizon
     bins, Hold-Geoffroy et al.'s horizon and field-of-view bins."""
+    representation: str = "ntb"
+    """The surface-frame columns the solver uses (the paper's Tables 3-4: ``n``, ``t``, ``b``,
+    ``nt``, ``nb``, ``tb``, ``ntb``); the others get zero weight (and no loss)."""
     orientation_head: bool = False
     """A linear classifier of the image's quarter-turn (0, 90, 180 or 270 deg counter-clockwise,
     as ``numpy.rot90``) on the encoder's deepest features (the centre square) averaged over a
@@ -77,6 +80,14 @@ class ModelConfig:
         if self.head not in ("uprightnet", "regression", "deephorizon", "holdgeoffroy"):
             raise ValueError(
                 f"head must be uprightnet, regression, deephorizon or holdgeoffroy, got {self.head!r}"
+            )
+        if (
+            not self.representation
+            or set(self.representation) - set("ntb")
+            or (len(set(self.representation)) != len(self.representation))
+        ):
+            raise ValueError(
+                f"representation must be a non-empty subset of 'ntb', got {self.representation!r}"
             )
         if self.head != "uprightnet" and self.orientation_head:
             raise ValueError("the orientation head is for model.head=uprightnet")
@@ -250,6 +261,9 @@ class UprightNet(nn.Module):
         self.std: Tensor
         self.register_buffer("mean", torch.tensor(mean).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(std).view(1, 3, 1, 1), persistent=False)
+        self.columns: Tensor
+        used = [float(c in self.config.representation) for c in "ntb"]
+        self.register_buffer("columns", torch.tensor(used).view(1, 3, 1, 1), persistent=False)
         self._register_load_state_dict_pre_hook(_rename_legacy_keys)
 
     def _check(self, image: Tensor) -> Tensor:
@@ -280,6 +294,8 @@ class UprightNet(nn.Module):
         else:
             weights = torch.sigmoid(self.weights_decoder(feats, size).float())
             weights = weights / weights.mean((1, 2, 3), keepdim=True).clamp_min(1e-6)
+        if self.config.representation != "ntb":  # the solver's scale does not matter: no renormalising
+            weights = weights * self.columns
         return frames, layout, weights, encoded[-1]
 
     def maps(self, image: Tensor) -> tuple[Tensor, Tensor, Tensor]:

@@ -73,17 +73,23 @@ class OptimConfig:
 
 @dataclass(frozen=True)
 class LossConfig:
+    pose: float = 1.0
+    """Weight of the orientation loss (0: the "without the orientation loss" ablation)."""
     frame: float = 1.0
     """Weight of the surface-frame loss (alpha_F)."""
     gradient: float = 0.25
     """Weight of the multi-scale gradient loss (alpha_grad)."""
     scales: int = 4
+    camera_frame: float = 1.0
+    """Weight of the camera-frame terms inside the frame and gradient losses (0: ablation)."""
+    layout: float = 1.0
+    """Weight of the layout terms inside the frame and gradient losses (0: ablation)."""
     turns: float = 0.0
     """Weight of the orientation head's cross-entropy on square crops of half of each batch, turned
     by random quarter-turns (:mod:`uprightnet.training.turns`); needs ``model.orientation_head``."""
 
     def __post_init__(self) -> None:
-        for name in ("frame", "gradient", "turns"):
+        for name in ("pose", "frame", "gradient", "camera_frame", "layout", "turns"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"loss.{name} must be >= 0, got {value}")

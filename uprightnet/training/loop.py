@@ -81,10 +81,14 @@ def compute_losses(
         return baseline_losses(pred, batch["up"].float(), batch["K"].float(), size)
     frames_gt, layout_gt = ground_truth(batch)
     mask = batch["mask"]
+    lc = config.loss
+    rep = config.model.representation
     pose = orientation_loss(pred.up.float(), batch["up"].float())
-    frame = frame_loss(pred.frames, frames_gt, pred.layout, layout_gt, mask)
-    grad = gradient_loss(pred.frames, frames_gt, pred.layout, layout_gt, mask, config.loss.scales)
-    total = pose + config.loss.frame * frame + config.loss.gradient * grad
+    frame = frame_loss(pred.frames, frames_gt, pred.layout, layout_gt, mask, lc.camera_frame, lc.layout, rep)
+    grad = gradient_loss(
+        pred.frames, frames_gt, pred.layout, layout_gt, mask, lc.scales, lc.camera_frame, lc.layout, rep
+    )
+    total = lc.pose * pose + lc.frame * frame + lc.gradient * grad
     return {"loss": total, "pose": pose, "frame": frame, "grad": grad}
 
 

@@ -53,11 +53,16 @@ def frame_loss(
     layout_pred: Tensor,
     layout_gt: Tensor,
     mask: Tensor,
+    camera: float = 1.0,
+    layout: float = 1.0,
+    columns: str = "ntb",
 ) -> Tensor:
     """Surface-frame loss ``2 - mean_i mean_f cos(f_hat, f) - mean_i cos(l_hat, l)``.
 
     ``f`` runs over the camera-frame columns ``n, t, b``; ``l`` is the layout vector. A perfect
-    prediction gives 0, a fully reversed one 4.
+    prediction gives 0, a fully reversed one 4. For the ablations, ``camera`` and ``layout`` weigh
+    the two terms (``camera (1 - cos f) + layout (1 - cos l)``), and ``columns`` (a subset of
+    ``"ntb"``) keeps only those frame columns and layout components (one component: ``|l_hat - l|``).
 
     Args:
         frames_pred, frames_gt: ``(B, 9, H, W)``.
@@ -71,11 +76,18 @@ def frame_loss(
     _check_maps(layout_pred, layout_gt, 3, "layout")
     b, _, h, w = frames_pred.shape
     m = _mask(mask, b, h, w, frames_pred.dtype)  # (B, H, W)
+    keep = column_indices(columns)
     cos_frames = F.cosine_similarity(
-        frames_pred.reshape(b, 3, 3, h, w), frames_gt.reshape(b, 3, 3, h, w), dim=2, eps=1e-8
-    ).mean(1)  # (B, H, W): mean over n, t, b
-    cos_layout = F.cosine_similarity(layout_pred, layout_gt, dim=1, eps=1e-8)
-    per_pixel = 2 - cos_frames - cos_layout
+        frames_pred.reshape(b, 3, 3, h, w)[:, keep],
+        frames_gt.reshape(b, 3, 3, h, w)[:, keep],
+        dim=2,
+        eps=1e-8,
+    ).mean(1)  # (B, H, W): mean over the columns
+    if len(keep) == 1:
+        layout_term = (layout_pred[:, keep[0]] - layout_gt[:, keep[0]]).abs()
+    else:
+        layout_term = 1 - F.cosine_similarity(layout_pred[:, keep], layout_gt[:, keep], dim=1, eps=1e-8)
+    per_pixel = camera * (1 - cos_frames) + layout * layout_term
     count = m.sum((1, 2))
     per_image = (per_pixel * m).sum((1, 2)) / count.clamp_min(1)
     return _masked_mean(per_image, (count > 0).to(per_image.dtype))
@@ -88,6 +100,9 @@ def gradient_loss(
     layout_gt: Tensor,
     mask: Tensor,
     scales: int = 4,
+    camera: float = 1.0,
+    layout: float = 1.0,
+    columns: str = "ntb",
 ) -> Tensor:
     """Multi-scale gradient consistency: the L1 error of finite differences, at ``scales`` scales.
 
@@ -103,6 +118,8 @@ def gradient_loss(
         layout_pred, layout_gt: ``(B, 3, H, W)``.
         mask: ``(B, H, W)`` or ``(B, 1, H, W)`` validity.
         scales: number of scales ``S`` (the paper uses 4).
+        camera, layout, columns: as in :func:`frame_loss` (with ``k`` columns the camera-frame
+            term is divided by ``k``).
 
     Returns:
         Scalar.
@@ -113,8 +130,10 @@ def gradient_loss(
         raise ValueError(f"scales must be at least 1, got {scales}")
     b, _, h, w = frames_pred.shape
     m = _mask(mask, b, h, w, frames_pred.dtype).unsqueeze(1)  # (B, 1, H, W)
-    diff_frames = frames_pred - frames_gt
-    diff_layout = layout_pred - layout_gt
+    keep = column_indices(columns)
+    channels = [3 * c + i for c in keep for i in range(3)]
+    diff_frames = (frames_pred - frames_gt)[:, channels]
+    diff_layout = (layout_pred - layout_gt)[:, keep]
     total = frames_pred.new_zeros(b)
     any_valid = torch.zeros(b, dtype=torch.bool, device=frames_pred.device)
     for s in range(scales):
@@ -125,9 +144,16 @@ def gradient_loss(
             break
         frames_term = _grad_l1(diff_frames[..., ::step, ::step], ms)
         layout_term = _grad_l1(diff_layout[..., ::step, ::step], ms)
-        total = total + (frames_term / 3 + layout_term) / count.clamp_min(1)
+        total = total + (camera * frames_term / len(keep) + layout * layout_term) / count.clamp_min(1)
         any_valid = any_valid | (count > 0)
     return _masked_mean(total, any_valid.to(total.dtype))
+
+
+def column_indices(columns: str) -> list[int]:
+    """``"ntb"`` -> ``[0, 1, 2]``, ``"nb"`` -> ``[0, 2]``: the frame columns a representation keeps."""
+    if not columns or any(c not in "ntb" for c in columns) or len(set(columns)) != len(columns):
+        raise ValueError(f"a representation is a non-empty subset of 'ntb', got {columns!r}")
+    return sorted("ntb".index(c) for c in columns)
 
 
 def _grad_l1(diff: Tensor, mask: Tensor) -> Tensor:
