@@ -5,8 +5,9 @@ data/synth_test640 [--variants uprightnet regression ...] [--data.train=... over
 
 Every variant is ``configs/compare.yaml`` plus its overrides (:data:`VARIANTS`), trained by
 ``uprightnet train`` into ``runs/compare/NAME`` (``--train``; an interrupted run resumes, a finished
-one is kept), then its ``best.pt`` (``last.pt`` without validation) is scored by ``uprightnet evaluate --method network`` on every set
-(and, for the line-refinement rows, ``--method hybrid``), with the set's ``K``. Prints one table per
+one is kept), then its ``best.pt`` (``last.pt`` without validation) is scored by
+``uprightnet evaluate --method network`` on every set (and, for the line-refinement rows,
+``--method hybrid``), with the set's ``K``. Prints one table per
 set in the paper's layout (angular, pitch and roll error, mean and median, degrees) with AUC at
 1/5/10 deg and seconds per image. Variants not trained yet are listed as such.
 """
