@@ -37,6 +37,8 @@ VARIANTS: dict[str, list[str]] = {
     "rep-nb": ["model.representation=nb"],
     "rep-tb": ["model.representation=tb"],
     "from-scratch": ["model.pretrained=false"],
+    "ray-input": ["model.ray_input=true"],
+    "synthetic-only": ["data.train=data/synth_train"],
 }
 """Name -> overrides of ``configs/compare.yaml``."""
 REFINED = ("uprightnet", "regression", "deephorizon", "holdgeoffroy")

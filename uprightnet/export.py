@@ -44,6 +44,8 @@ def export_onnx(
 
     if not hasattr(model, "maps"):
         raise ValueError("ONNX export covers UprightNet networks (per-pixel maps), not the baselines")
+    if getattr(model, "takes_intrinsics", False):
+        raise ValueError("ONNX export of a camera-aware network (model.ray_input) is not supported yet")
     wrapper = _Maps(model).eval().float()
     example = torch.rand(1, 3, size[1], size[0])
     dims = {0: "batch", 2: "height", 3: "width"}

@@ -485,6 +485,14 @@ class Estimator:
         h, w = rgb.shape[:2]
         Kp, source = self._intrinsics((w, h), K, focal_px, fov_deg, loaded.focal_35mm if loaded else None)
         net: tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None] | None = None
+        segments = prepared.segments
+        if Kp is None and segments is not None and config.method != "lines" and self._wants_focal(prepared):
+            # a camera-aware network sees K: estimate the focal first, from the segments alone
+            f = estimate_focal(
+                segments, (w, h), None, config.level_prior_sigma_deg, config.lines, config.focal
+            )
+            if f is not None and math.isfinite(f) and f > 0:
+                Kp, source = intrinsics(f, w, h), "estimated"
         if config.method != "lines" or return_maps:
             net = self._network(rgb, return_maps, times, Kp)
             probs = net[2]
@@ -493,6 +501,16 @@ class Estimator:
                 if turned and probs[turned] >= config.turn_threshold:
                     return self._turned(prepared, turned, Kp, source, return_maps, times)
         return self._solve(prepared, Kp, source, net, times)
+
+    def _wants_focal(self, prepared: _Prepared) -> bool:
+        """A camera-aware network (not one with its own field of view) and segments to estimate from."""
+        model = self.model
+        if not getattr(model, "takes_intrinsics", False) or prepared.segments is None:
+            return False
+        return (
+            self.config.estimate_focal
+            and getattr(getattr(model, "config", None), "head", "") != "holdgeoffroy"
+        )
 
     def _turned(
         self,

@@ -24,6 +24,7 @@ __all__ = [
     "horizon_line",
     "horizon_parameters",
     "leveling_rotation",
+    "pixel_rays",
     "quarter_turn",
     "straighten_homography",
     "up_from_horizon",
@@ -199,3 +200,17 @@ def up_from_horizon(K: Tensor, slope: Tensor, offset: Tensor, width: int, height
     above = point + torch.stack((torch.sin(slope), -torch.cos(slope), torch.zeros_like(slope)), -1)
     sign = torch.where((line * above).sum(-1) > 0, 1.0, -1.0).to(up.dtype)
     return up * sign[..., None]
+
+
+def pixel_rays(K: Tensor, width: int, height: int) -> Tensor:
+    """Unit viewing rays ``normalize(K^-1 (x, y, 1))`` of every pixel: ``K (B, 3, 3)`` ->
+    ``(B, 3, height, width)`` (camera frame; the camera-aware network input)."""
+    check_matrix(K, 3, 3, "K")
+    ys, xs = torch.meshgrid(
+        torch.arange(height, dtype=K.dtype, device=K.device),
+        torch.arange(width, dtype=K.dtype, device=K.device),
+        indexing="ij",
+    )
+    pixels = torch.stack((xs, ys, torch.ones_like(xs)), 0).reshape(3, -1)  # (3, H W)
+    rays = torch.linalg.solve(K, pixels.expand(*K.shape[:-2], 3, height * width))
+    return normalize(rays.transpose(-1, -2)).transpose(-1, -2).reshape(*K.shape[:-2], 3, height, width)

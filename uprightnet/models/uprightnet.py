@@ -26,7 +26,7 @@ import torch.nn.functional as F
 import torchvision
 from torch import Tensor, nn
 
-from uprightnet.geometry import frame_map_to_frames, solve_up
+from uprightnet.geometry import frame_map_to_frames, pixel_rays, solve_up
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -67,6 +67,10 @@ class ModelConfig:
     representation: str = "ntb"
     """The surface-frame columns the solver uses (the paper's Tables 3-4: ``n``, ``t``, ``b``,
     ``nt``, ``nb``, ``tb``, ``ntb``); the others get zero weight (and no loss)."""
+    ray_input: bool = False
+    """Camera-aware input: the unit viewing ray ``K^-1 (x, y, 1)`` of every pixel enters the
+    encoder's first layer beside the image (a zero-initialised 3x3 convolution added to the stem's),
+    so that the answer can depend on the intrinsics; the network then needs ``K`` of its input."""
     orientation_head: bool = False
     """A linear classifier of the image's quarter-turn (0, 90, 180 or 270 deg counter-clockwise,
     as ``numpy.rot90``) on the encoder's deepest features (the centre square) averaged over a
@@ -89,8 +93,10 @@ class ModelConfig:
             raise ValueError(
                 f"representation must be a non-empty subset of 'ntb', got {self.representation!r}"
             )
-        if self.head != "uprightnet" and self.orientation_head:
-            raise ValueError("the orientation head is for model.head=uprightnet")
+        if self.head != "uprightnet" and (self.orientation_head or self.ray_input):
+            raise ValueError("the orientation head and the ray input are for model.head=uprightnet")
+        if self.orientation_head and self.ray_input:
+            raise ValueError("the orientation head does not take the ray input yet: use one of them")
         if self.norm not in ("batch", "group"):
             raise ValueError(f"norm must be 'batch' or 'group', got {self.norm!r}")
         if self.pretrained and self.norm != "batch":
@@ -142,18 +148,37 @@ class Decoder(nn.Module):
         return self.head(self.final(x))
 
 
+def _stem(stem: nn.Sequential, x: Tensor, rays: Tensor | None, ray_conv: nn.Module | None) -> Tensor:
+    """The stem (convolution, norm, activation), with the rays' convolution added to the first."""
+    x = stem[0](x)
+    if ray_conv is not None:
+        if rays is None:
+            raise ValueError("this network is camera-aware (model.ray_input): give it K")
+        x = x + ray_conv(rays.to(x.dtype))
+    return stem[2](stem[1](x))  # type: ignore[no-any-return]
+
+
+def _ray_conv(stem_conv: nn.Module) -> nn.Conv2d:
+    conv = nn.Conv2d(3, stem_conv.out_channels, 3, stride=2, padding=1, bias=False)  # type: ignore[arg-type]
+    nn.init.zeros_(conv.weight)  # starts as the image-only network (pretrained weights intact)
+    return conv
+
+
 class ResNetEncoder(nn.Module):
     """A torchvision ResNet as five feature maps at strides 2, 4, 8, 16 and 32."""
 
-    def __init__(self, name: str, pretrained: bool, norm: Callable[[int], nn.Module]) -> None:
+    def __init__(
+        self, name: str, pretrained: bool, norm: Callable[[int], nn.Module], rays: bool = False
+    ) -> None:
         super().__init__()
         resnet = getattr(torchvision.models, name)(weights="DEFAULT" if pretrained else None, norm_layer=norm)
         self.stem = nn.Sequential(resnet.conv1, resnet.bn1, resnet.relu)
+        self.ray_conv = _ray_conv(resnet.conv1) if rays else None
         self.pool = resnet.maxpool
         self.stages = nn.ModuleList([resnet.layer1, resnet.layer2, resnet.layer3, resnet.layer4])
 
-    def forward(self, x: Tensor) -> list[Tensor]:
-        x = self.stem(x)
+    def forward(self, x: Tensor, rays: Tensor | None = None) -> list[Tensor]:
+        x = _stem(self.stem, x, rays, self.ray_conv)
         feats = [x]
         x = self.pool(x)
         for stage in self.stages:
@@ -182,7 +207,7 @@ class LiteEncoder(nn.Module):
     """EfficientNet-Lite (``efficientnet-lite-pytorch``) as five feature maps at strides 2 to 32:
     the last block output before each stride-2 block, and the 1280-channel head at stride 32."""
 
-    def __init__(self, name: str, pretrained: bool) -> None:
+    def __init__(self, name: str, pretrained: bool, rays: bool = False) -> None:
         super().__init__()
         try:
             from efficientnet_lite_pytorch import EfficientNet
@@ -195,6 +220,7 @@ class LiteEncoder(nn.Module):
             state = torch.load(lite_weights_path(name), map_location="cpu", weights_only=True)
             net.load_state_dict(state, strict=True)
         self.stem = nn.Sequential(net._conv_stem, net._bn0, nn.ReLU6())
+        self.ray_conv = _ray_conv(net._conv_stem) if rays else None
         self.blocks = net._blocks
         self.head = nn.Sequential(net._conv_head, net._bn1, nn.ReLU6())
         self.drop_connect = float(net._global_params.drop_connect_rate or 0.0)
@@ -205,8 +231,8 @@ class LiteEncoder(nn.Module):
         # emit after block i when the next block halves the resolution
         self.taps = {i for i in range(len(strides) - 1) if strides[i + 1] == 2}
 
-    def forward(self, x: Tensor) -> list[Tensor]:
-        x = self.stem(x)
+    def forward(self, x: Tensor, rays: Tensor | None = None) -> list[Tensor]:
+        x = _stem(self.stem, x, rays, self.ray_conv)
         feats = []
         n = len(self.blocks)
         for i, block in enumerate(self.blocks):
@@ -221,8 +247,8 @@ class LiteEncoder(nn.Module):
 def make_encoder(config: ModelConfig) -> tuple[nn.Module, tuple[float, ...], tuple[float, ...]]:
     """The encoder of ``config`` and the input normalisation (mean, std) its weights expect."""
     if config.encoder.startswith("efficientnet"):
-        return LiteEncoder(config.encoder, config.pretrained), LITE_MEAN, LITE_STD
-    encoder = ResNetEncoder(config.encoder, config.pretrained, _norm_layer(config.norm))
+        return LiteEncoder(config.encoder, config.pretrained, config.ray_input), LITE_MEAN, LITE_STD
+    encoder = ResNetEncoder(config.encoder, config.pretrained, _norm_layer(config.norm), config.ray_input)
     return encoder, IMAGENET_MEAN, IMAGENET_STD
 
 
@@ -280,10 +306,22 @@ class UprightNet(nn.Module):
             image = image.to(self.mean.dtype)  # e.g. a float64 input for a float32 model
         return image
 
-    def _run(self, image: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    @property
+    def takes_intrinsics(self) -> bool:
+        """A camera-aware network (``model.ray_input``) needs ``K`` of its input."""
+        return self.config.ray_input
+
+    def _run(self, image: Tensor, K: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor, Tensor]:
         image = self._check(image)
         size = (image.shape[-2], image.shape[-1])
-        encoded = self.encoder((image - self.mean) / self.std)
+        rays = None
+        if self.config.ray_input:
+            if K is None:
+                raise ValueError("this network is camera-aware (model.ray_input): give it K of its input")
+            rays = pixel_rays(K.float().expand(image.shape[0], 3, 3), size[1], size[0])
+        elif K is not None:
+            raise ValueError("this network does not take K (model.ray_input is off)")
+        encoded = self.encoder((image - self.mean) / self.std, rays)
         feats = [lat(f) for lat, f in zip(self.lateral, encoded, strict=True)]
         b = image.shape[0]
         frames = self.frames_decoder(feats, size).float()
@@ -298,9 +336,10 @@ class UprightNet(nn.Module):
             weights = weights * self.columns
         return frames, layout, weights, encoded[-1]
 
-    def maps(self, image: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        """The raw-normalised maps: frames ``(B, 9, H, W)``, layout ``(B, 3, H, W)``, weights."""
-        frames, layout, weights, _ = self._run(image)
+    def maps(self, image: Tensor, K: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
+        """The raw-normalised maps: frames ``(B, 9, H, W)``, layout ``(B, 3, H, W)``, weights.
+        ``K`` ``(B, 3, 3)``: the input's intrinsics, for a camera-aware network only."""
+        frames, layout, weights, _ = self._run(image, K)
         return frames, layout, weights
 
     def orientation_features(self, image: Tensor) -> Tensor:
@@ -316,10 +355,10 @@ class UprightNet(nn.Module):
         image = self._check(image)
         return self.orientation(_grid_pool(self.encoder((image - self.mean) / self.std)[-1])).float()
 
-    def forward(self, image: Tensor, mask: Tensor | None = None) -> Prediction:
+    def forward(self, image: Tensor, mask: Tensor | None = None, K: Tensor | None = None) -> Prediction:
         """Args: ``image`` ``(B, 3, H, W)`` RGB in [0, 1]; ``mask`` optional ``(B, H, W)`` of pixels
-        the solver may use (default all)."""
-        frames, layout, weights, deepest = self._run(image)
+        the solver may use (default all); ``K`` ``(B, 3, 3)`` of the input (camera-aware only)."""
+        frames, layout, weights, deepest = self._run(image, K)
         up = solve_from_maps(frames, layout, weights, mask)
         orientation = None
         if self.orientation is not None:  # trained on squares: it sees the centre square

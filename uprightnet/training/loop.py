@@ -184,7 +184,7 @@ class Trainer:
         return out
 
     def _forward(self, net: torch.nn.Module, batch: dict[str, Any]) -> Prediction | BaselinePrediction:
-        if getattr(self.model, "takes_intrinsics", False):  # a baseline: the horizon needs K
+        if getattr(self.model, "takes_intrinsics", False):  # a baseline, or a camera-aware network
             return net(batch["image"], K=batch["K"])  # type: ignore[no-any-return]
         return net(batch["image"])  # type: ignore[no-any-return]
 
