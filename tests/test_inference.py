@@ -178,3 +178,10 @@ def test_an_unsure_head_leaves_the_photo_as_it_is(tmp_path):
     img = draw_room(up_deg(8.0, 5.0), K)
     est = Estimator(EstimatorConfig(model=str(model_that_says(tmp_path, 1, strength=1.0)))).estimate(img, K=K)
     assert est.turned == 0 and abs(est.pitch_deg - 8.0) < 0.5
+
+
+def test_the_decoded_photo_comes_with_the_maps(estimator):
+    img = draw_room(up_deg(3.0, 2.0), intrinsics(520.0, 640, 480))
+    with_maps = estimator.estimate(img, return_maps=True)
+    assert with_maps.pixels is not None and np.array_equal(with_maps.pixels, img)
+    assert estimator.estimate(img).pixels is None

@@ -126,9 +126,8 @@ class Estimate:
     maps: dict[str, np.ndarray] | None = None  # frames (9, h, w), layout (3, h, w), weights (3, h, w)
     timings: dict[str, float] = field(default_factory=dict)  # seconds: decode, resize, network, lines, solver
     image: str | None = None  # the file, when one was given
-    turned: int = (
-        0  # quarter-turns (counter-clockwise) the photo was found turned from upright: roll near -90 k
-    )
+    pixels: np.ndarray | None = None  # (H, W, 3) uint8, the decoded photo (with return_maps, for overlays)
+    turned: int = 0  # quarter-turns (counter-clockwise) found from upright: roll near -90 k deg
 
     @property
     def pitch_deg(self) -> float:
@@ -499,8 +498,12 @@ class Estimator:
             if config.method != "lines" and config.detect_turns and probs is not None:
                 turned = int(np.argmax(probs))
                 if turned and probs[turned] >= config.turn_threshold:
-                    return self._turned(prepared, turned, Kp, source, return_maps, times)
-        return self._solve(prepared, Kp, source, net, times)
+                    est = self._turned(prepared, turned, Kp, source, return_maps, times)
+                    est.pixels = prepared.rgb if return_maps else None
+                    return est
+        est = self._solve(prepared, Kp, source, net, times)
+        est.pixels = prepared.rgb if return_maps else None
+        return est
 
     def _wants_focal(self, prepared: _Prepared) -> bool:
         """A camera-aware network (not one with its own field of view) and segments to estimate from."""

@@ -151,10 +151,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _write_viz(folder: Path, path: Path, est: Any) -> None:
-    from uprightnet.data.images import load_image
     from uprightnet.visualize import maps_panel, overlay
 
     stem = path.stem
-    overlay(load_image(path).rgb, est).save(folder / f"{stem}.overlay.jpg", quality=90)
+    overlay(est.pixels, est).save(folder / f"{stem}.overlay.jpg", quality=90)  # decoded once, by the estimate
     if est.maps is not None:
         maps_panel(est.maps).save(folder / f"{stem}.maps.png")
