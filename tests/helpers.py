@@ -86,3 +86,22 @@ def manhattan_segments(
     s = np.array(segs, dtype=np.float64).reshape(-1, 4)
     s = s + rng.normal(0, noise_px, s.shape) if noise_px > 0 else s
     return s, np.array(vert, dtype=bool)
+
+
+def tiny_train_config(out, model=None, **optim):
+    """A training run that takes seconds: 8 synthetic rooms of 64x48, slim group-norm decoders."""
+    from uprightnet.models import ModelConfig
+    from uprightnet.training.config import DataConfig, OptimConfig, TrainConfig
+
+    data = DataConfig(
+        train="synthetic", synthetic_length=8, synthetic_seed=4, width=64, height=48, fov_crop=None, workers=0
+    )
+    return TrainConfig(
+        model=model or ModelConfig(decoder_width=8, norm="group"),
+        data=data,
+        optim=OptimConfig(batch_size=4, epochs=100, **optim),
+        out=str(out),
+        precision="fp32",
+        checkpoint_every=1,
+        progress=False,
+    )

@@ -2,11 +2,11 @@ import numpy as np
 import pytest
 import torch
 
+from tests.helpers import tiny_train_config
 from uprightnet.geometry import pixel_rays
 from uprightnet.inference import Estimator, EstimatorConfig
 from uprightnet.lines.focal import intrinsics
 from uprightnet.models import ModelConfig, UprightNet
-from uprightnet.training.config import DataConfig, OptimConfig, TrainConfig
 from uprightnet.training.loop import Trainer
 
 
@@ -45,23 +45,8 @@ def test_ray_input_starts_as_the_image_only_network_and_needs_K(encoder):
 
 
 def test_a_camera_aware_network_trains_and_estimates(tmp_path):
-    config = TrainConfig(
-        model=ModelConfig(decoder_width=8, norm="group", ray_input=True),
-        data=DataConfig(
-            train="synthetic",
-            synthetic_length=8,
-            synthetic_seed=4,
-            width=64,
-            height=48,
-            fov_crop=None,
-            workers=0,
-        ),
-        optim=OptimConfig(batch_size=4, epochs=100, max_steps=2),
-        out=str(tmp_path / "rays"),
-        precision="fp32",
-        checkpoint_every=1,
-        progress=False,
-    )
+    model = ModelConfig(decoder_width=8, norm="group", ray_input=True)
+    config = tiny_train_config(tmp_path / "rays", model, max_steps=2)
     Trainer(config).fit()
     image = (np.random.default_rng(0).random((120, 160, 3)) * 255).astype(np.uint8)
     for method in ("network", "hybrid"):

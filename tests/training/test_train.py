@@ -8,10 +8,10 @@ import pytest
 import torch
 import torch.multiprocessing as mp
 
+from tests.helpers import tiny_train_config
 from uprightnet.cli.train import load_train_config
 from uprightnet.config import ConfigError, apply_overrides, from_dict, to_dict
-from uprightnet.models import ModelConfig
-from uprightnet.training.config import DataConfig, OptimConfig, TrainConfig
+from uprightnet.training.config import TrainConfig
 from uprightnet.training.loop import EpochBatches, Trainer
 from uprightnet.training.turns import turned_squares
 
@@ -61,24 +61,7 @@ def test_epoch_batches_split_global_batches_between_processes():
 
 
 def tiny_config(out, **optim) -> TrainConfig:
-    return TrainConfig(
-        model=ModelConfig(decoder_width=8, norm="group"),
-        data=DataConfig(
-            train="synthetic",
-            synthetic_length=8,
-            synthetic_seed=4,
-            width=64,
-            height=48,
-            fov_crop=None,
-            workers=0,
-            val=None,
-        ),
-        optim=OptimConfig(batch_size=4, epochs=100, **optim),
-        out=str(out),
-        precision="fp32",
-        checkpoint_every=1,
-        progress=False,
-    )
+    return tiny_train_config(out, **optim)
 
 
 def test_two_step_smoke_and_loss_goes_down(tmp_path):
