@@ -69,3 +69,15 @@ def test_both_shipped_models_load_and_fit_the_package_budget():
     assert total <= 25 * 2**20
     for name in MODELS:
         assert load_model(name).training is False
+
+
+def test_old_names_keep_working_and_the_default_tells_turned_photos():
+    from uprightnet.registry import ALIASES
+
+    for old, new in ALIASES.items():
+        assert resolve(old) == resolve(new)
+    model = load_model()
+    assert model.config.orientation_head and model.orientation is not None
+    with torch.no_grad():
+        pred = model(torch.rand(1, 3, 192, 256))
+    assert pred.orientation is not None and pred.orientation.shape == (1, 4)

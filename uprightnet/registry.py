@@ -17,16 +17,19 @@ if TYPE_CHECKING:
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 MODELS = {
-    "real-lite0": "uprightnet-real-lite0.pt",
+    "real-lite0-turns": "uprightnet-real-lite0-turns.pt",
     "synthetic-r18": "uprightnet-synthetic-r18.pt",
 }
-"""Registry names -> files in ``uprightnet/weights``; see ``docs/model-card.md``. Old names keep working."""
-DEFAULT_MODEL = "real-lite0"
+"""Registry names -> files in ``uprightnet/weights``; see ``docs/model-card.md``."""
+ALIASES = {"real-lite0": "real-lite0-turns"}
+"""Old names that keep working: ``real-lite0`` is now its own run continued (the package holds one
+EfficientNet-Lite0 model, to stay within its 25 MB)."""
+DEFAULT_MODEL = "real-lite0-turns"
 
 
 def resolve(name_or_path: str | None = None) -> Path:
     """The checkpoint file of a registry name (default: :data:`DEFAULT_MODEL`) or a path."""
-    name = name_or_path or DEFAULT_MODEL
+    name = ALIASES.get(name_or_path or DEFAULT_MODEL, name_or_path or DEFAULT_MODEL)
     if name in MODELS:
         path = WEIGHTS_DIR / MODELS[name]
         if not path.exists():
@@ -35,7 +38,7 @@ def resolve(name_or_path: str | None = None) -> Path:
     path = Path(name)
     if not path.exists():
         raise FileNotFoundError(
-            f"{name!r} is neither a model name ({', '.join(MODELS)}) nor a checkpoint file"
+            f"{name!r} is neither a model name ({', '.join([*MODELS, *ALIASES])}) nor a checkpoint file"
         )
     return path
 
