@@ -37,6 +37,7 @@ VARIANTS: dict[str, list[str]] = {
     "rep-nb": ["model.representation=nb"],
     "rep-tb": ["model.representation=tb"],
     "from-scratch": ["model.pretrained=false"],
+    "resnet18-scratch": ["model.encoder=resnet18", "model.pretrained=false"],
     "ray-input": ["model.ray_input=true"],
     "synthetic-only": ["data.train=data/synth_train"],
 }
