@@ -15,6 +15,10 @@ principal point at the image centre); the EXIF 35 mm-equivalent focal length; fo
 field of view (:attr:`EstimatorConfig.default_hfov_deg`). ``Estimate.focal_source`` says which:
 ``given``, ``exif``, ``estimated`` or ``default``.
 
+A network with an orientation head also tells a photo taken sideways or upside down (without EXIF
+to say so): the estimate is then made on the photo turned upright and reported in the photo's own
+frame (``Estimate.turned``).
+
 Convention: every pixel quantity (``K``, the horizon, the vanishing point, segments) is in the
 caller's image, after EXIF orientation, with the centre of the top-left pixel at ``(0, 0)``.
 """

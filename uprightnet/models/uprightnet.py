@@ -1,6 +1,9 @@
-"""UprightNet (Xian et al., ICCV 2019): a ResNet U-Net with three decoders and the up-vector solver.
+"""UprightNet (Xian et al., ICCV 2019): a U-Net with three decoders and the up-vector solver.
 
-The encoder is a torchvision ResNet (18, 34 or 50; ImageNet weights optional). Its five feature
+The encoder is a torchvision ResNet (18, 34 or 50; ImageNet weights optional) or EfficientNet-Lite0
+(ImageNet weights from an offline package). Two options of ours: a camera-aware input (each pixel's
+viewing ray beside the image, ``ray_input``) and an orientation head that tells the image's
+quarter-turn (``orientation_head``). Its five feature
 maps (strides 2 to 32) are first projected by 1x1 convolutions to the decoder widths (shared by
 the decoders; this keeps slim decoders small for the CPU model), then three separate decoders — one
 for the camera-frame surface frames (9 channels), one for the scene layout vector (3), one for the
