@@ -363,7 +363,7 @@ class Estimator:
         unknown for a model that predicts its own field of view, else it is the default's."""
         h, w = size
         if K is None:
-            if getattr(getattr(self.model, "config", None), "head", None) == "holdgeoffroy":
+            if getattr(self.model, "predicts_fov", False):
                 return None
             K = intrinsics((w / 2) / math.tan(math.radians(self.config.default_hfov_deg) / 2), w, h)
         return input_intrinsics(K, w, h, self.config.network_area)
@@ -489,35 +489,28 @@ class Estimator:
         Kp, source = self._intrinsics((w, h), K, focal_px, fov_deg, loaded.focal_35mm if loaded else None)
         net: tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None] | None = None
         segments = prepared.segments
-        if Kp is None and segments is not None and config.method != "lines" and self._wants_focal(prepared):
-            # a camera-aware network sees K: estimate the focal first, from the segments alone
-            f = estimate_focal(
-                segments, (w, h), None, config.level_prior_sigma_deg, config.lines, config.focal
-            )
-            if f is not None and math.isfinite(f) and f > 0:
-                Kp, source = intrinsics(f, w, h), "estimated"
+        if Kp is None and segments is not None and config.method != "lines" and config.estimate_focal:
+            model = self.model
+            if getattr(model, "takes_intrinsics", False) and not getattr(model, "predicts_fov", False):
+                # a camera-aware network sees K: estimate the focal first, from the segments alone
+                f = estimate_focal(
+                    segments, (w, h), None, config.level_prior_sigma_deg, config.lines, config.focal
+                )
+                if f is not None and math.isfinite(f) and f > 0:
+                    Kp, source = intrinsics(f, w, h), "estimated"
+        turned = 0
         if config.method != "lines" or return_maps:
             net = self._network(rgb, return_maps, times, Kp)
             probs = net[2]
             if config.method != "lines" and config.detect_turns and probs is not None:
-                turned = int(np.argmax(probs))
-                if turned and probs[turned] >= config.turn_threshold:
-                    est = self._turned(prepared, turned, Kp, source, return_maps, times)
-                    est.pixels = prepared.rgb if return_maps else None
-                    return est
-        est = self._solve(prepared, Kp, source, net, times)
+                best = int(np.argmax(probs))
+                turned = best if probs[best] >= config.turn_threshold else 0
+        if turned:
+            est = self._turned(prepared, turned, Kp, source, return_maps, times)
+        else:
+            est = self._solve(prepared, Kp, source, net, times)
         est.pixels = prepared.rgb if return_maps else None
         return est
-
-    def _wants_focal(self, prepared: _Prepared) -> bool:
-        """A camera-aware network (not one with its own field of view) and segments to estimate from."""
-        model = self.model
-        if not getattr(model, "takes_intrinsics", False) or prepared.segments is None:
-            return False
-        return (
-            self.config.estimate_focal
-            and getattr(getattr(model, "config", None), "head", "") != "holdgeoffroy"
-        )
 
     def _turned(
         self,
@@ -535,24 +528,21 @@ class Estimator:
         K_up, R, A = (
             m.numpy() for m in quarter_turn(torch.from_numpy(Kp) if Kp is not None else eye, w, h, -turned)
         )
-        segments = prepared.segments
-        if segments is not None:  # endpoints through the pixel map A
-            ends = segments.reshape(-1, 2) @ A[:2, :2].T + A[:2, 2]
-            segments = ends.reshape(-1, 4).astype(segments.dtype)
+        segments = None if prepared.segments is None else _map_segments(prepared.segments, A)
         upright = _Prepared(
             np.ascontiguousarray(np.rot90(prepared.rgb, -turned)), prepared.loaded, segments, {}
         )
-        net = self._network(upright.rgb, return_maps, times, K_up if Kp is not None else None)
-        est = self._solve(upright, K_up if Kp is not None else None, source, net, times)
+        K_upright = K_up if Kp is not None else None
+        net = self._network(upright.rgb, return_maps, times, K_upright)
+        est = self._solve(upright, K_upright, source, net, times)
         A_inv = np.linalg.inv(A)
         est.up = R.T @ est.up
         est.pitch, est.roll = (float(a) for a in pitch_roll_from_up(torch.from_numpy(est.up)))
         if est.network_up is not None:
             est.network_up = R.T @ est.network_up
         est.K = Kp if Kp is not None else A_inv @ est.K @ R
-        if est.segments is not None and len(est.segments):
-            ends = est.segments.reshape(-1, 2) @ A_inv[:2, :2].T + A_inv[:2, 2]
-            est.segments = ends.reshape(-1, 4)
+        if est.segments is not None:
+            est.segments = _map_segments(est.segments, A_inv)
         if est.maps is not None:  # back to the photo's pixels; frame vectors into its camera frame
             maps = {k: np.ascontiguousarray(np.rot90(v, turned, axes=(1, 2))) for k, v in est.maps.items()}
             f = maps["frames"]
@@ -633,6 +623,12 @@ class Estimator:
                 raise ValueError(f"a batch must be (B, 3, H, W), got {tuple(images.shape)}")
             images = list(images)
         return [self.estimate(im, **kwargs) for im in images]
+
+
+def _map_segments(segments: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """``(N, 4)`` segments' end points through the affine pixel map ``A`` ``(3, 3)``."""
+    ends = segments.reshape(-1, 2) @ A[:2, :2].T + A[:2, 2]
+    return ends.reshape(-1, 4).astype(segments.dtype)
 
 
 @functools.lru_cache(maxsize=4)

@@ -21,6 +21,7 @@ from uprightnet.geometry.camera import (
     vertical_vanishing_point,
 )
 from uprightnet.geometry.frames import (
+    frame_columns,
     frame_map_to_frames,
     frames_to_frame_map,
     layout_from_frames,
@@ -37,6 +38,7 @@ from uprightnet.geometry.uncertainty import pitch_roll_std, up_covariance
 
 __all__ = [
     "angular_error",
+    "frame_columns",
     "frame_map_to_frames",
     "frames_to_frame_map",
     "horizon_line",

@@ -25,6 +25,7 @@ from uprightnet.geometry.vectors import dot, normalize
 
 __all__ = [
     "HORIZONTAL_SURFACE_DEG",
+    "frame_columns",
     "frame_map_to_frames",
     "frames_to_frame_map",
     "layout_from_frames",
@@ -33,6 +34,17 @@ __all__ = [
 
 HORIZONTAL_SURFACE_DEG = 10.0
 """Surfaces whose normal is within this many degrees of +-up use the ``n x e_x`` tangent rule."""
+
+
+def frame_columns(representation: str) -> list[int]:
+    """The surface-frame columns a representation keeps: ``"ntb"`` -> ``[0, 1, 2]``, ``"nb"`` -> ``[0, 2]``.
+
+    Raises ``ValueError`` for anything but a non-empty subset of ``"ntb"``.
+    """
+    r = representation
+    if not r or any(c not in "ntb" for c in r) or len(set(r)) != len(r):
+        raise ValueError(f"representation must be a non-empty subset of 'ntb', got {representation!r}")
+    return sorted("ntb".index(c) for c in r)
 
 
 def surface_frames(normals: Tensor, up: Tensor, horizontal_deg: float = HORIZONTAL_SURFACE_DEG) -> Tensor:

@@ -38,6 +38,7 @@ RANGES = {
 }
 """The interval each classified parameter's bins cover (values outside go to the end bins)."""
 DEFAULT_HFOV_DEG = 60.0
+"""The horizontal field of view a horizon baseline without its own assumes when ``K`` is unknown."""
 
 
 def bin_centres(name: str, device: torch.device | None = None) -> Tensor:
@@ -75,6 +76,11 @@ class BaselineNet(nn.Module):
 
     takes_intrinsics = True
 
+    @property
+    def predicts_fov(self) -> bool:
+        """Hold-Geoffroy's model finds its own field of view: an unknown ``K`` may stay unknown."""
+        return self.config.head == "holdgeoffroy"
+
     def __init__(self, config: ModelConfig) -> None:
         super().__init__()
         if config.head == "uprightnet":
@@ -107,9 +113,8 @@ class BaselineNet(nn.Module):
             if K is None:
                 vfov = value.get("vfov")
                 if vfov is None:
-                    vfov = torch.full_like(
-                        value["slope"], 2 * math.atan(h / w * math.tan(math.radians(30.0)))
-                    )
+                    half = math.tan(math.radians(DEFAULT_HFOV_DEG) / 2)
+                    vfov = torch.full_like(value["slope"], 2 * math.atan(h / w * half))
                 K = _intrinsics(vfov, w, h)
             up = up_from_horizon(K.to(value["slope"]).float(), value["slope"], value["offset"], w, h)
         return BaselinePrediction(up, out)

@@ -29,7 +29,7 @@ import torch.nn.functional as F
 import torchvision
 from torch import Tensor, nn
 
-from uprightnet.geometry import frame_map_to_frames, pixel_rays, solve_up
+from uprightnet.geometry import frame_columns, frame_map_to_frames, pixel_rays, solve_up
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -84,18 +84,9 @@ class ModelConfig:
             raise ValueError(f"encoder must be one of {sorted(ENCODER_CHANNELS)}, got {self.encoder!r}")
         if self.decoder_width < 2 or self.decoder_width % 2:
             raise ValueError(f"decoder_width must be an even number >= 2, got {self.decoder_width}")
-        if self.head not in ("uprightnet", "regression", "deephorizon", "holdgeoffroy"):
-            raise ValueError(
-                f"head must be uprightnet, regression, deephorizon or holdgeoffroy, got {self.head!r}"
-            )
-        if (
-            not self.representation
-            or set(self.representation) - set("ntb")
-            or (len(set(self.representation)) != len(self.representation))
-        ):
-            raise ValueError(
-                f"representation must be a non-empty subset of 'ntb', got {self.representation!r}"
-            )
+        if self.head not in HEADS:
+            raise ValueError(f"head must be one of {', '.join(HEADS)}, got {self.head!r}")
+        frame_columns(self.representation)  # raises for anything but a non-empty subset of "ntb"
         if self.head != "uprightnet" and (self.orientation_head or self.ray_input):
             raise ValueError("the orientation head and the ray input are for model.head=uprightnet")
         if self.orientation_head and self.ray_input:
@@ -344,11 +335,6 @@ class UprightNet(nn.Module):
         ``K`` ``(B, 3, 3)``: the input's intrinsics, for a camera-aware network only."""
         frames, layout, weights, _ = self._run(image, K)
         return frames, layout, weights
-
-    def orientation_features(self, image: Tensor) -> Tensor:
-        """``(B, 3, H, W)`` -> ``(B, D)``: what the orientation head sees (the encoder only)."""
-        image = self._check(image)
-        return _grid_pool(self.encoder((image - self.mean) / self.std)[-1])
 
     def turn_logits(self, image: Tensor) -> Tensor:
         """Square crops ``(B, 3, S, S)`` -> ``(B, 4)`` logits of the quarter-turn (what the

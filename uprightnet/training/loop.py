@@ -241,9 +241,8 @@ class Trainer:
             with self._autocast():
                 pred = self._forward(self.model, batch)
             errors.append(torch.rad2deg(angular_error(pred.up.float(), batch["up"].float())).cpu())
-            if (
-                getattr(self.model, "orientation", None) is not None
-            ):  # every turn, centred squares: the same each time
+            if getattr(self.model, "orientation", None) is not None:
+                # the head's accuracy on every turn of centred squares: the same ones each time
                 b = batch["image"].shape[0]
                 squares, turns = turned_squares(batch["image"], (torch.arange(b) + i) % 4)
                 with self._autocast():

@@ -13,6 +13,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
+from uprightnet.geometry.frames import frame_columns
+
 __all__ = ["frame_loss", "gradient_loss", "orientation_loss"]
 
 ACOS_SWITCH_EPS = 1e-6
@@ -76,7 +78,7 @@ def frame_loss(
     _check_maps(layout_pred, layout_gt, 3, "layout")
     b, _, h, w = frames_pred.shape
     m = _mask(mask, b, h, w, frames_pred.dtype)  # (B, H, W)
-    keep = column_indices(columns)
+    keep = frame_columns(columns)
     cos_frames = F.cosine_similarity(
         frames_pred.reshape(b, 3, 3, h, w)[:, keep],
         frames_gt.reshape(b, 3, 3, h, w)[:, keep],
@@ -130,7 +132,7 @@ def gradient_loss(
         raise ValueError(f"scales must be at least 1, got {scales}")
     b, _, h, w = frames_pred.shape
     m = _mask(mask, b, h, w, frames_pred.dtype).unsqueeze(1)  # (B, 1, H, W)
-    keep = column_indices(columns)
+    keep = frame_columns(columns)
     channels = [3 * c + i for c in keep for i in range(3)]
     diff_frames = (frames_pred - frames_gt)[:, channels]
     diff_layout = (layout_pred - layout_gt)[:, keep]
@@ -147,13 +149,6 @@ def gradient_loss(
         total = total + (camera * frames_term / len(keep) + layout * layout_term) / count.clamp_min(1)
         any_valid = any_valid | (count > 0)
     return _masked_mean(total, any_valid.to(total.dtype))
-
-
-def column_indices(columns: str) -> list[int]:
-    """``"ntb"`` -> ``[0, 1, 2]``, ``"nb"`` -> ``[0, 2]``: the frame columns a representation keeps."""
-    if not columns or any(c not in "ntb" for c in columns) or len(set(columns)) != len(columns):
-        raise ValueError(f"a representation is a non-empty subset of 'ntb', got {columns!r}")
-    return sorted("ntb".index(c) for c in columns)
 
 
 def _grad_l1(diff: Tensor, mask: Tensor) -> Tensor:
