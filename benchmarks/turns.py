@@ -30,10 +30,25 @@ def main() -> None:
     parser.add_argument("--method", default="hybrid", choices=METHODS)
     parser.add_argument("--intrinsics", default="manifest", choices=("manifest", "none"))
     parser.add_argument("--checkpoint", default=None, help="the network (default: the shipped model)")
+    parser.add_argument(
+        "--orientation-model",
+        default=EstimatorConfig.orientation_model,
+        help="the quarter-turn classifier (default: the shipped one); 'none': the network's own head",
+    )
+    parser.add_argument("--threshold", type=float, default=EstimatorConfig.turn_threshold)
     parser.add_argument("--limit", type=int, default=None, help="at most this many photos per set")
     args = parser.parse_args()
-    estimator = Estimator(EstimatorConfig(method=args.method, model=args.checkpoint))
-    print(header(f"turned photos, {args.method}, intrinsics {args.intrinsics}"))
+    orientation = None if args.orientation_model in (None, "none") else args.orientation_model
+    estimator = Estimator(
+        EstimatorConfig(
+            method=args.method,
+            model=args.checkpoint,
+            orientation_model=orientation,
+            turn_threshold=args.threshold,
+        )
+    )
+    by = orientation or "the network's head"
+    print(header(f"turned photos, {args.method}, intrinsics {args.intrinsics}, turns told by {by}"))
     print("| set | turn | n | turn found | turned wrongly | mean | median |")
     print("|---|---|---|---|---|---|---|")
     for data in args.sets:

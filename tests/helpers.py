@@ -99,7 +99,7 @@ def tiny_train_config(out, model=None, **optim):
     return TrainConfig(
         model=model or ModelConfig(decoder_width=8, norm="group"),
         data=data,
-        optim=OptimConfig(batch_size=4, epochs=100, **optim),
+        optim=OptimConfig(**{"batch_size": 4, "epochs": 100, **optim}),
         out=str(out),
         precision="fp32",
         checkpoint_every=1,

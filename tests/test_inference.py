@@ -148,7 +148,8 @@ def test_a_turned_photo_is_estimated_upright_and_reported_in_its_own_frame(tmp_p
     photo = np.ascontiguousarray(np.rot90(img, turned))  # taken sideways, no EXIF to say so
     K_t, R, _ = (m.numpy() for m in quarter_turn(torch.from_numpy(K), 640, 480, turned))
     up_t = R @ up
-    estimator = Estimator(EstimatorConfig(model=str(model_that_says(tmp_path, turned))))
+    said = str(model_that_says(tmp_path, turned))
+    estimator = Estimator(EstimatorConfig(model=said, orientation_model=None))
     for kwargs in ({"K": K_t}, {}):
         est = estimator.estimate(photo, return_maps=True, **kwargs)
         assert est.turned == turned and est.to_json()["turned"] == turned
@@ -169,14 +170,32 @@ def test_a_turned_photo_is_estimated_upright_and_reported_in_its_own_frame(tmp_p
         assert est.maps["frames"].shape[1:] in ((256, 192), (192, 256))
         tall = est.maps["frames"].shape[1] > est.maps["frames"].shape[2]
         assert tall == (photo.shape[0] > photo.shape[1])
-    plain = Estimator(EstimatorConfig(model=str(model_that_says(tmp_path, turned)), detect_turns=False))
+    plain = Estimator(EstimatorConfig(model=said, orientation_model=None, detect_turns=False))
     assert plain.estimate(photo, K=K_t).turned == 0
+
+
+def test_the_quarter_turn_classifier_decides_when_there_is_one(monkeypatch):
+    K = intrinsics(520.0, 640, 480)
+    photo = np.ascontiguousarray(np.rot90(draw_room(up_deg(8.0, 5.0), K), 1))
+    asked = []
+
+    def says_one_turn(self, rgb, times=None):
+        asked.append(rgb.shape)
+        return np.array([0.02, 0.95, 0.02, 0.01])
+
+    monkeypatch.setattr(Estimator, "turn_probabilities", says_one_turn)
+    # the shipped network's own head would not be asked: the classifier is
+    est = Estimator(EstimatorConfig(orientation_model="any-classifier")).estimate(photo)
+    assert est.turned == 1 and asked == [photo.shape] and abs(est.roll_deg + 90 - 5.0) < 3.0
+    sure = Estimator(EstimatorConfig(orientation_model="any-classifier", turn_threshold=0.99))
+    assert sure.estimate(photo).turned == 0
 
 
 def test_an_unsure_head_leaves_the_photo_as_it_is(tmp_path):
     K = intrinsics(520.0, 640, 480)
     img = draw_room(up_deg(8.0, 5.0), K)
-    est = Estimator(EstimatorConfig(model=str(model_that_says(tmp_path, 1, strength=1.0)))).estimate(img, K=K)
+    config = EstimatorConfig(model=str(model_that_says(tmp_path, 1, strength=1.0)), orientation_model=None)
+    est = Estimator(config).estimate(img, K=K)
     assert est.turned == 0 and abs(est.pitch_deg - 8.0) < 0.5
 
 

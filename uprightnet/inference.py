@@ -15,9 +15,10 @@ principal point at the image centre); the EXIF 35 mm-equivalent focal length; fo
 field of view (:attr:`EstimatorConfig.default_hfov_deg`). ``Estimate.focal_source`` says which:
 ``given``, ``exif``, ``estimated`` or ``default``.
 
-A network with an orientation head also tells a photo taken sideways or upside down (without EXIF
-to say so): the estimate is then made on the photo turned upright and reported in the photo's own
-frame (``Estimate.turned``).
+A photo taken sideways or upside down (without EXIF to say so) is told by the quarter-turn
+classifier (:attr:`EstimatorConfig.orientation_model`, or the network's own orientation head):
+the estimate is then made on the photo turned upright and reported in the photo's own frame
+(``Estimate.turned``).
 
 Convention: every pixel quantity (``K``, the horizon, the vanishing point, segments) is in the
 caller's image, after EXIF orientation, with the centre of the top-left pixel at ``(0, 0)``.
@@ -87,9 +88,15 @@ class EstimatorConfig:
     """Image files larger than this are refused (a decompression bomb?); ``None``: no limit."""
     detect_turns: bool = True
     """``network`` and ``hybrid``: tell a photo taken sideways or upside down (no EXIF orientation)
-    by the network's orientation head, when it has one, and estimate on the photo turned upright."""
+    and estimate on the photo turned upright."""
+    orientation_model: str | None = None
+    """The quarter-turn classifier (registry name or checkpoint of a ``model.head=orientation``
+    network), asked about all four turns of the photo's centre square; ``None``: the network's own
+    orientation head, when it has one."""
+    orientation_side: int = 192
+    """The side, in pixels, the centre square is resized to for the classifier."""
     turn_threshold: float = 0.9
-    """The head's probability of one non-zero quarter-turn needed to turn the photo."""
+    """The probability of one non-zero quarter-turn needed to turn the photo."""
     lines: LineConfig = field(default_factory=LineConfig)
     focal: FocalSearch = field(default_factory=FocalSearch)
 
@@ -100,6 +107,8 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if self.orientation_side < 32:
+            raise ValueError(f"orientation_side must be at least 32, got {self.orientation_side!r}")
         if not 0 < self.turn_threshold <= 1:
             raise ValueError(f"turn_threshold must be in (0, 1], got {self.turn_threshold!r}")
         if not 0 < self.default_hfov_deg < 180:
@@ -128,7 +137,8 @@ class Estimate:
     segments: np.ndarray | None = None  # (N, 4) segments the line fit used
     vertical: np.ndarray | None = None  # (N,) bool, the vertical inliers among them
     maps: dict[str, np.ndarray] | None = None  # frames (9, h, w), layout (3, h, w), weights (3, h, w)
-    timings: dict[str, float] = field(default_factory=dict)  # seconds: decode, resize, network, lines, solver
+    timings: dict[str, float] = field(default_factory=dict)
+    """Seconds per stage: decode, resize, network, orientation, lines, solver."""
     image: str | None = None  # the file, when one was given
     pixels: np.ndarray | None = None  # (H, W, 3) uint8, the decoded photo (with return_maps, for overlays)
     turned: int = 0  # quarter-turns (counter-clockwise) found from upright: roll near -90 k deg
@@ -317,6 +327,7 @@ class Estimator:
         base = config or EstimatorConfig()
         self.config = replace(base, **overrides) if overrides else base
         self._model: torch.nn.Module | None = None
+        self._orientation_model: torch.nn.Module | None = None
 
     @property
     def model(self) -> torch.nn.Module:
@@ -324,8 +335,52 @@ class Estimator:
             from uprightnet.registry import load_model
 
             model = load_model(self.config.model, self.config.device)
+            if getattr(getattr(model, "config", None), "head", None) == "orientation":
+                raise ValueError(
+                    f"{self.config.model!r} is a quarter-turn classifier, not an up-vector network: "
+                    "give it as orientation_model"
+                )
             self._model = model.to(memory_format=torch.channels_last)  # 1.5-3x faster convolutions on CPUs
         return self._model
+
+    @property
+    def orientation_model(self) -> torch.nn.Module | None:
+        """The quarter-turn classifier (loaded on first use), or ``None`` to use the network's head."""
+        if self.config.orientation_model is None:
+            return None
+        if self._orientation_model is None:
+            from uprightnet.registry import load_model
+
+            model = load_model(self.config.orientation_model, self.config.device)
+            if not hasattr(model, "turn_logits"):
+                raise ValueError(
+                    f"orientation_model {self.config.orientation_model!r} does not tell quarter-turns"
+                )
+            self._orientation_model = model.to(memory_format=torch.channels_last)
+        return self._orientation_model
+
+    def turn_probabilities(self, rgb: np.ndarray, times: dict[str, float] | None = None) -> np.ndarray:
+        """``(4,)`` probabilities that an ``(H, W, 3)`` uint8 photo is turned by 0-3 counter-clockwise
+        quarter-turns, from the classifier's answers on all four turns of its centre square."""
+        from uprightnet.models.orientation import turn_probabilities
+
+        model = self.orientation_model
+        if model is None:
+            raise ValueError("no quarter-turn classifier: set orientation_model")
+        t = time.perf_counter()
+        h, w = rgb.shape[:2]
+        s = min(h, w)
+        square = rgb[(h - s) // 2 : (h - s) // 2 + s, (w - s) // 2 : (w - s) // 2 + s]
+        side = self.config.orientation_side
+        small = prepare_image(np.ascontiguousarray(square), side * side, multiple=1)
+        device = torch.device(self.config.device)
+        x = torch.from_numpy(small.copy()).permute(2, 0, 1)[None].float().div(255).to(device)
+        bf16 = self.config.bf16 and device.type == "cpu"
+        with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
+            probs = turn_probabilities(model, x.contiguous(memory_format=torch.channels_last))
+        if times is not None:
+            times["orientation"] = time.perf_counter() - t
+        return probs[0].cpu().numpy()  # type: ignore[no-any-return]
 
     def _network(
         self, rgb: np.ndarray, maps: bool, times: dict[str, float], K: np.ndarray | None = None
@@ -502,6 +557,8 @@ class Estimator:
         if config.method != "lines" or return_maps:
             net = self._network(rgb, return_maps, times, Kp)
             probs = net[2]
+            if config.method != "lines" and config.detect_turns and config.orientation_model is not None:
+                probs = self.turn_probabilities(rgb, times)
             if config.method != "lines" and config.detect_turns and probs is not None:
                 best = int(np.argmax(probs))
                 turned = best if probs[best] >= config.turn_threshold else 0

@@ -85,8 +85,9 @@ class LossConfig:
     layout: float = 1.0
     """Weight of the layout terms inside the frame and gradient losses (0: ablation)."""
     turns: float = 0.0
-    """Weight of the orientation head's cross-entropy on square crops of half of each batch, turned
-    by random quarter-turns (:mod:`uprightnet.training.turns`); needs ``model.orientation_head``."""
+    """Weight of the orientation head's cross-entropy on square crops of half of each batch (all of
+    it for ``model.head=orientation``), turned by random quarter-turns
+    (:mod:`uprightnet.training.turns`); needs ``model.orientation_head`` or that head."""
 
     def __post_init__(self) -> None:
         for name in ("pose", "frame", "gradient", "camera_frame", "layout", "turns"):
@@ -120,8 +121,11 @@ class TrainConfig:
     def __post_init__(self) -> None:
         _at_least(self, ("checkpoint_every", "log_every"), 1)
         check_device(self.device, allow_auto=True)
-        if self.loss.turns > 0 and not self.model.orientation_head:
+        classifier = self.model.head == "orientation"
+        if self.loss.turns > 0 and not (self.model.orientation_head or classifier):
             raise ValueError("loss.turns needs an orientation head: set model.orientation_head=true")
+        if classifier and self.loss.turns <= 0:
+            raise ValueError("model.head=orientation learns from loss.turns alone: set loss.turns > 0")
 
 
 def check_device(name: str, allow_auto: bool = False) -> None:

@@ -72,6 +72,14 @@ def ground_truth(batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
     return frames_to_frame_map(frames), layout
 
 
+def validation_score(metrics: dict[str, float]) -> float:
+    """What ``best.pt`` keeps the lowest of: the mean angular error (degrees), or for a
+    quarter-turn classifier alone its error rate."""
+    if "val_angle_mean_deg" in metrics:
+        return metrics["val_angle_mean_deg"]
+    return 1.0 - metrics["val_turn_acc"]
+
+
 def compute_losses(
     pred: Prediction | BaselinePrediction, batch: dict[str, Tensor], config: TrainConfig
 ) -> dict[str, Tensor]:
@@ -194,16 +202,21 @@ class Trainer:
         for group in self.optimizer.param_groups:
             group["lr"] = self.lr_at(self.step)
         batch = self._to_device(batch)
-        with self._autocast():
-            pred = self._forward(self.net, batch)
-        losses = compute_losses(pred, batch, self.config)
+        classifier = self.config.model.head == "orientation"  # no up vector: turned squares only
+        pred = None
+        if classifier:
+            losses = {"loss": torch.zeros((), device=self.device)}
+        else:
+            with self._autocast():
+                pred = self._forward(self.net, batch)
+            losses = compute_losses(pred, batch, self.config)
         turn_acc = None
         if self.config.loss.turns > 0:
             # the same graph and one backward: every weight's gradient is accumulated once (DDP-safe)
-            half = batch["image"][: max(1, batch["image"].shape[0] // 2)]
-            squares, turns = turned_squares(half)
-            with self._autocast():
-                logits = self.model.turn_logits(squares)  # type: ignore[operator]
+            images = batch["image"] if classifier else batch["image"][: max(1, batch["image"].shape[0] // 2)]
+            squares, turns = turned_squares(images)
+            with self._autocast():  # the classifier through its (DDP) wrapper: a square is its centre
+                logits = self.net(squares).orientation if classifier else self.model.turn_logits(squares)  # type: ignore[operator]
             turns = turns.to(logits.device)
             losses["turn"] = torch.nn.functional.cross_entropy(logits.float(), turns)
             losses["loss"] = losses["loss"] + self.config.loss.turns * losses["turn"]
@@ -213,10 +226,11 @@ class Trainer:
         self.scaler.step(self.optimizer)
         self.scaler.update()
         self.step += 1
-        with torch.no_grad():
-            err = torch.rad2deg(angular_error(pred.up.detach().float(), batch["up"].float()))
         out = {k: float(v.detach()) for k, v in losses.items()}
-        out["angle_deg"] = float(err.mean())
+        if pred is not None:
+            with torch.no_grad():
+                err = angular_error(pred.up.detach().float(), batch["up"].float())
+                out["angle_deg"] = float(torch.rad2deg(err).mean())
         if turn_acc is not None:
             out["turn_acc"] = turn_acc
         return out
@@ -236,11 +250,13 @@ class Trainer:
             worker_init_fn=worker_init,
         )
         errors, hits = [], []
+        classifier = self.config.model.head == "orientation"
         for i, batch in enumerate(loader):
             batch = self._to_device(batch)
-            with self._autocast():
-                pred = self._forward(self.model, batch)
-            errors.append(torch.rad2deg(angular_error(pred.up.float(), batch["up"].float())).cpu())
+            if not classifier:
+                with self._autocast():
+                    pred = self._forward(self.model, batch)
+                errors.append(torch.rad2deg(angular_error(pred.up.float(), batch["up"].float())).cpu())
             if getattr(self.model, "orientation", None) is not None:
                 # the head's accuracy on every turn of centred squares: the same ones each time
                 b = batch["image"].shape[0]
@@ -248,16 +264,16 @@ class Trainer:
                 with self._autocast():
                     logits = self.model.turn_logits(squares)  # type: ignore[operator]
                 hits.append((logits.argmax(1).cpu() == turns).float())
-        err = torch.cat(errors) if errors else torch.zeros(0)
-        if self.world > 1:
-            gathered: list[Any] = [None] * self.world
-            dist.all_gather_object(gathered, err)
-            err = torch.cat(gathered)
-        metrics = {
-            "val_angle_mean_deg": float(err.mean()),
-            "val_angle_median_deg": float(err.median()),
-            "val_n": len(err),
-        }
+        metrics: dict[str, float] = {}
+        if not classifier:
+            err = torch.cat(errors) if errors else torch.zeros(0)
+            if self.world > 1:
+                gathered: list[Any] = [None] * self.world
+                dist.all_gather_object(gathered, err)
+                err = torch.cat(gathered)
+            metrics["val_angle_mean_deg"] = float(err.mean())
+            metrics["val_angle_median_deg"] = float(err.median())
+            metrics["val_n"] = len(err)
         if hits:
             metrics["val_turn_acc"] = float(torch.cat(hits).mean())  # this process's share
         return metrics
@@ -398,7 +414,9 @@ class Trainer:
                     if writer:
                         writer.scalars("train", row, self.step)
                     if hasattr(bar, "set_postfix"):
-                        bar.set_postfix(loss=f"{last['loss']:.3f}", angle=f"{last['angle_deg']:.1f}")
+                        shown = {"loss": last["loss"], "angle": last.get("angle_deg")}
+                        shown["turns"] = last.get("turn_acc")
+                        bar.set_postfix({k: f"{v:.3f}" for k, v in shown.items() if v is not None})
                 if self.step % cfg.checkpoint_every == 0:
                     self.save()
                 if self.step >= max_steps:
@@ -410,8 +428,9 @@ class Trainer:
                     _append_csv(self.out / "val.csv", {"step": self.step, "epoch": self.epoch, **metrics})
                     if writer:
                         writer.scalars("val", metrics, self.step)
-                    if metrics["val_angle_mean_deg"] < self.best_val:
-                        self.best_val = metrics["val_angle_mean_deg"]
+                    score = validation_score(metrics)
+                    if score < self.best_val:
+                        self.best_val = score
                         self.save("best.pt")
                     last.update(metrics)
             self.save()

@@ -1,0 +1,83 @@
+"""A quarter-turn classifier of its own (``model.head=orientation``): is a photo sideways?
+
+A photo taken sideways or upside down without an EXIF orientation tag has a roll near -90 k deg
+(``k`` counter-clockwise quarter-turns, ``numpy.rot90``'s sense) that the up-vector networks,
+trained on rolls within +-25 deg, do not see. This network tells ``k`` from the photo's centre
+square: an encoder (EfficientNet-Lite0 from ImageNet, or a ResNet) whose deepest features are
+averaged over a 2x2 grid (the layout of sky, ceiling and floor matters, not only what is there)
+and one linear layer. It is trained on turned square crops alone (``loss.turns``,
+:func:`uprightnet.training.turns.turned_squares`), on the same data as the up-vector networks.
+
+:func:`turn_probabilities` asks any classifier with ``turn_logits`` (this one, or UprightNet's
+own head) about all four turns of a square at once and combines the answers, so that the four
+turned copies of one photo get the same answer, turned.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+
+from uprightnet.models.uprightnet import (
+    ENCODER_CHANNELS,
+    ORIENTATION_GRID,
+    ModelConfig,
+    centre_square,
+    grid_pool,
+    make_encoder,
+)
+
+__all__ = ["OrientationNet", "OrientationPrediction", "turn_probabilities"]
+
+
+@dataclass
+class OrientationPrediction:
+    """What the quarter-turn classifier predicts for a batch (it has no up vector)."""
+
+    orientation: Tensor  # (B, 4) logits of 0, 1, 2, 3 counter-clockwise quarter-turns
+
+
+class OrientationNet(nn.Module):
+    """Image ``(B, 3, H, W)`` RGB in [0, 1] -> :class:`OrientationPrediction` of its centre square."""
+
+    takes_intrinsics = False
+
+    def __init__(self, config: ModelConfig) -> None:
+        super().__init__()
+        if config.head != "orientation":
+            raise ValueError("OrientationNet is model.head=orientation")
+        self.config = config
+        self.encoder, mean, std = make_encoder(config)
+        deepest = ENCODER_CHANNELS[config.encoder][-1]
+        self.orientation = nn.Linear(deepest * ORIENTATION_GRID**2, 4)
+        self.mean: Tensor
+        self.std: Tensor
+        self.register_buffer("mean", torch.tensor(mean).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(std).view(1, 3, 1, 1), persistent=False)
+
+    def turn_logits(self, image: Tensor) -> Tensor:
+        """Square crops ``(B, 3, S, S)`` -> ``(B, 4)`` logits of the quarter-turn."""
+        if not isinstance(image, Tensor) or image.ndim != 4 or image.shape[1] != 3:
+            raise ValueError("image must be a (B, 3, H, W) tensor")
+        if not image.is_floating_point():
+            raise TypeError(f"image must be a float tensor of RGB in [0, 1], got {image.dtype}")
+        return self.orientation(grid_pool(self.encoder((image - self.mean) / self.std)[-1])).float()
+
+    def forward(self, image: Tensor) -> OrientationPrediction:
+        return OrientationPrediction(self.turn_logits(centre_square(image)))
+
+
+def turn_probabilities(model: nn.Module, square: Tensor) -> Tensor:
+    """``(B, 3, S, S)`` squares -> ``(B, 4)`` probabilities of 0-3 quarter-turns, from the
+    classifier's answers for all four turns of each square: turning a square that is turned by
+    ``t`` by ``j`` more makes it turned by ``t + j``, so ``log p(t) = sum_j log p_j(t + j mod 4)``
+    (normalised). The same answer, turned, for every turned copy of a square."""
+    b = square.shape[0]
+    turned = torch.cat([torch.rot90(square, j, dims=(2, 3)) for j in range(4)])
+    logits: Tensor = model.turn_logits(turned)  # type: ignore[operator]
+    logp = torch.log_softmax(logits.double(), 1).view(4, b, 4)
+    t = torch.arange(4, device=square.device)
+    combined = sum(logp[j][:, (t + j) % 4] for j in range(4))
+    return torch.softmax(combined, 1)  # type: ignore[arg-type]
