@@ -19,8 +19,8 @@ data:
 optim:
   lr: 5.0e-4
   batch_size: 16
-  epochs: 16
-  lr_half_every: 4
+  epochs: 8
+  lr_half_every: 3
 loss:
   turns: 1.0
 precision: auto

@@ -62,13 +62,25 @@ def test_int8_weights_round_trip():
     assert out["bn.bias"].dtype == torch.float32
 
 
-def test_both_shipped_models_load_and_fit_the_package_budget():
+def test_every_shipped_model_loads_and_all_fit_the_package_budget():
     from uprightnet.registry import MODELS, WEIGHTS_DIR, load_model
 
     total = sum((WEIGHTS_DIR / f).stat().st_size for f in MODELS.values())
     assert total <= 25 * 2**20
     for name in MODELS:
         assert load_model(name).training is False
+
+
+def test_the_shipped_quarter_turn_classifier_is_the_estimators_default():
+    from uprightnet.inference import EstimatorConfig
+    from uprightnet.models.orientation import OrientationNet
+    from uprightnet.registry import DEFAULT_ORIENTATION_MODEL
+
+    assert EstimatorConfig().orientation_model == DEFAULT_ORIENTATION_MODEL
+    model = load_model(DEFAULT_ORIENTATION_MODEL)
+    assert isinstance(model, OrientationNet)
+    with torch.no_grad():
+        assert model.turn_logits(torch.rand(2, 3, 192, 192)).shape == (2, 4)
 
 
 def test_old_names_keep_working_and_the_default_tells_turned_photos():

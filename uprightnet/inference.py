@@ -43,6 +43,7 @@ from uprightnet.data.images import DEFAULT_MAX_PIXELS, ImageError, LoadedImage, 
 from uprightnet.geometry import horizon_line, pitch_roll_from_up, quarter_turn, vertical_vanishing_point
 from uprightnet.lines.fit import LineConfig, fit_up
 from uprightnet.lines.focal import FocalSearch, estimate_focal, intrinsics
+from uprightnet.registry import DEFAULT_ORIENTATION_MODEL
 
 __all__ = [
     "METHODS",
@@ -89,13 +90,13 @@ class EstimatorConfig:
     detect_turns: bool = True
     """``network`` and ``hybrid``: tell a photo taken sideways or upside down (no EXIF orientation)
     and estimate on the photo turned upright."""
-    orientation_model: str | None = None
+    orientation_model: str | None = DEFAULT_ORIENTATION_MODEL
     """The quarter-turn classifier (registry name or checkpoint of a ``model.head=orientation``
     network), asked about all four turns of the photo's centre square; ``None``: the network's own
     orientation head, when it has one."""
     orientation_side: int = 192
     """The side, in pixels, the centre square is resized to for the classifier."""
-    turn_threshold: float = 0.9
+    turn_threshold: float = 0.98
     """The probability of one non-zero quarter-turn needed to turn the photo."""
     lines: LineConfig = field(default_factory=LineConfig)
     focal: FocalSearch = field(default_factory=FocalSearch)

@@ -19,12 +19,15 @@ WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 MODELS = {
     "real-lite0-turns": "uprightnet-real-lite0-turns.pt",
     "synthetic-r18": "uprightnet-synthetic-r18.pt",
+    "orientation-lite0": "uprightnet-orientation-lite0.pt",
 }
 """Registry names -> files in ``uprightnet/weights``; see ``docs/model-card.md``."""
 ALIASES = {"real-lite0": "real-lite0-turns"}
 """Old names that keep working: ``real-lite0`` is now its own run continued (the package holds one
 EfficientNet-Lite0 model, to stay within its 25 MB)."""
 DEFAULT_MODEL = "real-lite0-turns"
+DEFAULT_ORIENTATION_MODEL = "orientation-lite0"
+"""The quarter-turn classifier the estimator asks whether a photo is sideways (int8 weights)."""
 
 
 def resolve(name_or_path: str | None = None) -> Path:

@@ -188,3 +188,23 @@ def test_init_starts_from_a_checkpoint_and_adds_a_new_head(tmp_path):
     wrong = replace(config, model=replace(config.model, decoder_width=4), out=str(tmp_path / "w"))
     with pytest.raises(ValueError, match="do not fit"):
         Trainer(wrong).fit()
+
+
+def test_augmented_squares_are_mirrored_or_not_then_turned_and_stay_images():
+    torch.manual_seed(0)
+    images = torch.rand(32, 3, 6, 8)
+    squares, turns = turned_squares(images, generator=torch.Generator().manual_seed(1), augment=True)
+    assert squares.shape == (32, 3, 6, 6) and squares.min() >= 0 and squares.max() <= 1
+
+    def likeness(a, b):
+        return float(torch.corrcoef(torch.stack((a.flatten(), b.flatten())))[0, 1])
+
+    mirrored = 0
+    for i in range(32):
+        upright = torch.rot90(squares[i], -int(turns[i]), dims=(1, 2))
+        crops = [images[i, :, :, x : x + 6] for x in range(3)]  # the crop is one of these
+        plain = max(likeness(upright, c) for c in crops)
+        flipped = max(likeness(upright, c.flip(2)) for c in crops)
+        assert max(plain, flipped) > 0.8 > min(plain, flipped)  # jittered, clipped, still the crop
+        mirrored += flipped > plain
+    assert 4 < mirrored < 28  # about half

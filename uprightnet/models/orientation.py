@@ -5,8 +5,9 @@ A photo taken sideways or upside down without an EXIF orientation tag has a roll
 trained on rolls within +-25 deg, do not see. This network tells ``k`` from the photo's centre
 square: an encoder (EfficientNet-Lite0 from ImageNet, or a ResNet) whose deepest features are
 averaged over a 2x2 grid (the layout of sky, ceiling and floor matters, not only what is there)
-and one linear layer. It is trained on turned square crops alone (``loss.turns``,
-:func:`uprightnet.training.turns.turned_squares`), on the same data as the up-vector networks.
+and one linear layer (dropout before it in training). It is trained on turned square crops
+alone (``loss.turns``, :func:`uprightnet.training.turns.turned_squares`, mirrored and jittered),
+on the same data as the up-vector networks.
 
 :func:`turn_probabilities` asks any classifier with ``turn_logits`` (this one, or UprightNet's
 own head) about all four turns of a square at once and combines the answers, so that the four
@@ -51,6 +52,7 @@ class OrientationNet(nn.Module):
         self.config = config
         self.encoder, mean, std = make_encoder(config)
         deepest = ENCODER_CHANNELS[config.encoder][-1]
+        self.dropout = nn.Dropout(0.2)  # in training: the classifier sees ~100 scenes
         self.orientation = nn.Linear(deepest * ORIENTATION_GRID**2, 4)
         self.mean: Tensor
         self.std: Tensor
@@ -63,7 +65,8 @@ class OrientationNet(nn.Module):
             raise ValueError("image must be a (B, 3, H, W) tensor")
         if not image.is_floating_point():
             raise TypeError(f"image must be a float tensor of RGB in [0, 1], got {image.dtype}")
-        return self.orientation(grid_pool(self.encoder((image - self.mean) / self.std)[-1])).float()
+        features = grid_pool(self.encoder((image - self.mean) / self.std)[-1])
+        return self.orientation(self.dropout(features)).float()
 
     def forward(self, image: Tensor) -> OrientationPrediction:
         return OrientationPrediction(self.turn_logits(centre_square(image)))
@@ -72,12 +75,14 @@ class OrientationNet(nn.Module):
 def turn_probabilities(model: nn.Module, square: Tensor) -> Tensor:
     """``(B, 3, S, S)`` squares -> ``(B, 4)`` probabilities of 0-3 quarter-turns, from the
     classifier's answers for all four turns of each square: turning a square that is turned by
-    ``t`` by ``j`` more makes it turned by ``t + j``, so ``log p(t) = sum_j log p_j(t + j mod 4)``
-    (normalised). The same answer, turned, for every turned copy of a square."""
+    ``t`` by ``j`` more makes it turned by ``t + j``, so ``log p(t) = mean_j log p_j(t + j mod 4)``
+    (normalised; the mean, a geometric mean of the four answers, not their product, which would
+    be as sure as four independent looks). The same answer, turned, for every turned copy of a
+    square, and a classifier's preference for one turn whatever it sees cancels out."""
     b = square.shape[0]
     turned = torch.cat([torch.rot90(square, j, dims=(2, 3)) for j in range(4)])
     logits: Tensor = model.turn_logits(turned)  # type: ignore[operator]
     logp = torch.log_softmax(logits.double(), 1).view(4, b, 4)
     t = torch.arange(4, device=square.device)
-    combined = sum(logp[j][:, (t + j) % 4] for j in range(4))
+    combined = sum(logp[j][:, (t + j) % 4] for j in range(4)) / 4
     return torch.softmax(combined, 1)  # type: ignore[arg-type]
