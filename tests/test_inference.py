@@ -181,13 +181,13 @@ def test_the_quarter_turn_classifier_decides_when_there_is_one(monkeypatch):
 
     def says_one_turn(self, rgb, times=None):
         asked.append(rgb.shape)
-        return np.array([0.02, 0.95, 0.02, 0.01])
+        return np.array([0.004, 0.99, 0.003, 0.003])
 
     monkeypatch.setattr(Estimator, "turn_probabilities", says_one_turn)
     # the shipped network's own head would not be asked: the classifier is
     est = Estimator(EstimatorConfig(orientation_model="any-classifier")).estimate(photo)
     assert est.turned == 1 and asked == [photo.shape] and abs(est.roll_deg + 90 - 5.0) < 3.0
-    sure = Estimator(EstimatorConfig(orientation_model="any-classifier", turn_threshold=0.99))
+    sure = Estimator(EstimatorConfig(orientation_model="any-classifier", turn_threshold=0.995))
     assert sure.estimate(photo).turned == 0
 
 

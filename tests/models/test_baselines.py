@@ -91,7 +91,7 @@ def test_input_intrinsics_follow_prepare_image():
 
 
 def test_orientation_head_is_for_uprightnet_only():
-    with pytest.raises(ValueError, match="orientation head"):
+    with pytest.raises(ValueError, match="orientation_head"):
         replace(ModelConfig(head="regression"), orientation_head=True)
 
 
