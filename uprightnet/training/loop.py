@@ -6,6 +6,11 @@ global batch, so the gradients DDP averages are those of the whole global batch.
 records the epoch and the batch reached, with the model, the optimiser and the RNG state, so a
 killed run resumes exactly where it stopped (``last.pt`` in the run folder is picked up by running
 the same command again).
+
+What is learnt: UprightNet's losses or a baseline's own (:func:`compute_losses`), plus the
+quarter-turn cross-entropy on turned squares when ``loss.turns > 0``; a quarter-turn classifier
+alone (``model.head=orientation``) learns from that term only, and its ``best.pt`` is the epoch of
+the highest validation turn accuracy (:func:`validation_score`).
 """
 
 from __future__ import annotations
