@@ -42,6 +42,19 @@ def test_predict_folder_json_goes_on_past_bad_files(tmp_path, capsys):
     assert "1 of 3 images failed" in captured.err
 
 
+def test_predict_reports_a_sideways_photo_unless_told_not_to_look(tmp_path, capsys, monkeypatch):
+    photo = tmp_path / "sideways.png"
+    Image.fromarray(np.rot90(np.asarray(Image.open(example_path())), 1).copy()).save(photo)
+    monkeypatch.setattr(Estimator, "turn_probabilities", lambda self, rgb, times=None: np.eye(4)[1])
+    rows = []
+    for flags in ([], ["--no-turns"]):
+        assert main(["predict", str(photo), "--json", "--no-progress", *flags]) == 0
+        rows.append(json.loads(capsys.readouterr().out))
+    assert [r["turned"] for r in rows] == [1, 0]
+    # found: the roll of the photo as it is, -90 deg plus the example's own roll
+    assert abs(rows[0]["roll_deg"] - (example_truth()["roll_deg"] - 90)) < 2.0
+
+
 def test_predict_csv_and_bad_arguments(tmp_path, capsys):
     assert main(["predict", str(example_path()), "--csv", "--focal-px", "437"]) == 0
     lines = capsys.readouterr().out.splitlines()

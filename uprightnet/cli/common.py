@@ -53,6 +53,15 @@ def add_intrinsics_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_turns_argument(p: argparse.ArgumentParser) -> None:
+    """``--no-turns``: take the photo as upright (its EXIF orientation still applies)."""
+    p.add_argument(
+        "--no-turns",
+        action="store_true",
+        help="do not look for a photo taken sideways or upside down (EXIF orientation still applies)",
+    )
+
+
 def progress(
     items: Iterable[T], enabled: bool, total: int | None = None, desc: str = ""
 ) -> Iterator[T] | Iterable[T]:

@@ -26,7 +26,13 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from uprightnet.cli.common import CliError, add_intrinsics_arguments, progress, verb_parser
+from uprightnet.cli.common import (
+    CliError,
+    add_intrinsics_arguments,
+    add_turns_argument,
+    progress,
+    verb_parser,
+)
 
 IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".webp", ".gif"}
 CSV_FIELDS = (
@@ -54,6 +60,7 @@ def add_parser(sub: Any) -> None:
     fmt.add_argument("--csv", action="store_true", help="CSV with a header")
     add_intrinsics_arguments(p)
     p.add_argument("--method", choices=METHODS, default="hybrid", help="estimation method (default hybrid)")
+    add_turns_argument(p)
     p.add_argument("--viz", default=None, metavar="DIR", help="write overlays and network maps here")
     p.add_argument("--checkpoint", default=None, help="network checkpoint or model name")
     p.add_argument("--device", default="cpu", help="torch device of the network (default cpu)")
@@ -101,7 +108,9 @@ def run(args: argparse.Namespace) -> int:
         except OSError as error:
             raise CliError(f"cannot create --viz folder {viz}: {error.strerror or error}") from None
     try:
-        config = EstimatorConfig(method=args.method, model=args.checkpoint, device=args.device)
+        config = EstimatorConfig(
+            method=args.method, model=args.checkpoint, device=args.device, detect_turns=not args.no_turns
+        )
         if args.max_pixels:
             config = replace(config, max_pixels=args.max_pixels)
         estimator = Estimator(config)
