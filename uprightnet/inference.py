@@ -26,6 +26,7 @@ caller's image, after EXIF orientation, with the centre of the top-left pixel at
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import itertools
 import math
@@ -330,18 +331,35 @@ class Estimator:
         self._model: torch.nn.Module | None = None
         self._orientation_model: torch.nn.Module | None = None
 
+    def _load(self, name: str | None) -> torch.nn.Module:
+        from uprightnet.registry import load_model
+
+        model = load_model(name, self.config.device)
+        return model.to(memory_format=torch.channels_last)  # 1.5-3x faster convolutions on CPUs
+
+    def _input(self, small: np.ndarray) -> torch.Tensor:
+        """``(h, w, 3)`` uint8 -> ``(1, 3, h, w)`` float in [0, 1], channels-last, on the device."""
+        x = torch.from_numpy(small.copy()).permute(2, 0, 1)[None].float().div(255)
+        return x.to(self.config.device).contiguous(memory_format=torch.channels_last)
+
+    @contextlib.contextmanager
+    def _inference(self) -> Iterator[None]:
+        """No gradients; bfloat16 autocast on the CPU when ``config.bf16``."""
+        kind = torch.device(self.config.device).type
+        bf16 = self.config.bf16 and kind == "cpu"
+        with torch.no_grad(), torch.autocast(kind, dtype=torch.bfloat16, enabled=bf16):
+            yield
+
     @property
     def model(self) -> torch.nn.Module:
         if self._model is None:
-            from uprightnet.registry import load_model
-
-            model = load_model(self.config.model, self.config.device)
+            model = self._load(self.config.model)
             if getattr(getattr(model, "config", None), "head", None) == "orientation":
                 raise ValueError(
                     f"{self.config.model!r} is a quarter-turn classifier, not an up-vector network: "
                     "give it as orientation_model"
                 )
-            self._model = model.to(memory_format=torch.channels_last)  # 1.5-3x faster convolutions on CPUs
+            self._model = model
         return self._model
 
     @property
@@ -350,14 +368,12 @@ class Estimator:
         if self.config.orientation_model is None:
             return None
         if self._orientation_model is None:
-            from uprightnet.registry import load_model
-
-            model = load_model(self.config.orientation_model, self.config.device)
+            model = self._load(self.config.orientation_model)
             if not hasattr(model, "turn_logits"):
                 raise ValueError(
                     f"orientation_model {self.config.orientation_model!r} does not tell quarter-turns"
                 )
-            self._orientation_model = model.to(memory_format=torch.channels_last)
+            self._orientation_model = model
         return self._orientation_model
 
     def turn_probabilities(self, rgb: np.ndarray, times: dict[str, float] | None = None) -> np.ndarray:
@@ -374,11 +390,8 @@ class Estimator:
         square = rgb[(h - s) // 2 : (h - s) // 2 + s, (w - s) // 2 : (w - s) // 2 + s]
         side = self.config.orientation_side
         small = prepare_image(np.ascontiguousarray(square), side * side, multiple=1)
-        device = torch.device(self.config.device)
-        x = torch.from_numpy(small.copy()).permute(2, 0, 1)[None].float().div(255).to(device)
-        bf16 = self.config.bf16 and device.type == "cpu"
-        with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
-            probs = turn_probabilities(model, x.contiguous(memory_format=torch.channels_last))
+        with self._inference():
+            probs = turn_probabilities(model, self._input(small))
         if times is not None:
             times["orientation"] = time.perf_counter() - t
         return probs[0].cpu().numpy()  # type: ignore[no-any-return]
@@ -395,14 +408,12 @@ class Estimator:
         times["resize"] = time.perf_counter() - t
         model = self.model  # loaded on first use, outside the timings
         t = time.perf_counter()
-        x = torch.from_numpy(small.copy())
-        x = x.permute(2, 0, 1)[None].float().div(255).to(device).contiguous(memory_format=torch.channels_last)
-        bf16 = self.config.bf16 and device.type == "cpu"
+        x = self._input(small)
         kwargs = {}
         if getattr(model, "takes_intrinsics", False):
             K_in = self._input_intrinsics(rgb.shape[:2], K)
             kwargs = {"K": torch.from_numpy(K_in).float()[None].to(device)} if K_in is not None else {}
-        with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
+        with self._inference():
             pred = model(x, **kwargs)
         up = pred.up[0].double().cpu().numpy()
         out = None
@@ -557,12 +568,12 @@ class Estimator:
         turned = 0
         if config.method != "lines" or return_maps:
             net = self._network(rgb, return_maps, times, Kp)
-            probs = net[2]
-            if config.method != "lines" and config.detect_turns and config.orientation_model is not None:
-                probs = self.turn_probabilities(rgb, times)
-            if config.method != "lines" and config.detect_turns and probs is not None:
-                best = int(np.argmax(probs))
-                turned = best if probs[best] >= config.turn_threshold else 0
+            if config.method != "lines" and config.detect_turns:
+                # the classifier when there is one, else the network's own head (or nothing)
+                probs = net[2] if config.orientation_model is None else self.turn_probabilities(rgb, times)
+                if probs is not None:
+                    best = int(np.argmax(probs))
+                    turned = best if probs[best] >= config.turn_threshold else 0
         if turned:
             est = self._turned(prepared, turned, Kp, source, return_maps, times)
         else:
