@@ -36,6 +36,12 @@ def main() -> None:
         help="the quarter-turn classifier (default: the shipped one); 'none': the network's own head",
     )
     parser.add_argument("--threshold", type=float, default=EstimatorConfig.turn_threshold)
+    parser.add_argument(
+        "--head-weight",
+        type=float,
+        default=EstimatorConfig.head_turn_weight,
+        help="weight of the network's own orientation head beside the classifier (0: the classifier alone)",
+    )
     parser.add_argument("--limit", type=int, default=None, help="at most this many photos per set")
     args = parser.parse_args()
     orientation = None if args.orientation_model in (None, "none") else args.orientation_model
@@ -45,9 +51,10 @@ def main() -> None:
             model=args.checkpoint,
             orientation_model=orientation,
             turn_threshold=args.threshold,
+            head_turn_weight=args.head_weight,
         )
     )
-    by = orientation or "the network's head"
+    by = f"{orientation} (head weight {args.head_weight:g})" if orientation else "the network's head"
     print(header(f"turned photos, {args.method}, intrinsics {args.intrinsics}, turns told by {by}"))
     print("| set | turn | n | turn found | turned wrongly | mean | median |")
     print("|---|---|---|---|---|---|---|")

@@ -7,7 +7,7 @@ from PIL import Image
 
 import uprightnet
 from tests.helpers import manhattan_segments
-from uprightnet.inference import Estimator, EstimatorConfig, focal_from_35mm
+from uprightnet.inference import Estimator, EstimatorConfig, combine_turn_probabilities, focal_from_35mm
 from uprightnet.lines.focal import intrinsics
 
 
@@ -115,6 +115,9 @@ def test_config_rejects_bad_values():
         EstimatorConfig(method="magic")  # type: ignore[arg-type]
     with pytest.raises(ValueError):
         EstimatorConfig(default_hfov_deg=0.0)
+    for weight in (-1.0, float("nan")):
+        with pytest.raises(ValueError, match="head_turn_weight"):
+            EstimatorConfig(head_turn_weight=weight)
 
 
 def model_that_says(tmp_path, turned: int, strength: float = 20.0):
@@ -184,11 +187,43 @@ def test_the_quarter_turn_classifier_decides_when_there_is_one(monkeypatch):
         return np.array([0.004, 0.99, 0.003, 0.003])
 
     monkeypatch.setattr(Estimator, "turn_probabilities", says_one_turn)
-    # the shipped network's own head would not be asked: the classifier is
-    est = Estimator(EstimatorConfig(orientation_model="any-classifier")).estimate(photo)
+    # the classifier alone (head weight 0): the shipped network's own head has no say
+    alone = {"orientation_model": "any-classifier", "head_turn_weight": 0.0}
+    est = Estimator(EstimatorConfig(**alone)).estimate(photo)
     assert est.turned == 1 and asked == [photo.shape] and abs(est.roll_deg + 90 - 5.0) < 3.0
-    sure = Estimator(EstimatorConfig(orientation_model="any-classifier", turn_threshold=0.995))
+    sure = Estimator(EstimatorConfig(**alone, turn_threshold=0.995))
     assert sure.estimate(photo).turned == 0
+
+
+def test_the_classifier_and_the_network_head_decide_together(monkeypatch, tmp_path):
+    K = intrinsics(520.0, 640, 480)
+    photo = np.ascontiguousarray(np.rot90(draw_room(up_deg(8.0, 5.0), K), 1))
+    monkeypatch.setattr(
+        Estimator, "turn_probabilities", lambda self, rgb, times=None: np.array([0.1, 0.9, 0, 0])
+    )
+
+    def turned(head_says: int, weight: float, strength: float = 3.0) -> int:
+        model = str(model_that_says(tmp_path, head_says, strength))
+        config = EstimatorConfig(model=model, orientation_model="any", head_turn_weight=weight)
+        return Estimator(config).estimate(photo, K=K).turned
+
+    assert turned(1, 0.0) == 0  # the classifier alone is not sure enough (0.9 < 0.98)
+    assert turned(1, 1.0) == 1  # a head that agrees makes it sure
+    assert turned(0, 1.0) == 0  # one that disagrees does not
+    assert turned(1, 1.0, strength=0.0) == 0  # an indifferent head changes nothing
+
+
+def test_combined_turn_probabilities():
+    p = np.array([0.5, 0.3, 0.1, 0.1])
+    q = np.array([0.1, 0.6, 0.2, 0.1])
+    np.testing.assert_allclose(combine_turn_probabilities(p, None, 1.0), p)
+    np.testing.assert_allclose(combine_turn_probabilities(p, q, 0.0), p)
+    both = combine_turn_probabilities(p, q, 1.0)
+    np.testing.assert_allclose(both, p * q / (p * q).sum())
+    np.testing.assert_allclose(combine_turn_probabilities(p, np.full(4, 0.25), 2.0), p)
+    assert np.isfinite(
+        combine_turn_probabilities(np.array([1.0, 0, 0, 0]), np.array([0, 1.0, 0, 0]), 1.0)
+    ).all()
 
 
 def test_an_unsure_head_leaves_the_photo_as_it_is(tmp_path):

@@ -52,6 +52,7 @@ __all__ = [
     "Estimator",
     "EstimatorConfig",
     "ImageError",
+    "combine_turn_probabilities",
     "estimate",
     "focal_from_35mm",
     "input_intrinsics",
@@ -99,6 +100,10 @@ class EstimatorConfig:
     """The side, in pixels, the centre square is resized to for the classifier."""
     turn_threshold: float = 0.98
     """The probability of one non-zero quarter-turn needed to turn the photo."""
+    head_turn_weight: float = 1.0
+    """With a classifier: the weight of the network's own orientation head (when it has one) in
+    the decision, ``log P = log P_classifier + head_turn_weight * log P_head`` renormalised (a
+    product of the two experts); 0: the classifier alone."""
     lines: LineConfig = field(default_factory=LineConfig)
     focal: FocalSearch = field(default_factory=FocalSearch)
 
@@ -111,6 +116,8 @@ class EstimatorConfig:
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
         if self.orientation_side < 32:
             raise ValueError(f"orientation_side must be at least 32, got {self.orientation_side!r}")
+        if not (math.isfinite(self.head_turn_weight) and self.head_turn_weight >= 0):
+            raise ValueError(f"head_turn_weight must be a number >= 0, got {self.head_turn_weight!r}")
         if not 0 < self.turn_threshold <= 1:
             raise ValueError(f"turn_threshold must be in (0, 1], got {self.turn_threshold!r}")
         if not 0 < self.default_hfov_deg < 180:
@@ -354,7 +361,7 @@ class Estimator:
     def model(self) -> torch.nn.Module:
         if self._model is None:
             model = self._load(self.config.model)
-            if getattr(getattr(model, "config", None), "head", None) == "orientation":
+            if getattr(getattr(model, "config", None), "classifier", False):
                 raise ValueError(
                     f"{self.config.model!r} is a quarter-turn classifier, not an up-vector network: "
                     "give it as orientation_model"
@@ -569,8 +576,13 @@ class Estimator:
         if config.method != "lines" or return_maps:
             net = self._network(rgb, return_maps, times, Kp)
             if config.method != "lines" and config.detect_turns:
-                # the classifier when there is one, else the network's own head (or nothing)
-                probs = net[2] if config.orientation_model is None else self.turn_probabilities(rgb, times)
+                # the classifier when there is one (with the network's own head, weighted), else
+                # the network's head alone (or nothing)
+                probs = net[2]
+                if config.orientation_model is not None:
+                    probs = combine_turn_probabilities(
+                        self.turn_probabilities(rgb, times), probs, config.head_turn_weight
+                    )
                 if probs is not None:
                     best = int(np.argmax(probs))
                     turned = best if probs[best] >= config.turn_threshold else 0
@@ -692,6 +704,16 @@ class Estimator:
                 raise ValueError(f"a batch must be (B, 3, H, W), got {tuple(images.shape)}")
             images = list(images)
         return [self.estimate(im, **kwargs) for im in images]
+
+
+def combine_turn_probabilities(p: np.ndarray, q: np.ndarray | None, weight: float) -> np.ndarray:
+    """``(4,)`` quarter-turn probabilities ``p`` times ``q ** weight``, renormalised (``q``:
+    ``None`` or ``weight`` 0 leaves ``p`` as it is)."""
+    if q is None or weight == 0:
+        return p
+    logits = np.log(np.clip(p, 1e-12, 1.0)) + weight * np.log(np.clip(q, 1e-12, 1.0))
+    out = np.exp(logits - logits.max())
+    return out / out.sum()  # type: ignore[no-any-return]
 
 
 def _map_segments(segments: np.ndarray, A: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ def build_model(config: ModelConfig) -> nn.Module:
     :class:`~uprightnet.models.baselines.BaselineNet`."""
     if config.head == "uprightnet":
         return UprightNet(config)
-    if config.head == "orientation":
+    if config.classifier:
         from uprightnet.models.orientation import OrientationNet
 
         return OrientationNet(config)

@@ -80,6 +80,11 @@ class ModelConfig:
     as ``numpy.rot90``) on the encoder's deepest features (the centre square) averaged over a
     2x2 grid: it tells a photo taken sideways. Trained with ``loss.turns``."""
 
+    @property
+    def classifier(self) -> bool:
+        """A quarter-turn classifier alone (``head="orientation"``): no up vector, no maps."""
+        return self.head == "orientation"
+
     def __post_init__(self) -> None:
         if self.encoder not in ENCODER_CHANNELS:
             raise ValueError(f"encoder must be one of {sorted(ENCODER_CHANNELS)}, got {self.encoder!r}")

@@ -121,7 +121,7 @@ class TrainConfig:
     def __post_init__(self) -> None:
         _at_least(self, ("checkpoint_every", "log_every"), 1)
         check_device(self.device, allow_auto=True)
-        classifier = self.model.head == "orientation"
+        classifier = self.model.classifier
         if self.loss.turns > 0 and not (self.model.orientation_head or classifier):
             raise ValueError("loss.turns needs an orientation head: set model.orientation_head=true")
         if classifier and self.loss.turns <= 0:

@@ -207,7 +207,7 @@ class Trainer:
         for group in self.optimizer.param_groups:
             group["lr"] = self.lr_at(self.step)
         batch = self._to_device(batch)
-        classifier = self.config.model.head == "orientation"  # no up vector: turned squares only
+        classifier = self.config.model.classifier  # no up vector: turned squares only
         pred = None
         if classifier:
             losses = {"loss": torch.zeros((), device=self.device)}
@@ -255,7 +255,7 @@ class Trainer:
             worker_init_fn=worker_init,
         )
         errors, hits = [], []
-        classifier = self.config.model.head == "orientation"
+        classifier = self.config.model.classifier
         for i, batch in enumerate(loader):
             batch = self._to_device(batch)
             if not classifier:
