@@ -76,6 +76,9 @@ class LineConfig:
     """Segments needed for a horizontal vanishing point."""
     horizontal: bool = True
     """Use horizontal vanishing points."""
+    sigma_vanishing_deg: float = 0.5
+    """Floor of a horizontal vanishing direction's angle to the horizon plane (the scene's
+    horizontal lines are not exactly level, nor exactly parallel), degrees."""
     sigma_floor_deg: float = 0.3
     """Systematic error of a line-based answer (lens distortion, imperfect structures), added in
     quadrature to the standard deviations of pitch and roll, degrees."""
@@ -262,7 +265,7 @@ def _horizontal_vps(
         var = float(u @ cov @ u)
         if not math.isfinite(var) or var <= 0:
             continue
-        floor = math.sin(math.radians(config.sigma_structure_deg)) ** 2
+        floor = math.sin(math.radians(config.sigma_vanishing_deg)) ** 2
         d = fit.u
         H = H + torch.outer(d, d) / (var + floor)
         found.append(d)
