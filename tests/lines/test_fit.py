@@ -87,7 +87,32 @@ def test_disagreeing_lines_are_flagged_and_the_prior_kept():
     prior = up_deg(-25.0, 25.0)  # far outside the gate and the hypotheses' reach
     fit, _ = fit_up(segs, K, SIZE, prior, 3.0)
     assert fit.weak
-    assert angle(fit.up.numpy(), prior) < 1.0
+    assert angle(fit.up.numpy(), prior) < 3.0  # within the prior's sigma, 50 deg from the lines'
+    assert angle(fit.up.numpy(), up) > 45.0
+
+
+def test_the_fine_gate_keeps_a_slanted_family_out():
+    # 12 true verticals, and 30 parallel slanted edges (a family 12 deg from up, like a sofa's)
+    # that the wide gate alone lets in and that outvote them
+    up, slant = up_deg(-10.0, 5.0), up_deg(-10.0, 17.0)
+    true, _ = manhattan_segments(up, K, n_vertical=12, n_horizontal=40, noise_px=0.3, seed=21)
+    other, _ = manhattan_segments(slant, K, n_vertical=30, n_horizontal=0, noise_px=0.3, seed=22)
+    segs = np.concatenate([true, other])
+    prior = up_deg(-8.0, 7.0)  # a good network answer
+    fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
+    assert angle(fit.up.numpy(), up) < 0.5 and not fit.weak
+    wide, _ = fit_up(segs, K, SIZE, prior, 10.0, LineConfig(fine_gate_deg=None))
+    assert angle(wide.up.numpy(), slant) < 0.5  # what the wide gate alone does
+
+
+def test_a_prior_far_off_still_finds_the_verticals_through_the_wide_gate():
+    up = up_deg(5.0, 2.0)
+    segs, _ = manhattan_segments(up, K, noise_px=0.3, seed=23)
+    prior = up_deg(5.0, 14.0)  # 12 deg off in roll: beyond the fine gate, within the wide one
+    fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
+    assert angle(fit.up.numpy(), up) < 0.3 and not fit.weak
+    fine_only, _ = fit_up(segs, K, SIZE, prior, 10.0, LineConfig(gate_deg=8.0, fine_gate_deg=None))
+    assert fine_only.weak  # the fine gate alone misses them
 
 
 def test_fit_is_deterministic():

@@ -1,8 +1,10 @@
 """The up vector from line segments, with an optional prior (the network's answer), in one solver.
 
 Method (per image; every solve is :func:`uprightnet.geometry.solve_unit_norm_lstsq`):
-    1. **Vertical candidates**: segments whose image direction is within ``gate_deg`` of the
-       direction towards the prior's vertical vanishing point ``K u0``.
+    1. **Vertical candidates**: segments whose image direction is within ``fine_gate_deg`` of the
+       direction towards the prior's vertical vanishing point ``K u0``; where that fit is weak or
+       keeps the prior (a prior far off), steps 1-5 are made again with the wider ``gate_deg``,
+       whose fit is taken if it is not weak (or if the first kept the prior).
     2. **Hypotheses** (RANSAC): the up vectors ``m_i x m_j`` of random candidate pairs (and the
        prior itself) within ``max_from_prior_deg`` of the prior, scored by the length of the
        candidates they explain.
@@ -58,8 +60,11 @@ class LineConfig:
     """Segments shorter than this fraction of the image diagonal are ignored."""
     max_segments: int = 400
     """At most this many segments (the longest) enter the fit."""
+    fine_gate_deg: float | None = 8.0
+    """Vertical candidates, first try: image direction within this of the direction to the prior's
+    vertical vanishing point (``None``: only the wide gate)."""
     gate_deg: float = 15.0
-    """Vertical candidates: image direction within this of the prior's vanishing point direction."""
+    """Vertical candidates, second try (where the first keeps the prior or is weak): the wide gate."""
     max_from_prior_deg: float = 30.0
     """Hypotheses farther than this from the prior are not considered."""
     cauchy_scale: float = 2.5
@@ -336,48 +341,60 @@ def fit_up(
     normals = segment_normals(seg, Kt)
     lengths = torch.linalg.vector_norm(seg[:, 2:] - seg[:, :2], dim=-1)
     dirs = segment_directions(seg)
-    cand = _vp_angle(seg, dirs, Kt, u0) < math.radians(config.gate_deg)
-    if int(cand.sum()) < 2:
-        if not config.horizontal:
-            return prior_only("no vertical lines"), seg
-    u = _best_hypothesis(normals[cand], seg[cand], lengths[cand], Kt, u0, config)
-    extra: Tensor | None = None
-    vps = torch.zeros(0, 3, dtype=DTYPE)
-    hmasks: list[Tensor] = []
-    fit = None
-    vertical = torch.zeros(len(seg), dtype=torch.bool)
-    for step in range(config.outer_steps + 1):
-        cand = _vp_angle(seg, dirs, Kt, u) < math.radians(config.gate_deg)
-        fit = _irls(normals[cand], seg[cand], Kt, u, u0, kappa, config, extra)
-        u = fit.u
+
+    def attempt(gate_deg: float) -> LineFit:
+        gate = math.radians(gate_deg)
+        cand = _vp_angle(seg, dirs, Kt, u0) < gate
+        if int(cand.sum()) < 2:
+            if not config.horizontal:
+                return prior_only("no vertical lines")
+        u = _best_hypothesis(normals[cand], seg[cand], lengths[cand], Kt, u0, config)
+        extra: Tensor | None = None
+        vps = torch.zeros(0, 3, dtype=DTYPE)
+        hmasks: list[Tensor] = []
+        fit = None
         vertical = torch.zeros(len(seg), dtype=torch.bool)
-        vertical[torch.nonzero(cand).squeeze(-1)[fit.z.abs() < config.inlier_sigmas]] = True
-        if not config.horizontal or step == config.outer_steps:
-            break
-        free = ~cand
-        vps, hmasks, extra = _horizontal_vps(normals, seg, lengths, Kt, u, free, config)
-    assert fit is not None
-    n_vertical = int(vertical.sum())
-    if n_vertical < config.min_vertical and len(vps) == 0:
-        return prior_only(f"{n_vertical} vertical lines"), seg
-    # covariance of the whole estimate (lines, vanishing points and prior), inflated by the
-    # residuals' variance factor; it also sets the tolerance of the disagreement test below
-    cov = up_covariance(fit.H, u, fit.lam)
-    dof = max(n_vertical - 2, 1)
-    z_in = fit.z[fit.z.abs() < config.inlier_sigmas]
-    factor = float((z_in * z_in).sum()) / dof if len(z_in) > 2 else 1.0
-    cov = cov * max(1.0, factor)
-    sigma = torch.sqrt(pitch_roll_std(u, cov) ** 2 + math.radians(config.sigma_floor_deg) ** 2)
-    lines_var = float(torch.trace(cov).clamp_min(0)) / 2
-    angle = math.acos(max(-1.0, min(1.0, float(u @ u0))))
-    weak, reason = False, ""
-    if angle > config.disagree_sigmas * math.sqrt(sigma0**2 + lines_var):
-        return prior_only(f"lines and prior disagree by {math.degrees(angle):.1f} deg"), seg
-    if n_vertical < config.min_vertical:
-        weak, reason = True, f"only {n_vertical} vertical lines"
-    if not bool(torch.isfinite(u).all()):
-        return prior_only("non-finite fit"), seg
-    return LineFit(u, cov, sigma, vertical, vps, hmasks, weak, reason, True), seg
+        for step in range(config.outer_steps + 1):
+            cand = _vp_angle(seg, dirs, Kt, u) < gate
+            fit = _irls(normals[cand], seg[cand], Kt, u, u0, kappa, config, extra)
+            u = fit.u
+            vertical = torch.zeros(len(seg), dtype=torch.bool)
+            vertical[torch.nonzero(cand).squeeze(-1)[fit.z.abs() < config.inlier_sigmas]] = True
+            if not config.horizontal or step == config.outer_steps:
+                break
+            free = ~cand
+            vps, hmasks, extra = _horizontal_vps(normals, seg, lengths, Kt, u, free, config)
+        assert fit is not None
+        n_vertical = int(vertical.sum())
+        if n_vertical < config.min_vertical and len(vps) == 0:
+            return prior_only(f"{n_vertical} vertical lines")
+        # covariance of the whole estimate (lines, vanishing points and prior), inflated by the
+        # residuals' variance factor; it also sets the tolerance of the disagreement test below
+        cov = up_covariance(fit.H, u, fit.lam)
+        dof = max(n_vertical - 2, 1)
+        z_in = fit.z[fit.z.abs() < config.inlier_sigmas]
+        factor = float((z_in * z_in).sum()) / dof if len(z_in) > 2 else 1.0
+        cov = cov * max(1.0, factor)
+        sigma = torch.sqrt(pitch_roll_std(u, cov) ** 2 + math.radians(config.sigma_floor_deg) ** 2)
+        lines_var = float(torch.trace(cov).clamp_min(0)) / 2
+        angle = math.acos(max(-1.0, min(1.0, float(u @ u0))))
+        weak, reason = False, ""
+        if angle > config.disagree_sigmas * math.sqrt(sigma0**2 + lines_var):
+            return prior_only(f"lines and prior disagree by {math.degrees(angle):.1f} deg")
+        if n_vertical < config.min_vertical:
+            weak, reason = True, f"only {n_vertical} vertical lines"
+        if not bool(torch.isfinite(u).all()):
+            return prior_only("non-finite fit")
+        return LineFit(u, cov, sigma, vertical, vps, hmasks, weak, reason, True)
+
+    if config.fine_gate_deg is None:
+        return attempt(config.gate_deg), seg
+    fit = attempt(config.fine_gate_deg)
+    if fit.lines_used and not fit.weak:
+        return fit, seg
+    # a prior far off? the wide gate's fit where it is strong, or where the fine one kept the prior
+    wide = attempt(config.gate_deg)
+    return (wide if (wide.lines_used and not wide.weak) or not fit.lines_used else fit), seg
 
 
 def manhattan_cost(
