@@ -62,7 +62,7 @@ class LineConfig:
     """At most this many segments (the longest) enter the fit."""
     fine_gate_deg: float | None = 8.0
     """Vertical candidates, first try: image direction within this of the direction to the prior's
-    vertical vanishing point (``None``: only the wide gate)."""
+    vertical vanishing point (``None``, or no prior but a level camera: only the wide gate)."""
     gate_deg: float = 15.0
     """Vertical candidates, second try (where the first keeps the prior or is weak): the wide gate."""
     max_from_prior_deg: float = 30.0
@@ -387,7 +387,7 @@ def fit_up(
             return prior_only("non-finite fit")
         return LineFit(u, cov, sigma, vertical, vps, hmasks, weak, reason, True)
 
-    if config.fine_gate_deg is None:
+    if config.fine_gate_deg is None or prior is None:  # a level-camera guess is not trusted that far
         return attempt(config.gate_deg), seg
     fit = attempt(config.fine_gate_deg)
     if fit.lines_used and not fit.weak:
