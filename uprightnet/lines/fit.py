@@ -142,13 +142,18 @@ def _irls(
     config: LineConfig,
     extra_H: Tensor | None = None,
 ) -> _Irls:
-    """Robust fit of a direction ``u`` with ``m_j . u = 0`` for the given segments, and a prior."""
+    """Robust fit of a direction ``u`` with ``m_j . u = 0`` for the given segments, and a prior.
+
+    The segments' standard deviations are taken at the starting ``u`` (they vary slowly with it;
+    the outer loop of :func:`fit_up` starts again from the new ``u``); the Cauchy weights are
+    re-weighted at every step.
+    """
     g = kappa * prior
     H = torch.zeros(3, 3, dtype=DTYPE) if extra_H is None else extra_H.clone()
     lam = torch.zeros((), dtype=DTYPE)
     z = torch.zeros(len(normals), dtype=DTYPE)
+    s = _stds(segments, K, u, config)
     for _ in range(config.irls_steps):
-        s = _stds(segments, K, u, config)
         z = segment_residuals(normals, u) / s
         w = 1 / (1 + (z / config.cauchy_scale) ** 2)
         H = orthogonality_equations(normals, w / (s * s))
@@ -159,7 +164,7 @@ def _irls(
             new = -new
         moved = float(torch.linalg.vector_norm(new - u))
         u = new
-        if moved < 1e-9:
+        if moved < 1e-6:  # radians
             break
     return _Irls(u, H, lam, z)
 
