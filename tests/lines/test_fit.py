@@ -7,7 +7,7 @@ import torch
 from tests.helpers import manhattan_segments
 from uprightnet.geometry import up_from_pitch_roll
 from uprightnet.lines.fit import LineConfig, fit_up
-from uprightnet.lines.focal import estimate_focal, intrinsics
+from uprightnet.lines.focal import FocalSearch, estimate_focal, intrinsics
 
 K = intrinsics(500.0, 640, 480)
 SIZE = (640, 480)
@@ -130,6 +130,18 @@ def test_focal_from_a_manhattan_scene(focal):
     segs, _ = manhattan_segments(up, Kf, n_vertical=40, n_horizontal=80, noise_px=0.3, seed=11, yaw=0.6)
     f = estimate_focal(segs, SIZE, up_deg(10.0, 2.0), 10.0)
     assert f is not None and abs(f / focal - 1) < 0.06
+
+
+def test_focal_candidates_far_from_the_prior_explain_nothing():
+    Kf = intrinsics(500.0, 640, 480)
+    up = up_deg(12.0, 4.0)
+    segs, _ = manhattan_segments(up, Kf, n_vertical=40, n_horizontal=80, noise_px=0.3, seed=11, yaw=0.6)
+    # a prior of sigma 5 deg reaches 10 deg (2 sigmas): the frame 8 deg away counts, 12 deg away not
+    f = estimate_focal(segs, SIZE, up_deg(12.0, 12.0), 5.0)
+    assert f is not None and abs(f / 500 - 1) < 0.02
+    assert estimate_focal(segs, SIZE, up_deg(12.0, 16.0), 5.0) is None
+    wide = estimate_focal(segs, SIZE, up_deg(12.0, 16.0), 5.0, search=FocalSearch(max_from_prior_sigmas=10.0))
+    assert wide is not None and abs(wide / 500 - 1) < 0.02
 
 
 def test_focal_unidentifiable_without_horizontal_lines():

@@ -31,6 +31,9 @@ class FocalSearch:
     min_contrast: float = 0.03
     """The cost's range over the candidates must exceed this (of the cap) to trust the minimum."""
     min_segments: int = 10
+    max_from_prior_sigmas: float = 2.0
+    """A candidate whose fit lies farther than this many prior sigmas from the prior explains
+    nothing (a spurious Manhattan frame at a wrong focal length can otherwise score best)."""
 
 
 def intrinsics(focal_px: float, width: int, height: int) -> np.ndarray:
@@ -65,10 +68,14 @@ def estimate_focal(
     )
     focals = np.geomspace(f_lo, f_hi, search.steps)
     costs = []
+    u0 = None if prior is None else np.asarray(prior, dtype=np.float64) / np.linalg.norm(prior)
+    reach = math.cos(math.radians(search.max_from_prior_sigmas * prior_sigma_deg))
     for f in focals:
         K = intrinsics(float(f), width, height)
         fit, used = fit_up(segments, K, size, prior, prior_sigma_deg, config)
-        costs.append(manhattan_cost(fit, used, K, config) if fit.lines_used and len(fit.vanishing) else 1.0)
+        near = u0 is None or float(fit.up.numpy() @ u0) >= reach
+        usable = fit.lines_used and len(fit.vanishing) and near
+        costs.append(manhattan_cost(fit, used, K, config) if usable else 1.0)
     c = np.array(costs)
     if not np.isfinite(c).all() or c.max() - c.min() < search.min_contrast:
         return None
