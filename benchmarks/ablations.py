@@ -40,8 +40,10 @@ VARIANTS: dict[str, list[str]] = {
     "resnet18-scratch": ["model.encoder=resnet18", "model.pretrained=false"],
     "ray-input": ["model.ray_input=true"],
     "synthetic-only": ["data.train=data/synth_train"],
+    "uprightnet-seed1": ["seed=1"],
 }
-"""Name -> overrides of ``configs/compare.yaml``."""
+"""Name -> overrides of ``configs/compare.yaml`` (``uprightnet-seed1``: the UprightNet run again
+with another seed, to tell a difference from seed noise)."""
 REFINED = ("uprightnet", "regression", "deephorizon", "holdgeoffroy")
 """Variants also scored with the line refinement (``--method hybrid``, the network as the prior)."""
 
