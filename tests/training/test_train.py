@@ -208,3 +208,17 @@ def test_augmented_squares_are_mirrored_or_not_then_turned_and_stay_images():
         assert max(plain, flipped) > 0.8 > min(plain, flipped)  # jittered, clipped, still the crop
         mirrored += flipped > plain
     assert 4 < mirrored < 28  # about half
+
+
+def test_every_ablation_variant_is_a_valid_config_of_its_own():
+    from benchmarks.ablations import VARIANTS
+    from uprightnet.config import load_yaml
+
+    base = load_yaml("configs/compare.yaml")
+    seen = set()
+    for name, overrides in VARIANTS.items():
+        config = from_dict(TrainConfig, apply_overrides(base, overrides), where=name)
+        key = repr(to_dict(config))
+        assert key not in seen, f"{name} repeats another variant"
+        seen.add(key)
+    assert repr(to_dict(from_dict(TrainConfig, base))) in seen  # "uprightnet" is the base itself
