@@ -42,6 +42,13 @@ def main() -> None:
         default=EstimatorConfig.head_turn_weight,
         help="weight of the network's own orientation head beside the classifier (0: the classifier alone)",
     )
+    parser.add_argument(
+        "--turn-prior",
+        type=float,
+        nargs=4,
+        default=EstimatorConfig.turn_prior,
+        help="how often photos come turned by 0-3 quarter-turns (1 1 1 1: no prior)",
+    )
     parser.add_argument("--limit", type=int, default=None, help="at most this many photos per set")
     args = parser.parse_args()
     orientation = None if args.orientation_model in (None, "none") else args.orientation_model
@@ -52,9 +59,11 @@ def main() -> None:
             orientation_model=orientation,
             turn_threshold=args.threshold,
             head_turn_weight=args.head_weight,
+            turn_prior=tuple(args.turn_prior),
         )
     )
     by = f"{orientation} (head weight {args.head_weight:g})" if orientation else "the network's head"
+    by += f", turn prior {' '.join(f'{x:g}' for x in args.turn_prior)}, threshold {args.threshold:g}"
     print(header(f"turned photos, {args.method}, intrinsics {args.intrinsics}, turns told by {by}"))
     print("| set | turn | n | turn found | turned wrongly | mean | median |")
     print("|---|---|---|---|---|---|---|")

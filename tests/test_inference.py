@@ -115,6 +115,9 @@ def test_config_rejects_bad_values():
         EstimatorConfig(method="magic")  # type: ignore[arg-type]
     with pytest.raises(ValueError):
         EstimatorConfig(default_hfov_deg=0.0)
+    for prior in ((1, 1, 1), (1, 0, 1, 1), (1, float("inf"), 1, 1)):
+        with pytest.raises(ValueError, match="turn_prior"):
+            EstimatorConfig(turn_prior=prior)  # type: ignore[arg-type]
     for weight in (-1.0, float("nan")):
         with pytest.raises(ValueError, match="head_turn_weight"):
             EstimatorConfig(head_turn_weight=weight)
@@ -188,7 +191,7 @@ def test_the_quarter_turn_classifier_decides_when_there_is_one(monkeypatch):
 
     monkeypatch.setattr(Estimator, "turn_probabilities", says_one_turn)
     # the classifier alone (head weight 0): the shipped network's own head has no say
-    alone = {"orientation_model": "any-classifier", "head_turn_weight": 0.0}
+    alone = {"orientation_model": "any-classifier", "head_turn_weight": 0.0, "turn_prior": (1, 1, 1, 1)}
     est = Estimator(EstimatorConfig(**alone)).estimate(photo)
     assert est.turned == 1 and asked == [photo.shape] and abs(est.roll_deg + 90 - 5.0) < 3.0
     sure = Estimator(EstimatorConfig(**alone, turn_threshold=0.995))
@@ -204,7 +207,9 @@ def test_the_classifier_and_the_network_head_decide_together(monkeypatch, tmp_pa
 
     def turned(head_says: int, weight: float, strength: float = 3.0) -> int:
         model = str(model_that_says(tmp_path, head_says, strength))
-        config = EstimatorConfig(model=model, orientation_model="any", head_turn_weight=weight)
+        config = EstimatorConfig(
+            model=model, orientation_model="any", head_turn_weight=weight, turn_prior=(1, 1, 1, 1)
+        )
         return Estimator(config).estimate(photo, K=K).turned
 
     assert turned(1, 0.0) == 0  # the classifier alone is not sure enough (0.9 < 0.98)
@@ -213,10 +218,30 @@ def test_the_classifier_and_the_network_head_decide_together(monkeypatch, tmp_pa
     assert turned(1, 1.0, strength=0.0) == 0  # an indifferent head changes nothing
 
 
+@pytest.mark.parametrize(
+    "says, turned",
+    [
+        ([0.0005, 0.999, 0.0, 0.0005], 1),  # sure it is sideways: turned
+        ([0.0005, 0.0005, 0.999, 0.0], 0),  # as sure it is upside down: not enough, that is rarer
+        ([0.02, 0.98, 0.0, 0.0], 0),  # sure enough without the prior, not with it
+    ],
+)
+def test_the_turn_prior_asks_more_evidence_for_rarer_turns(monkeypatch, says, turned):
+    K = intrinsics(520.0, 640, 480)
+    photo = draw_room(up_deg(8.0, 5.0), K)
+    monkeypatch.setattr(Estimator, "turn_probabilities", lambda self, rgb, times=None: np.array(says))
+    config = EstimatorConfig(orientation_model="any", head_turn_weight=0.0)  # the default prior
+    assert Estimator(config).estimate(photo, K=K).turned == turned
+
+
 def test_combined_turn_probabilities():
     p = np.array([0.5, 0.3, 0.1, 0.1])
     q = np.array([0.1, 0.6, 0.2, 0.1])
     np.testing.assert_allclose(combine_turn_probabilities(p, None, 1.0), p)
+    assert combine_turn_probabilities(None, None, 1.0) is None
+    np.testing.assert_allclose(combine_turn_probabilities(None, q, 1.0), q)
+    prior = np.array([0.7, 0.1, 0.1, 0.1])
+    np.testing.assert_allclose(combine_turn_probabilities(p, None, 1.0, prior), p * prior / (p * prior).sum())
     np.testing.assert_allclose(combine_turn_probabilities(p, q, 0.0), p)
     both = combine_turn_probabilities(p, q, 1.0)
     np.testing.assert_allclose(both, p * q / (p * q).sum())

@@ -100,6 +100,10 @@ class EstimatorConfig:
     """The side, in pixels, the centre square is resized to for the classifier."""
     turn_threshold: float = 0.98
     """The probability of one non-zero quarter-turn needed to turn the photo."""
+    turn_prior: tuple[float, float, float, float] = (0.85, 0.07, 0.01, 0.07)
+    """How often a photo without EXIF orientation comes turned by 0, 1, 2, 3 quarter-turns: the
+    quarter-turn answers are multiplied by it (their classifiers learnt from balanced turns), so an
+    upside-down answer needs far stronger evidence than a sideways one."""
     head_turn_weight: float = 1.0
     """With a classifier: the weight of the network's own orientation head (when it has one) in
     the decision, ``log P = log P_classifier + head_turn_weight * log P_head`` renormalised (a
@@ -116,6 +120,9 @@ class EstimatorConfig:
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
         if self.orientation_side < 32:
             raise ValueError(f"orientation_side must be at least 32, got {self.orientation_side!r}")
+        prior = tuple(self.turn_prior)
+        if len(prior) != 4 or not all(math.isfinite(x) and x > 0 for x in prior):
+            raise ValueError(f"turn_prior must be 4 positive numbers, got {self.turn_prior!r}")
         if not (math.isfinite(self.head_turn_weight) and self.head_turn_weight >= 0):
             raise ValueError(f"head_turn_weight must be a number >= 0, got {self.head_turn_weight!r}")
         if not 0 < self.turn_threshold <= 1:
@@ -578,11 +585,14 @@ class Estimator:
             if config.method != "lines" and config.detect_turns:
                 # the classifier when there is one (with the network's own head, weighted), else
                 # the network's head alone (or nothing)
-                probs = net[2]
+                head = net[2]
                 if config.orientation_model is not None:
+                    classifier = self.turn_probabilities(rgb, times)
                     probs = combine_turn_probabilities(
-                        self.turn_probabilities(rgb, times), probs, config.head_turn_weight
+                        classifier, head, config.head_turn_weight, config.turn_prior
                     )
+                else:
+                    probs = combine_turn_probabilities(head, None, 0.0, config.turn_prior)
                 if probs is not None:
                     best = int(np.argmax(probs))
                     turned = best if probs[best] >= config.turn_threshold else 0
@@ -706,12 +716,25 @@ class Estimator:
         return [self.estimate(im, **kwargs) for im in images]
 
 
-def combine_turn_probabilities(p: np.ndarray, q: np.ndarray | None, weight: float) -> np.ndarray:
-    """``(4,)`` quarter-turn probabilities ``p`` times ``q ** weight``, renormalised (``q``:
-    ``None`` or ``weight`` 0 leaves ``p`` as it is)."""
-    if q is None or weight == 0:
-        return p
-    logits = np.log(np.clip(p, 1e-12, 1.0)) + weight * np.log(np.clip(q, 1e-12, 1.0))
+def combine_turn_probabilities(
+    p: np.ndarray | None,
+    q: np.ndarray | None,
+    weight: float,
+    prior: Sequence[float] | np.ndarray | None = None,
+) -> np.ndarray | None:
+    """``(4,)`` quarter-turn probabilities: ``p * q ** weight * prior``, renormalised.
+
+    ``p``, ``q``: two experts' ``(4,)`` probabilities (either may be ``None``; both: ``None``);
+    ``prior``: how often each turn happens (the experts are trained on balanced turns, so their
+    answers are likelihoods up to a constant); ``None``: uniform."""
+    if p is None and q is None:
+        return None
+    logits = np.zeros(4)
+    for probs, w in ((p, 1.0), (q, weight)):
+        if probs is not None and w != 0:
+            logits = logits + w * np.log(np.clip(probs, 1e-12, 1.0))
+    if prior is not None:
+        logits = logits + np.log(np.clip(np.asarray(prior, dtype=np.float64), 1e-12, None))
     out = np.exp(logits - logits.max())
     return out / out.sum()  # type: ignore[no-any-return]
 
