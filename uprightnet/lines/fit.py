@@ -84,9 +84,11 @@ class LineConfig:
     sigma_vanishing_deg: float = 0.5
     """Floor of a horizontal vanishing direction's angle to the horizon plane (the scene's
     horizontal lines are not exactly level, nor exactly parallel), degrees."""
-    sigma_floor_deg: float = 0.3
-    """Systematic error of a line-based answer (lens distortion, imperfect structures), added in
-    quadrature to the standard deviations of pitch and roll, degrees."""
+    sigma_floor_deg: float = 0.7
+    """Systematic error of a line-based answer on real photos (lens distortion, imperfect
+    structures), added in quadrature to the standard deviations of pitch and roll, degrees; set
+    on crops of the held-out training panoramas (where the errors of the pitch / roll within one
+    sigma were 0.43 / 0.69 with 0.3, 0.64 / 0.87 with 0.7)."""
     disagree_sigmas: float = 4.0
     """Lines farther than this many combined sigmas from the prior are not trusted."""
     seed: int = 0
