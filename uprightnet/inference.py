@@ -16,9 +16,10 @@ field of view (:attr:`EstimatorConfig.default_hfov_deg`). ``Estimate.focal_sourc
 ``given``, ``exif``, ``estimated`` or ``default``.
 
 A photo taken sideways or upside down (without EXIF to say so) is told by the quarter-turn
-classifier (:attr:`EstimatorConfig.orientation_model`, or the network's own orientation head):
-the estimate is then made on the photo turned upright and reported in the photo's own frame
-(``Estimate.turned``).
+classifier (:attr:`EstimatorConfig.orientation_model`) and the network's own orientation head
+together, times a prior over the turns (:func:`combine_turn_probabilities`): when one turn is
+sure enough, the estimate is made on the photo turned upright and reported in the photo's own
+frame (``Estimate.turned``).
 
 Convention: every pixel quantity (``K``, the horizon, the vanishing point, segments) is in the
 caller's image, after EXIF orientation, with the centre of the top-left pixel at ``(0, 0)``.
