@@ -84,11 +84,13 @@ class LineConfig:
     sigma_vanishing_deg: float = 0.5
     """Floor of a horizontal vanishing direction's angle to the horizon plane (the scene's
     horizontal lines are not exactly level, nor exactly parallel), degrees."""
-    sigma_floor_deg: float = 0.7
-    """Systematic error of a line-based answer on real photos (lens distortion, imperfect
-    structures), added in quadrature to the standard deviations of pitch and roll, degrees; set
-    on crops of the held-out training panoramas (where the errors of the pitch / roll within one
-    sigma were 0.43 / 0.69 with 0.3, 0.64 / 0.87 with 0.7)."""
+    sigma_floor_deg: tuple[float, float] = (1.0, 0.3)
+    """Systematic error of a line-based answer on real photos (an imperfect ``K``, lens
+    distortion, imperfect structures), pitch and roll, degrees, added in quadrature to their
+    standard deviations; the pitch's is larger since the vertical vanishing point's distance, which
+    sets it, depends on the focal length and the principal point. Set on crops of the held-out
+    training panoramas (errors within one sigma there, pitch / roll: 0.43 / 0.69 with 0.3 for
+    both, 0.72 / 0.69 with these)."""
     disagree_sigmas: float = 4.0
     """Lines farther than this many combined sigmas from the prior are not trusted."""
     seed: int = 0
@@ -382,7 +384,8 @@ def fit_up(
         z_in = fit.z[fit.z.abs() < config.inlier_sigmas]
         factor = float((z_in * z_in).sum()) / dof if len(z_in) > 2 else 1.0
         cov = cov * max(1.0, factor)
-        sigma = torch.sqrt(pitch_roll_std(u, cov) ** 2 + math.radians(config.sigma_floor_deg) ** 2)
+        floor = torch.tensor([math.radians(x) for x in config.sigma_floor_deg], dtype=DTYPE)
+        sigma = torch.sqrt(pitch_roll_std(u, cov) ** 2 + floor**2)
         lines_var = float(torch.trace(cov).clamp_min(0)) / 2
         angle = math.acos(max(-1.0, min(1.0, float(u @ u0))))
         weak, reason = False, ""
