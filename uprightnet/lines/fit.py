@@ -15,10 +15,12 @@ Method (per image; every solve is :func:`uprightnet.geometry.solve_unit_norm_lst
     4. **Horizontal vanishing points**: the other segments' horizontal directions ``m x u`` are
        clustered by azimuth modulo 90 degrees (a Manhattan scene); each cluster's vanishing
        direction ``d`` is fitted by the same IRLS and adds ``(d . u)^2 / var(d . u)`` to the
-       up-vector problem. Steps 3-4 alternate ``outer_steps`` times.
+       up-vector problem (``var`` with a floor, ``sigma_vanishing_deg``). Steps 3-4 alternate
+       ``outer_steps`` times.
     5. **Uncertainty**: the covariance on the sphere from the Hessian of the final objective
        (:mod:`uprightnet.geometry.uncertainty`), scaled up by the residuals' variance factor when
-       the segments scatter more than the noise model says.
+       the segments scatter more than the noise model says; the standard deviations of pitch and
+       roll get a systematic floor (``sigma_floor_deg``).
 
 An image with fewer than ``min_vertical`` vertical inliers and no horizontal vanishing point keeps
 the prior (flagged weak), and so does one whose lines disagree with the prior by more than
