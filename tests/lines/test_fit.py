@@ -116,6 +116,25 @@ def test_a_prior_far_off_still_finds_the_verticals_through_the_wide_gate():
     assert fine_only.weak  # the fine gate alone misses them
 
 
+def test_an_imprecise_fine_fit_gives_way_to_a_precise_wide_one():
+    # the prior is 11 deg off in roll: the fine gate misses the 30 true verticals and keeps 7 short,
+    # clustered edges of a family 13 deg off, a strong fit but a poorly determined one
+    up, slant = up_deg(3.0, 0.0), up_deg(3.0, 13.0)
+    true, _ = manhattan_segments(up, K, n_vertical=30, n_horizontal=40, noise_px=0.3, seed=31)
+    vp, rng, spurious = K @ slant, np.random.default_rng(5), []
+    for _ in range(7):
+        p = np.array([rng.uniform(290, 350), rng.uniform(200, 280)])
+        d = vp[:2] - p * vp[2]
+        d /= np.linalg.norm(d)
+        spurious.append(np.r_[p - 20 * d, p + 20 * d])
+    segs = np.concatenate([true, np.array(spurious)])
+    prior = up_deg(3.0, 11.0)
+    fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
+    assert angle(fit.up.numpy(), up) < 0.3 and not fit.weak
+    stay, _ = fit_up(segs, K, SIZE, prior, 10.0, LineConfig(wide_precision_ratio=100.0))
+    assert angle(stay.up.numpy(), up) > 10.0  # what the fine fit alone says
+
+
 def test_fit_is_deterministic():
     segs, _ = manhattan_segments(up_deg(10.0, 3.0), K, noise_px=1.0, n_outliers=40, seed=9)
     a, _ = fit_up(segs, K, SIZE, up_deg(12.0, 0.0))

@@ -3,8 +3,9 @@
 Method (per image; every solve is :func:`uprightnet.geometry.solve_unit_norm_lstsq`):
     1. **Vertical candidates**: segments whose image direction is within ``fine_gate_deg`` of the
        direction towards the prior's vertical vanishing point ``K u0``; where that fit is weak or
-       keeps the prior (a prior far off), steps 1-5 are made again with the wider ``gate_deg``,
-       whose fit is taken if it is not weak (or if the first kept the prior).
+       keeps the prior (a prior far off), or is less precise than ``fine_sigma_deg``, steps 1-5
+       are made again with the wider ``gate_deg``, whose fit is taken if it is strong and the
+       first is weak or ``wide_precision_ratio`` times less precise (or kept the prior).
     2. **Hypotheses** (RANSAC): the up vectors ``m_i x m_j`` of random candidate pairs (and the
        prior itself) within ``max_from_prior_deg`` of the prior, scored by the length of the
        candidates they explain.
@@ -65,6 +66,11 @@ class LineConfig:
     fine_gate_deg: float | None = 8.0
     """Vertical candidates, first try: image direction within this of the direction to the prior's
     vertical vanishing point (``None``, or no prior but a level camera: only the wide gate)."""
+    fine_sigma_deg: float = 0.5
+    """A strong fine-gate fit less precise than this (pitch or roll sigma before the systematic
+    floor, degrees) is checked against the wide gate's."""
+    wide_precision_ratio: float = 3.0
+    """The wide gate's strong fit replaces such a fine one when its sigma is this many times smaller."""
     gate_deg: float = 15.0
     """Vertical candidates, second try (where the first keeps the prior or is weak): the wide gate."""
     max_from_prior_deg: float = 30.0
@@ -401,12 +407,21 @@ def fit_up(
 
     if config.fine_gate_deg is None or prior is None:  # a level-camera guess is not trusted that far
         return attempt(config.gate_deg), seg
+
+    def spread(f: LineFit) -> float:  # the larger of the pitch and roll sigmas, without the floor
+        return float(pitch_roll_std(f.up, f.cov).max())
+
     fit = attempt(config.fine_gate_deg)
-    if fit.lines_used and not fit.weak:
+    strong = fit.lines_used and not fit.weak
+    if strong and spread(fit) <= math.radians(config.fine_sigma_deg):
         return fit, seg
-    # a prior far off? the wide gate's fit where it is strong, or where the fine one kept the prior
+    # a prior far off? the wide gate's fit where it is strong and the fine one is not, or is
+    # far less precise, or kept the prior
     wide = attempt(config.gate_deg)
-    return (wide if (wide.lines_used and not wide.weak) or not fit.lines_used else fit), seg
+    if wide.lines_used and not wide.weak:
+        if not strong or spread(wide) * config.wide_precision_ratio < spread(fit):
+            return wide, seg
+    return (wide if not fit.lines_used else fit), seg
 
 
 def manhattan_cost(
