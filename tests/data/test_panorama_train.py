@@ -116,3 +116,25 @@ def test_train_view_keeps_native_crops_and_mixes_sources(panos):
     # the crop's own K is kept (a FoV crop would have changed it)
     hfov = 2 * math.degrees(math.atan(32 / float(item["K"][0, 0])))
     assert 40.0 - 1e-6 <= hfov <= 100.0 + 1e-6
+
+
+def test_crops_of_the_held_out_split_are_the_validation_panoramas(panos, tmp_path):
+    from uprightnet.cli.main import main
+    from uprightnet.data.manifest import read_manifest
+
+    manifest = json.loads((panos / "manifest.json").read_text())
+    for p in manifest["entries"]:
+        p["group"] = p["id"]  # eight groups of one: the default 15% holds one out
+    (panos / "manifest.json").write_text(json.dumps(manifest))
+    val = {p["id"] for p in PanoramaTrainSource(panos, 4, split="val").panos}
+    train = {p["id"] for p in PanoramaTrainSource(panos, 4, split="train").panos}
+    seen = {}
+    for split in ("val", "train"):
+        out = tmp_path / f"crops_{split}"
+        argv = ["pano-crops", "--panos", str(panos), "--out", str(out), "--per-pano", "2", "--size", "32x24"]
+        assert main([*argv, "--split", split]) == 0
+        header, entries = read_manifest(out)
+        assert header["split"] == split
+        seen[split] = {e.id.rsplit("_", 1)[0] for e in entries}
+        assert len(entries) == 2 * len(seen[split])
+    assert seen["val"] == val and seen["train"] == train and not val & train

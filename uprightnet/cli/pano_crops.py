@@ -1,8 +1,10 @@
-"""``uprightnet pano-crops --panos DIR --out DIR [--per-pano N] [--seed S]``: perspective crops.
+"""``uprightnet pano-crops --panos DIR --out DIR [--per-pano N] [--seed S] [--split S]``: perspective crops.
 
 Cuts random crops (yaw over the full circle, pitch, roll and horizontal FoV from the given ranges)
 of every equirectangular panorama of a ``panos_dev``-style folder, with exact ground truth, into a
 set in the manifest format that ``uprightnet evaluate`` reads (the paper's SUN360 protocol).
+``--split val`` keeps the panoramas that training holds out for validation (a held-out set of a
+``panos_train``-style folder, never a dev set).
 """
 
 from __future__ import annotations
@@ -23,6 +25,12 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--pitch", default="-30,30", metavar="LO,HI", help="degrees, e.g. --pitch=-30,30")
     p.add_argument("--roll", default="-20,20", metavar="LO,HI", help="degrees, e.g. --roll=-20,20")
     p.add_argument("--hfov", default="50,90", metavar="LO,HI", help="horizontal FoV in degrees")
+    p.add_argument(
+        "--split",
+        default="all",
+        choices=("all", "train", "val"),
+        help="all panoramas, or those of the split training uses (val: the held-out groups)",
+    )
     p.set_defaults(run=run)
 
 
@@ -47,8 +55,8 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as error:
         raise CliError(str(error)) from None
     try:
-        count = write_crops(args.panos, args.out, args.per_pano, args.seed, config)
-    except (ManifestError, KeyError, OSError) as error:
+        count = write_crops(args.panos, args.out, args.per_pano, args.seed, config, args.split)
+    except (ManifestError, KeyError, OSError, ValueError) as error:
         raise CliError(f"{args.panos}: {error}") from None
     print(f"{args.out}: {count} crops")
     return 0

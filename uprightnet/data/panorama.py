@@ -105,15 +105,23 @@ def random_crop(
 
 class PanoramaCrops:
     """``per_pano`` random crops of each panorama of a ``panos_dev``-style folder (manifest with
-    ``up_pano``); crop ``i`` is the same for a given seed in any process."""
+    ``up_pano``; ``split`` as :func:`select_split`); crop ``i`` is the same for a given seed in any
+    process."""
 
     def __init__(
-        self, folder: str | Path, per_pano: int, seed: int = 0, config: CropConfig | None = None
+        self,
+        folder: str | Path,
+        per_pano: int,
+        seed: int = 0,
+        config: CropConfig | None = None,
+        split: str = "all",
     ) -> None:
         from uprightnet.data.manifest import read_manifest_raw
 
         self.folder = Path(folder)
-        self.panos = read_manifest_raw(self.folder)["entries"]
+        self.panos = select_split(read_manifest_raw(self.folder)["entries"], split)
+        if not self.panos:
+            raise ValueError(f"{self.folder}: no panoramas in the {split} split")
         self.per_pano, self.seed, self.config = per_pano, seed, config or CropConfig()
         self._cache: dict[int, np.ndarray] = {}
 
@@ -133,14 +141,20 @@ class PanoramaCrops:
 
 
 def write_crops(
-    panos: str | Path, out: str | Path, per_pano: int, seed: int = 0, config: CropConfig | None = None
+    panos: str | Path,
+    out: str | Path,
+    per_pano: int,
+    seed: int = 0,
+    config: CropConfig | None = None,
+    split: str = "all",
 ) -> int:
-    """Cut ``per_pano`` random crops of every panorama into a set in the manifest format."""
+    """Cut ``per_pano`` random crops of every panorama (of one ``split``, :func:`select_split`)
+    into a set in the manifest format."""
     from uprightnet.data.manifest import CONVENTION, Entry, pitch_roll_deg, write_manifest
 
     out = Path(out)
     (out / "images").mkdir(parents=True, exist_ok=True)
-    crops = PanoramaCrops(panos, per_pano, seed, config)
+    crops = PanoramaCrops(panos, per_pano, seed, config, split)
     entries = []
     for i in range(len(crops)):
         c = crops[i]
@@ -155,6 +169,7 @@ def write_crops(
         "license": "as the panoramas'",
         "convention": CONVENTION,
         "seed": seed,
+        "split": split,
     }
     write_manifest(out, header, entries)
     return len(entries)
@@ -190,6 +205,24 @@ def split_groups(groups: list[str], fraction: float, seed: int = 0) -> set[str]:
     return held
 
 
+VAL_FRACTION = 0.15
+"""The share of ``panos_train``'s panoramas held out (by group) for validation."""
+SPLIT_SEED = 1234
+
+
+def select_split(
+    panos: list[dict[str, Any]], split: str, val_fraction: float = VAL_FRACTION
+) -> list[dict[str, Any]]:
+    """The manifest entries of one split: ``train`` (all groups but the held-out ones), ``val``
+    (only those, :func:`split_groups`) or ``all``."""
+    if split not in ("train", "val", "all"):
+        raise ValueError(f"split must be train, val or all, got {split!r}")
+    if split == "all":
+        return list(panos)
+    held = split_groups([p.get("group", p["id"]) for p in panos], val_fraction, seed=SPLIT_SEED)
+    return [p for p in panos if (p.get("group", p["id"]) in held) == (split == "val")]
+
+
 class PanoramaTrainSource:
     """Random crops of real gravity-aligned panoramas, for training: exact up vector, no normals.
 
@@ -207,17 +240,12 @@ class PanoramaTrainSource:
         config: CropConfig = TRAIN_CROPS,
         seed: int = 0,
         split: str = "train",
-        val_fraction: float = 0.15,
+        val_fraction: float = VAL_FRACTION,
     ) -> None:
         from uprightnet.data.manifest import read_manifest_raw
 
         self.folder = Path(folder)
-        panos = read_manifest_raw(self.folder)["entries"]
-        if split != "all":
-            held = split_groups([p.get("group", p["id"]) for p in panos], val_fraction, seed=1234)
-            panos = [p for p in panos if (p.get("group", p["id"]) in held) == (split == "val")]
-        if split not in ("train", "val", "all"):
-            raise ValueError(f"split must be train, val or all, got {split!r}")
+        panos = select_split(read_manifest_raw(self.folder)["entries"], split, val_fraction)
         if not panos:
             raise ValueError(f"{self.folder}: no panoramas in the {split} split")
         self.panos, self.length, self.config, self.seed = panos, length, config, seed
