@@ -116,12 +116,8 @@ class PanoramaCrops:
         config: CropConfig | None = None,
         split: str = "all",
     ) -> None:
-        from uprightnet.data.manifest import read_manifest_raw
-
         self.folder = Path(folder)
-        self.panos = select_split(read_manifest_raw(self.folder)["entries"], split)
-        if not self.panos:
-            raise ValueError(f"{self.folder}: no panoramas in the {split} split")
+        self.panos = select_split(self.folder, split)
         self.per_pano, self.seed, self.config = per_pano, seed, config or CropConfig()
         self._cache: dict[int, np.ndarray] = {}
 
@@ -210,17 +206,21 @@ VAL_FRACTION = 0.15
 SPLIT_SEED = 1234
 
 
-def select_split(
-    panos: list[dict[str, Any]], split: str, val_fraction: float = VAL_FRACTION
-) -> list[dict[str, Any]]:
-    """The manifest entries of one split: ``train`` (all groups but the held-out ones), ``val``
-    (only those, :func:`split_groups`) or ``all``."""
+def select_split(folder: Path, split: str, val_fraction: float = VAL_FRACTION) -> list[dict[str, Any]]:
+    """The manifest entries of one split of a panorama folder: ``train`` (all groups but the
+    held-out ones), ``val`` (only those, :func:`split_groups`) or ``all``; an empty split is an
+    error."""
+    from uprightnet.data.manifest import read_manifest_raw
+
     if split not in ("train", "val", "all"):
         raise ValueError(f"split must be train, val or all, got {split!r}")
-    if split == "all":
-        return list(panos)
-    held = split_groups([p.get("group", p["id"]) for p in panos], val_fraction, seed=SPLIT_SEED)
-    return [p for p in panos if (p.get("group", p["id"]) in held) == (split == "val")]
+    panos = read_manifest_raw(folder)["entries"]
+    if split != "all":
+        held = split_groups([p.get("group", p["id"]) for p in panos], val_fraction, seed=SPLIT_SEED)
+        panos = [p for p in panos if (p.get("group", p["id"]) in held) == (split == "val")]
+    if not panos:
+        raise ValueError(f"{folder}: no panoramas in the {split} split")
+    return panos  # type: ignore[no-any-return]
 
 
 class PanoramaTrainSource:
@@ -242,12 +242,8 @@ class PanoramaTrainSource:
         split: str = "train",
         val_fraction: float = VAL_FRACTION,
     ) -> None:
-        from uprightnet.data.manifest import read_manifest_raw
-
         self.folder = Path(folder)
-        panos = select_split(read_manifest_raw(self.folder)["entries"], split, val_fraction)
-        if not panos:
-            raise ValueError(f"{self.folder}: no panoramas in the {split} split")
+        panos = select_split(self.folder, split, val_fraction)
         self.panos, self.length, self.config, self.seed = panos, length, config, seed
         self.epoch = 0
         self._cache: dict[int, np.ndarray] = {}

@@ -72,7 +72,8 @@ class LineConfig:
     wide_precision_ratio: float = 3.0
     """The wide gate's strong fit replaces such a fine one when its sigma is this many times smaller."""
     gate_deg: float = 15.0
-    """Vertical candidates, second try (where the first keeps the prior or is weak): the wide gate."""
+    """Vertical candidates, second try (where the first keeps the prior, is weak or is less precise
+    than ``fine_sigma_deg``): the wide gate."""
     max_from_prior_deg: float = 30.0
     """Hypotheses farther than this from the prior are not considered."""
     cauchy_scale: float = 2.5
@@ -118,6 +119,11 @@ class LineFit:
     weak: bool = False
     reason: str = ""
     lines_used: bool = True  # False: the prior was kept
+
+    @property
+    def strong(self) -> bool:
+        """The lines decided, with enough vertical inliers (not flagged weak)."""
+        return self.lines_used and not self.weak
 
 
 def _vp_angle(segments: Tensor, dirs: Tensor, K: Tensor, u: Tensor) -> Tensor:
@@ -412,15 +418,13 @@ def fit_up(
         return float(pitch_roll_std(f.up, f.cov).max())
 
     fit = attempt(config.fine_gate_deg)
-    strong = fit.lines_used and not fit.weak
-    if strong and spread(fit) <= math.radians(config.fine_sigma_deg):
+    if fit.strong and spread(fit) <= math.radians(config.fine_sigma_deg):
         return fit, seg
     # a prior far off? the wide gate's fit where it is strong and the fine one is not, or is
     # far less precise, or kept the prior
     wide = attempt(config.gate_deg)
-    if wide.lines_used and not wide.weak:
-        if not strong or spread(wide) * config.wide_precision_ratio < spread(fit):
-            return wide, seg
+    if wide.strong and (not fit.strong or spread(wide) * config.wide_precision_ratio < spread(fit)):
+        return wide, seg
     return (wide if not fit.lines_used else fit), seg
 
 
