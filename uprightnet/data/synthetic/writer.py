@@ -15,7 +15,6 @@ no partial sample; running the same command again renders only what is missing.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import logging
 import multiprocessing as mp
@@ -100,24 +99,6 @@ def _header(config: SynthConfig, seed: int) -> dict:
     }
 
 
-@contextlib.contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """Processes started inside inherit an ignored SIGINT (through ``exec`` too), so a Ctrl-C while
-    the forkserver still imports its preload cannot print a traceback; the parent's handler is
-    restored after (only the main thread may change it)."""
-    import signal
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, old)
-
-
 def _worker_init() -> None:
     import signal
 
@@ -191,9 +172,7 @@ def write_dataset(
         ctx = mp.get_context(method)
         if method == "forkserver":
             ctx.set_forkserver_preload(["uprightnet.data.synthetic.sample"])
-        with _sigint_ignored():  # the forkserver and the workers ignore Ctrl-C from their start
-            pool = ctx.Pool(workers, initializer=_worker_init)
-        with pool:
+        with ctx.Pool(workers, initializer=_worker_init) as pool:
             results: Iterator = pool.imap_unordered(_work, jobs)
             for index, error in progress(results, len(jobs)) if progress else results:
                 _record(report, index, error)
