@@ -1,5 +1,8 @@
 import json
 import math
+import os
+import signal
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -16,7 +19,7 @@ from uprightnet.data.synthetic.render import PathTracer, RayScene
 from uprightnet.data.synthetic.rooms import generate_room
 from uprightnet.data.synthetic.sample import render_sample
 from uprightnet.data.synthetic.textures import texture_bank
-from uprightnet.data.synthetic.writer import DatasetMismatchError, write_dataset
+from uprightnet.data.synthetic.writer import DatasetMismatchError, _sigint_held, write_dataset
 from uprightnet.geometry import up_from_pitch_roll
 
 SMALL = SynthConfig(width=64, height=48, spp=1)
@@ -175,6 +178,22 @@ def test_disk_format_round_trips(tmp_path):
         np.testing.assert_allclose(entry.up, s.up, atol=1e-7)
         assert (entry.pitch_deg, entry.roll_deg) == pytest.approx(pitch_roll_deg(entry.up), abs=1e-5)
         assert entry.width == 64 and entry.height == 48 and entry.indoor
+
+
+@pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="POSIX signal masks")
+def test_ctrl_c_while_the_pool_starts_is_held_and_raised_on_release():
+    events = []
+    with pytest.raises(KeyboardInterrupt):
+        with _sigint_held() as release:
+            os.kill(os.getpid(), signal.SIGINT)  # the Ctrl-C arrives while held: nothing raised yet
+            time.sleep(0.05)
+            events.append("held")
+            release()  # raised here
+            events.append("after release")
+    assert events == ["held"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    with _sigint_held() as release:  # no Ctrl-C: nothing raised, also when released twice
+        release()
 
 
 def test_writer_resumes_without_rerendering(tmp_path):

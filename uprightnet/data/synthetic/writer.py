@@ -19,10 +19,15 @@ import json
 import logging
 import multiprocessing as mp
 import os
+import queue
+import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -99,9 +104,7 @@ def _header(config: SynthConfig, seed: int) -> dict:
     }
 
 
-def _worker_init() -> None:
-    import signal
-
+def _worker_init(ready: Any = None) -> None:
     # Ctrl-C is the parent's to handle (it stops the pool); a worker whose parent was killed
     # ends quietly on the broken pipe instead of printing a traceback
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -121,6 +124,50 @@ def _worker_init() -> None:
         torch.set_num_threads(1)
     except ImportError:  # pragma: no cover
         pass
+    if ready is not None:
+        ready.put(os.getpid())
+
+
+_WORKER_START_S = 300.0  # at most this long for a worker to start (import the renderer)
+
+
+@contextmanager
+def _sigint_held() -> Iterator[Callable[[], None]]:
+    """Hold Ctrl-C back while the pool starts; the callable yielded lets it through again.
+
+    The forkserver and the workers inherit the blocked signal, so one given while they import the
+    renderer cannot print their tracebacks; they ignore it from then on (the forkserver by itself,
+    the workers in :func:`_worker_init`). In the parent a Ctrl-C caught meanwhile by another
+    thread (torch's) is kept and raised on release, inside the pool's ``with`` once every worker
+    has started, so it stops the pool. The resource tracker is started first, as starting it
+    unblocks the signal in the caller.
+    """
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield lambda: None  # pragma: no cover (Windows, or a pool started off the main thread)
+        return
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    previous = signal.default_int_handler if previous is None else previous
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    released = False
+
+    def release() -> None:
+        nonlocal released
+        if released:
+            return
+        released = True
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # a pending one is caught now
+        signal.signal(signal.SIGINT, previous)
+        if caught:
+            raise KeyboardInterrupt
+
+    try:
+        yield release
+    finally:
+        release()
 
 
 def _work(job: tuple[str, SynthConfig, int, int]) -> tuple[int, str | None]:
@@ -172,7 +219,14 @@ def write_dataset(
         ctx = mp.get_context(method)
         if method == "forkserver":
             ctx.set_forkserver_preload(["uprightnet.data.synthetic.sample"])
-        with ctx.Pool(workers, initializer=_worker_init) as pool:
+        ready = ctx.Queue()
+        with _sigint_held() as release, ctx.Pool(workers, _worker_init, (ready,)) as pool:
+            try:  # every worker up: a Ctrl-C from now on cannot catch one starting
+                for _ in range(workers):
+                    ready.get(timeout=_WORKER_START_S)
+            except queue.Empty:  # pragma: no cover (a worker that slow still joins the pool)
+                pass
+            release()
             results: Iterator = pool.imap_unordered(_work, jobs)
             for index, error in progress(results, len(jobs)) if progress else results:
                 _record(report, index, error)
