@@ -37,6 +37,18 @@ def main() -> None:
     )
     parser.add_argument("--threshold", type=float, default=EstimatorConfig.turn_threshold)
     parser.add_argument(
+        "--classifier-weight",
+        type=float,
+        default=EstimatorConfig.classifier_turn_weight,
+        help="weight of the quarter-turn classifier's answer (1: as it says)",
+    )
+    parser.add_argument(
+        "--views",
+        type=int,
+        default=EstimatorConfig.orientation_views,
+        help="squares along the photo's long side the classifier looks at",
+    )
+    parser.add_argument(
         "--head-weight",
         type=float,
         default=EstimatorConfig.head_turn_weight,
@@ -58,11 +70,14 @@ def main() -> None:
             model=args.checkpoint,
             orientation_model=orientation,
             turn_threshold=args.threshold,
+            classifier_turn_weight=args.classifier_weight,
+            orientation_views=args.views,
             head_turn_weight=args.head_weight,
             turn_prior=tuple(args.turn_prior),
         )
     )
-    by = f"{orientation} (head weight {args.head_weight:g})" if orientation else "the network's head"
+    weights = f"weight {args.classifier_weight:g}; head weight {args.head_weight:g}"
+    by = f"{orientation} ({args.views} views, {weights})" if orientation else "the network's head"
     by += f", turn prior {' '.join(f'{x:g}' for x in args.turn_prior)}, threshold {args.threshold:g}"
     print(header(f"turned photos, {args.method}, intrinsics {args.intrinsics}, turns told by {by}"))
     print("| set | turn | n | turn found | turned wrongly | mean | median |")

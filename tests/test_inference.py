@@ -1,4 +1,5 @@
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -7,7 +8,13 @@ from PIL import Image
 
 import uprightnet
 from tests.helpers import manhattan_segments
-from uprightnet.inference import Estimator, EstimatorConfig, combine_turn_probabilities, focal_from_35mm
+from uprightnet.inference import (
+    Estimator,
+    EstimatorConfig,
+    combine_turn_probabilities,
+    focal_from_35mm,
+    square_views,
+)
 from uprightnet.lines.focal import intrinsics
 
 
@@ -121,6 +128,8 @@ def test_config_rejects_bad_values():
     for weight in (-1.0, float("nan")):
         with pytest.raises(ValueError, match="head_turn_weight"):
             EstimatorConfig(head_turn_weight=weight)
+        with pytest.raises(ValueError, match="classifier_turn_weight"):
+            EstimatorConfig(classifier_turn_weight=weight)
 
 
 def model_that_says(tmp_path, turned: int, strength: float = 20.0):
@@ -185,13 +194,19 @@ def test_the_quarter_turn_classifier_decides_when_there_is_one(monkeypatch):
     photo = np.ascontiguousarray(np.rot90(draw_room(up_deg(8.0, 5.0), K), 1))
     asked = []
 
-    def says_one_turn(self, rgb, times=None):
+    def says_one_turn(self, rgb, times=None, views=None):
         asked.append(rgb.shape)
         return np.array([0.004, 0.99, 0.003, 0.003])
 
     monkeypatch.setattr(Estimator, "turn_probabilities", says_one_turn)
     # the classifier alone (head weight 0): the shipped network's own head has no say
-    alone = {"orientation_model": "any-classifier", "head_turn_weight": 0.0, "turn_prior": (1, 1, 1, 1)}
+    alone = {
+        "orientation_model": "any-classifier",
+        "orientation_views": 1,
+        "classifier_turn_weight": 1.0,
+        "head_turn_weight": 0.0,
+        "turn_prior": (1, 1, 1, 1),
+    }
     est = Estimator(EstimatorConfig(**alone)).estimate(photo)
     assert est.turned == 1 and asked == [photo.shape] and abs(est.roll_deg + 90 - 5.0) < 3.0
     sure = Estimator(EstimatorConfig(**alone, turn_threshold=0.995))
@@ -202,13 +217,17 @@ def test_the_classifier_and_the_network_head_decide_together(monkeypatch, tmp_pa
     K = intrinsics(520.0, 640, 480)
     photo = np.ascontiguousarray(np.rot90(draw_room(up_deg(8.0, 5.0), K), 1))
     monkeypatch.setattr(
-        Estimator, "turn_probabilities", lambda self, rgb, times=None: np.array([0.1, 0.9, 0, 0])
+        Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None: np.array([0.1, 0.9, 0, 0])
     )
 
     def turned(head_says: int, weight: float, strength: float = 3.0) -> int:
         model = str(model_that_says(tmp_path, head_says, strength))
         config = EstimatorConfig(
-            model=model, orientation_model="any", head_turn_weight=weight, turn_prior=(1, 1, 1, 1)
+            model=model,
+            orientation_model="any",
+            classifier_turn_weight=1.0,
+            head_turn_weight=weight,
+            turn_prior=(1, 1, 1, 1),
         )
         return Estimator(config).estimate(photo, K=K).turned
 
@@ -229,26 +248,75 @@ def test_the_classifier_and_the_network_head_decide_together(monkeypatch, tmp_pa
 def test_the_turn_prior_asks_more_evidence_for_rarer_turns(monkeypatch, says, turned):
     K = intrinsics(520.0, 640, 480)
     photo = draw_room(up_deg(8.0, 5.0), K)
-    monkeypatch.setattr(Estimator, "turn_probabilities", lambda self, rgb, times=None: np.array(says))
-    config = EstimatorConfig(orientation_model="any", head_turn_weight=0.0)  # the default prior
+    monkeypatch.setattr(
+        Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None: np.array(says)
+    )
+    # the default prior, the classifier's answer as it is
+    config = EstimatorConfig(orientation_model="any", classifier_turn_weight=1.0, head_turn_weight=0.0)
     assert Estimator(config).estimate(photo, K=K).turned == turned
+
+
+@pytest.mark.parametrize(
+    "centre, more, looks, turned",
+    [
+        ([0.999, 0.0005, 0.0, 0.0005], None, [1], 0),  # surely upright: one look at the centre
+        ([0.6, 0.4, 0.0, 0.0], [0.01, 0.99, 0.0, 0.0], [1, None], 1),  # in doubt: all the views
+        ([0.6, 0.4, 0.0, 0.0], [0.9, 0.1, 0.0, 0.0], [1, None], 0),
+    ],
+)
+def test_the_classifier_looks_at_more_only_when_in_doubt(monkeypatch, centre, more, looks, turned):
+    K = intrinsics(520.0, 640, 480)
+    photo = draw_room(up_deg(8.0, 5.0), K)
+    asked = []
+
+    def says(self, rgb, times=None, views=None):
+        asked.append(views)
+        return np.array(centre if views == 1 else more)
+
+    monkeypatch.setattr(Estimator, "turn_probabilities", says)
+    config = EstimatorConfig(
+        orientation_model="any", classifier_turn_weight=1.0, head_turn_weight=0.0, turn_prior=(1, 1, 1, 1)
+    )
+    assert Estimator(config).estimate(photo, K=K).turned == turned
+    assert asked == looks
+    asked.clear()
+    assert Estimator(replace(config, orientation_views=1)).estimate(photo, K=K).turned == 0
+    assert asked == [1]
 
 
 def test_combined_turn_probabilities():
     p = np.array([0.5, 0.3, 0.1, 0.1])
     q = np.array([0.1, 0.6, 0.2, 0.1])
-    np.testing.assert_allclose(combine_turn_probabilities(p, None, 1.0), p)
-    assert combine_turn_probabilities(None, None, 1.0) is None
-    np.testing.assert_allclose(combine_turn_probabilities(None, q, 1.0), q)
+    np.testing.assert_allclose(combine_turn_probabilities(p, None), p)
+    assert combine_turn_probabilities(None, None) is None
+    np.testing.assert_allclose(combine_turn_probabilities(None, q), q)
     prior = np.array([0.7, 0.1, 0.1, 0.1])
-    np.testing.assert_allclose(combine_turn_probabilities(p, None, 1.0, prior), p * prior / (p * prior).sum())
-    np.testing.assert_allclose(combine_turn_probabilities(p, q, 0.0), p)
-    both = combine_turn_probabilities(p, q, 1.0)
+    expected = p * prior / (p * prior).sum()
+    np.testing.assert_allclose(combine_turn_probabilities(p, None, prior=prior), expected)
+    np.testing.assert_allclose(combine_turn_probabilities(p, q, (1.0, 0.0)), p)
+    both = combine_turn_probabilities(p, q)
     np.testing.assert_allclose(both, p * q / (p * q).sum())
-    np.testing.assert_allclose(combine_turn_probabilities(p, np.full(4, 0.25), 2.0), p)
-    assert np.isfinite(
-        combine_turn_probabilities(np.array([1.0, 0, 0, 0]), np.array([0, 1.0, 0, 0]), 1.0)
-    ).all()
+    np.testing.assert_allclose(combine_turn_probabilities(p, np.full(4, 0.25), (1.0, 2.0)), p)
+    sharper = combine_turn_probabilities(p, None, (2.0, 1.0))
+    np.testing.assert_allclose(sharper, p**2 / (p**2).sum())
+    assert sharper[0] > p[0]
+    assert np.isfinite(combine_turn_probabilities(np.array([1.0, 0, 0, 0]), np.array([0, 1.0, 0, 0]))).all()
+
+
+def test_square_views_spread_along_the_long_side():
+    image = np.arange(4 * 10).reshape(4, 10, 1)
+    views = square_views(image, 3)
+    assert [v.shape for v in views] == [(4, 4, 1)] * 3
+    assert [int(v[0, 0, 0]) for v in views] == [0, 3, 6]  # left, centre, right
+    (centre,) = square_views(image, 1)
+    np.testing.assert_array_equal(centre, image[:, 3:7])
+    tall = square_views(np.ascontiguousarray(np.rot90(image, 1)), 3)
+    assert [v.shape for v in tall] == [(4, 4, 1)] * 3  # top, centre, bottom of a portrait photo
+    # the views of a turned photo are the turned views
+    turned = {np.rot90(v, 1).tobytes() for v in views}
+    assert turned == {v.tobytes() for v in tall}
+    with pytest.raises(ValueError):
+        EstimatorConfig(orientation_views=0)
 
 
 def test_an_unsure_head_leaves_the_photo_as_it_is(tmp_path):

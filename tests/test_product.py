@@ -45,7 +45,9 @@ def test_predict_folder_json_goes_on_past_bad_files(tmp_path, capsys):
 def test_predict_reports_a_sideways_photo_unless_told_not_to_look(tmp_path, capsys, monkeypatch):
     photo = tmp_path / "sideways.png"
     Image.fromarray(np.rot90(np.asarray(Image.open(example_path())), 1).copy()).save(photo)
-    monkeypatch.setattr(Estimator, "turn_probabilities", lambda self, rgb, times=None: np.eye(4)[1])
+    monkeypatch.setattr(
+        Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None: np.eye(4)[1]
+    )
     rows = []
     for flags in ([], ["--no-turns"]):
         assert main(["predict", str(photo), "--json", "--no-progress", *flags]) == 0

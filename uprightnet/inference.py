@@ -58,6 +58,7 @@ __all__ = [
     "focal_from_35mm",
     "input_intrinsics",
     "prepare_image",
+    "square_views",
 ]
 
 Method = Literal["network", "lines", "hybrid"]
@@ -95,20 +96,29 @@ class EstimatorConfig:
     and estimate on the photo turned upright."""
     orientation_model: str | None = DEFAULT_ORIENTATION_MODEL
     """The quarter-turn classifier (registry name or checkpoint of a ``model.head=orientation``
-    network), asked about all four turns of the photo's centre square; ``None``: the network's own
-    orientation head, when it has one."""
+    network), asked about all four turns of squares of the photo (``orientation_views``);
+    ``None``: the network's own orientation head, when it has one."""
     orientation_side: int = 192
-    """The side, in pixels, the centre square is resized to for the classifier."""
+    """The side, in pixels, each square is resized to for the classifier."""
+    orientation_views: int = 3
+    """How many squares along the photo's long side the classifier looks at (1: the centre one)."""
+    turn_recheck: float = 0.99
+    """The classifier looks at the centre square first, and at all ``orientation_views`` only when
+    that decision gives an upright photo less than this probability (on held-out and dev photos,
+    the same decisions as looking at all of them always, at a third of the cost for most photos)."""
     turn_threshold: float = 0.98
     """The probability of one non-zero quarter-turn needed to turn the photo."""
     turn_prior: tuple[float, float, float, float] = (0.85, 0.07, 0.01, 0.07)
     """How often a photo without EXIF orientation comes turned by 0, 1, 2, 3 quarter-turns: the
     quarter-turn answers are multiplied by it (their classifiers learnt from balanced turns), so an
     upside-down answer needs far stronger evidence than a sideways one."""
-    head_turn_weight: float = 1.0
-    """With a classifier: the weight of the network's own orientation head (when it has one) in
-    the decision, ``log P = log P_classifier + head_turn_weight * log P_head`` renormalised (a
-    product of the two experts); 0: the classifier alone."""
+    classifier_turn_weight: float = 1.5
+    head_turn_weight: float = 0.5
+    """With a classifier: the weights of its answer and of the network's own orientation head
+    (when it has one) in the decision, ``log P = classifier_turn_weight * log P_classifier +
+    head_turn_weight * log P_head + log turn_prior`` renormalised (a product of the two experts,
+    each sharpened or softened; set on held-out crops of the training panoramas); a head weight
+    of 0: the classifier alone."""
     lines: LineConfig = field(default_factory=LineConfig)
     focal: FocalSearch = field(default_factory=FocalSearch)
 
@@ -124,8 +134,14 @@ class EstimatorConfig:
         prior = tuple(self.turn_prior)
         if len(prior) != 4 or not all(math.isfinite(x) and x > 0 for x in prior):
             raise ValueError(f"turn_prior must be 4 positive numbers, got {self.turn_prior!r}")
-        if not (math.isfinite(self.head_turn_weight) and self.head_turn_weight >= 0):
-            raise ValueError(f"head_turn_weight must be a number >= 0, got {self.head_turn_weight!r}")
+        for name in ("classifier_turn_weight", "head_turn_weight"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a number >= 0, got {value!r}")
+        if self.orientation_views < 1:
+            raise ValueError(f"orientation_views must be at least 1, got {self.orientation_views!r}")
+        if not 0 <= self.turn_recheck <= 1:
+            raise ValueError(f"turn_recheck must be in [0, 1], got {self.turn_recheck!r}")
         if not 0 < self.turn_threshold <= 1:
             raise ValueError(f"turn_threshold must be in (0, 1], got {self.turn_threshold!r}")
         if not 0 < self.default_hfov_deg < 180:
@@ -391,25 +407,31 @@ class Estimator:
             self._orientation_model = model
         return self._orientation_model
 
-    def turn_probabilities(self, rgb: np.ndarray, times: dict[str, float] | None = None) -> np.ndarray:
+    def turn_probabilities(
+        self, rgb: np.ndarray, times: dict[str, float] | None = None, views: int | None = None
+    ) -> np.ndarray:
         """``(4,)`` probabilities that an ``(H, W, 3)`` uint8 photo is turned by 0-3 counter-clockwise
-        quarter-turns, from the classifier's answers on all four turns of its centre square."""
+        quarter-turns: the classifier's answers on all four turns of each of ``views`` (default
+        :attr:`EstimatorConfig.orientation_views`) squares spread along the photo's long side
+        (:func:`square_views`), combined as a geometric mean (renormalised), as
+        :func:`uprightnet.models.orientation.turn_probabilities` combines the turns."""
         from uprightnet.models.orientation import turn_probabilities
 
         model = self.orientation_model
         if model is None:
             raise ValueError("no quarter-turn classifier: set orientation_model")
         t = time.perf_counter()
-        h, w = rgb.shape[:2]
-        s = min(h, w)
-        square = rgb[(h - s) // 2 : (h - s) // 2 + s, (w - s) // 2 : (w - s) // 2 + s]
         side = self.config.orientation_side
-        small = prepare_image(np.ascontiguousarray(square), side * side, multiple=1)
+        squares = [
+            self._input(prepare_image(np.ascontiguousarray(square), side * side, multiple=1))
+            for square in square_views(rgb, views or self.config.orientation_views)
+        ]
         with self._inference():
-            probs = turn_probabilities(model, self._input(small))
+            probs = turn_probabilities(model, torch.cat(squares))
+        combined = torch.softmax(torch.log(probs.clamp_min(1e-12)).mean(0), 0)
         if times is not None:
-            times["orientation"] = time.perf_counter() - t
-        return probs[0].cpu().numpy()  # type: ignore[no-any-return]
+            times["orientation"] = times.get("orientation", 0.0) + time.perf_counter() - t
+        return combined.cpu().numpy()  # type: ignore[no-any-return]
 
     def _network(
         self, rgb: np.ndarray, maps: bool, times: dict[str, float], K: np.ndarray | None = None
@@ -588,12 +610,15 @@ class Estimator:
                 # the network's head alone (or nothing)
                 head = net[2]
                 if config.orientation_model is not None:
-                    classifier = self.turn_probabilities(rgb, times)
-                    probs = combine_turn_probabilities(
-                        classifier, head, config.head_turn_weight, config.turn_prior
-                    )
+                    # the centre square first; all the views only where that leaves doubt
+                    weights = (config.classifier_turn_weight, config.head_turn_weight)
+                    classifier = self.turn_probabilities(rgb, times, views=1)
+                    probs = combine_turn_probabilities(classifier, head, weights, config.turn_prior)
+                    if config.orientation_views > 1 and probs is not None and probs[0] < config.turn_recheck:
+                        classifier = self.turn_probabilities(rgb, times)
+                        probs = combine_turn_probabilities(classifier, head, weights, config.turn_prior)
                 else:
-                    probs = combine_turn_probabilities(head, None, 0.0, config.turn_prior)
+                    probs = combine_turn_probabilities(head, None, (1.0, 0.0), config.turn_prior)
                 if probs is not None:
                     best = int(np.argmax(probs))
                     turned = best if probs[best] >= config.turn_threshold else 0
@@ -717,21 +742,36 @@ class Estimator:
         return [self.estimate(im, **kwargs) for im in images]
 
 
+def square_views(rgb: np.ndarray, count: int) -> list[np.ndarray]:
+    """``count`` squares of side ``min(H, W)`` of an ``(H, W, C)`` image, spread evenly along its
+    long side from one end to the other (one: the centre square); views, not copies."""
+    h, w = rgb.shape[:2]
+    s = min(h, w)
+    if count == 1:
+        starts = [(max(h, w) - s) // 2]
+    else:
+        starts = [(max(h, w) - s) * i // (count - 1) for i in range(count)]
+    if w >= h:
+        return [rgb[(h - s) // 2 : (h - s) // 2 + s, x : x + s] for x in starts]
+    return [rgb[y : y + s, (w - s) // 2 : (w - s) // 2 + s] for y in starts]
+
+
 def combine_turn_probabilities(
     p: np.ndarray | None,
     q: np.ndarray | None,
-    weight: float,
+    weights: tuple[float, float] = (1.0, 1.0),
     prior: Sequence[float] | np.ndarray | None = None,
 ) -> np.ndarray | None:
-    """``(4,)`` quarter-turn probabilities: ``p * q ** weight * prior``, renormalised.
+    """``(4,)`` quarter-turn probabilities: ``p ** weights[0] * q ** weights[1] * prior``, renormalised.
 
     ``p``, ``q``: two experts' ``(4,)`` probabilities (either may be ``None``; both: ``None``);
+    ``weights``: how far each is trusted (1: as it says; more: sharper; 0: not at all);
     ``prior``: how often each turn happens (the experts are trained on balanced turns, so their
     answers are likelihoods up to a constant); ``None``: uniform."""
     if p is None and q is None:
         return None
     logits = np.zeros(4)
-    for probs, w in ((p, 1.0), (q, weight)):
+    for probs, w in zip((p, q), weights, strict=True):
         if probs is not None and w != 0:
             logits = logits + w * np.log(np.clip(probs, 1e-12, 1.0))
     if prior is not None:
