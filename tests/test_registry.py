@@ -93,3 +93,17 @@ def test_old_names_keep_working_and_the_default_tells_turned_photos():
     with torch.no_grad():
         pred = model(torch.rand(1, 3, 192, 256))
     assert pred.orientation is not None and pred.orientation.shape == (1, 4)
+
+
+def test_the_shipped_model_loads_without_torchvision():
+    # importing torchvision costs as much as torch itself; only the ResNet encoders need it
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, uprightnet\n"
+        "uprightnet.load_model('real-lite0-turns')\n"
+        "print('torchvision' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False", out.stderr

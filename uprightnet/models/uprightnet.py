@@ -26,7 +26,6 @@ from typing import Any, Literal
 
 import torch
 import torch.nn.functional as F
-import torchvision
 from torch import Tensor, nn
 
 from uprightnet.geometry import frame_columns, frame_map_to_frames, pixel_rays, solve_up
@@ -174,6 +173,8 @@ class ResNetEncoder(nn.Module):
         self, name: str, pretrained: bool, norm: Callable[[int], nn.Module], rays: bool = False
     ) -> None:
         super().__init__()
+        import torchvision  # here: importing it costs as much as torch, and only ResNets need it
+
         resnet = getattr(torchvision.models, name)(weights="DEFAULT" if pretrained else None, norm_layer=norm)
         self.stem = nn.Sequential(resnet.conv1, resnet.bn1, resnet.relu)
         self.ray_conv = _ray_conv(resnet.conv1) if rays else None
