@@ -113,6 +113,7 @@ class EstimatorConfig:
     quarter-turn answers are multiplied by it (their classifiers learnt from balanced turns), so an
     upside-down answer needs far stronger evidence than a sideways one."""
     classifier_turn_weight: float = 1.5
+    """The weight of the classifier's answer in the turn decision (see ``head_turn_weight``)."""
     head_turn_weight: float = 0.5
     """With a classifier: the weights of its answer and of the network's own orientation head
     (when it has one) in the decision, ``log P = classifier_turn_weight * log P_classifier +
