@@ -39,11 +39,19 @@ VARIANTS: dict[str, list[str]] = {
     "from-scratch": ["model.pretrained=false"],
     "resnet18-scratch": ["model.encoder=resnet18", "model.pretrained=false"],
     "ray-input": ["model.ray_input=true"],
-    "synthetic-only": ["data.train=data/synth_train"],
+    # the rooms alone, 8 times over: as many images an epoch as the mixed data (2736), so the same
+    # 684 steps, learning-rate schedule and validations
+    "synthetic-only": ["data.train=" + "+".join(["data/synth_train"] * 8)],
+    # half rooms (4 times over), half panorama crops, 2736 images an epoch as in the base
+    "half-synthetic": [
+        "data.train=" + "+".join(["data/synth_train"] * 4) + "+panos:../shared/realdata/panos_train",
+        "data.pano_length=1368",
+    ],
     "uprightnet-seed1": ["seed=1"],
 }
 """Name -> overrides of ``configs/compare.yaml`` (``uprightnet-seed1``: the UprightNet run again
-with another seed, to tell a difference from seed noise)."""
+with another seed, to tell a difference from seed noise). Every variant trains for the same 684
+steps of 8 images (2 epochs of the mixed data)."""
 REFINED = ("uprightnet", "regression", "deephorizon", "holdgeoffroy")
 """Variants also scored with the line refinement (``--method hybrid``, the network as the prior)."""
 
