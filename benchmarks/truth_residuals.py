@@ -22,6 +22,7 @@ from uprightnet.data.manifest import read_manifest, resolve_image_path
 from uprightnet.geometry import angular_error
 from uprightnet.geometry.lines import segment_normals, segment_residuals
 from uprightnet.inference import Estimator, EstimatorConfig
+from uprightnet.lines.detect import segment_lengths
 
 
 def residuals_deg(segments: np.ndarray, K: np.ndarray, up: np.ndarray) -> np.ndarray:
@@ -52,7 +53,7 @@ def main() -> None:
         if len(segments) == 0:
             print(f"| {entry.id} | 0 | | | |")
             continue
-        lengths = np.hypot(segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1])
+        lengths = segment_lengths(segments)
         cells = []
         for up in (np.asarray(entry.up, dtype=np.float64), est.up):
             r = residuals_deg(segments, K, up)

@@ -194,7 +194,7 @@ def test_the_quarter_turn_classifier_decides_when_there_is_one(monkeypatch):
     photo = np.ascontiguousarray(np.rot90(draw_room(up_deg(8.0, 5.0), K), 1))
     asked = []
 
-    def says_one_turn(self, rgb, times=None, views=None):
+    def says_one_turn(self, rgb, times=None, views=None, centre=None):
         asked.append(rgb.shape)
         return np.array([0.004, 0.99, 0.003, 0.003])
 
@@ -217,7 +217,9 @@ def test_the_classifier_and_the_network_head_decide_together(monkeypatch, tmp_pa
     K = intrinsics(520.0, 640, 480)
     photo = np.ascontiguousarray(np.rot90(draw_room(up_deg(8.0, 5.0), K), 1))
     monkeypatch.setattr(
-        Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None: np.array([0.1, 0.9, 0, 0])
+        Estimator,
+        "turn_probabilities",
+        lambda self, rgb, times=None, views=None, centre=None: np.array([0.1, 0.9, 0, 0]),
     )
 
     def turned(head_says: int, weight: float, strength: float = 3.0) -> int:
@@ -249,7 +251,7 @@ def test_the_turn_prior_asks_more_evidence_for_rarer_turns(monkeypatch, says, tu
     K = intrinsics(520.0, 640, 480)
     photo = draw_room(up_deg(8.0, 5.0), K)
     monkeypatch.setattr(
-        Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None: np.array(says)
+        Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None, centre=None: np.array(says)
     )
     # the default prior, the classifier's answer as it is
     config = EstimatorConfig(orientation_model="any", classifier_turn_weight=1.0, head_turn_weight=0.0)
@@ -269,8 +271,10 @@ def test_the_classifier_looks_at_more_only_when_in_doubt(monkeypatch, centre, mo
     photo = draw_room(up_deg(8.0, 5.0), K)
     asked = []
 
-    def says(self, rgb, times=None, views=None):
+    def says(self, rgb, times=None, views=None, **given):
         asked.append(views)
+        if views is None:  # the centre square's answer is passed on, not asked again
+            np.testing.assert_allclose(given["centre"], centre)
         return np.array(centre if views == 1 else more)
 
     monkeypatch.setattr(Estimator, "turn_probabilities", says)

@@ -409,13 +409,19 @@ class Estimator:
         return self._orientation_model
 
     def turn_probabilities(
-        self, rgb: np.ndarray, times: dict[str, float] | None = None, views: int | None = None
+        self,
+        rgb: np.ndarray,
+        times: dict[str, float] | None = None,
+        views: int | None = None,
+        centre: np.ndarray | None = None,
     ) -> np.ndarray:
         """``(4,)`` probabilities that an ``(H, W, 3)`` uint8 photo is turned by 0-3 counter-clockwise
         quarter-turns: the classifier's answers on all four turns of each of ``views`` (default
         :attr:`EstimatorConfig.orientation_views`) squares spread along the photo's long side
         (:func:`square_views`), combined as a geometric mean (renormalised), as
-        :func:`uprightnet.models.orientation.turn_probabilities` combines the turns."""
+        :func:`uprightnet.models.orientation.turn_probabilities` combines the turns. ``centre``:
+        the answer already given for the centre square alone (``views=1``), taken as it is rather
+        than asked again when an odd number of views includes that square."""
         from uprightnet.models.orientation import turn_probabilities
 
         model = self.orientation_model
@@ -423,16 +429,24 @@ class Estimator:
             raise ValueError("no quarter-turn classifier: set orientation_model")
         t = time.perf_counter()
         side = self.config.orientation_side
+        chosen = square_views(rgb, views or self.config.orientation_views)
+        known = []
+        if centre is not None and len(chosen) % 2 == 1:
+            del chosen[len(chosen) // 2]
+            known = [torch.as_tensor(centre, dtype=torch.float64)]
         squares = [
             self._input(prepare_image(np.ascontiguousarray(square), side * side, multiple=1))
-            for square in square_views(rgb, views or self.config.orientation_views)
+            for square in chosen
         ]
-        with self._inference():
-            probs = turn_probabilities(model, torch.cat(squares))
+        answers = list(known)
+        if squares:
+            with self._inference():
+                answers.append(turn_probabilities(model, torch.cat(squares)).double().cpu())
+        probs = torch.cat([a.reshape(-1, 4) for a in answers])
         combined = torch.softmax(torch.log(probs.clamp_min(1e-12)).mean(0), 0)
         if times is not None:
             times["orientation"] = times.get("orientation", 0.0) + time.perf_counter() - t
-        return combined.cpu().numpy()  # type: ignore[no-any-return]
+        return combined.numpy()  # type: ignore[no-any-return]
 
     def _network(
         self, rgb: np.ndarray, maps: bool, times: dict[str, float], K: np.ndarray | None = None
@@ -616,7 +630,7 @@ class Estimator:
                     classifier = self.turn_probabilities(rgb, times, views=1)
                     probs = combine_turn_probabilities(classifier, head, weights, config.turn_prior)
                     if config.orientation_views > 1 and probs is not None and probs[0] < config.turn_recheck:
-                        classifier = self.turn_probabilities(rgb, times)
+                        classifier = self.turn_probabilities(rgb, times, centre=classifier)
                         probs = combine_turn_probabilities(classifier, head, weights, config.turn_prior)
                 else:
                     probs = combine_turn_probabilities(head, None, (1.0, 0.0), config.turn_prior)

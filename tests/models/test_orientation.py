@@ -93,5 +93,10 @@ def test_the_estimator_asks_the_classifier_about_the_photos_centre_square(tmp_pa
     for k in (1, 2, 3):
         turned = estimator.turn_probabilities(np.ascontiguousarray(np.rot90(photo, k)))
         np.testing.assert_allclose(turned, np.roll(probs, k), rtol=1e-4, atol=1e-6)
+    # the centre square's answer, given, is taken as it is: the same as asking all three squares
+    centre = estimator.turn_probabilities(photo, views=1)
+    assert not np.allclose(centre, probs, atol=1e-3)  # the side squares change the answer
+    reused = estimator.turn_probabilities(photo, views=3, centre=centre)
+    np.testing.assert_allclose(reused, estimator.turn_probabilities(photo, views=3), rtol=1e-4, atol=1e-6)
     with pytest.raises(ValueError, match="quarter-turn classifier"):
         _ = Estimator(EstimatorConfig(model=str(path))).model
