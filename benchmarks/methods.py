@@ -16,8 +16,7 @@ import json
 from pathlib import Path
 
 from uprightnet.cli.main import main as cli
-
-METHODS = ("network", "lines", "hybrid")
+from uprightnet.methods import METHODS
 
 
 def row(set_name: str, method: str, intrinsics: str, folder: Path) -> list[str]:

@@ -362,6 +362,47 @@ def test_interrupted_synth_leaves_no_worker_tracebacks(tmp_path):
     assert "interrupted" in err
 
 
+def test_the_command_line_parses_its_arguments_without_loading_torch():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, uprightnet, uprightnet.cli.main as m; m.build_parser();"
+        "print(sorted(n for n in ('torch', 'numpy', 'PIL') if n in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_ctrl_c_while_a_verb_loads_torch_is_one_line(monkeypatch, capsys):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def interrupted_import(name, *args, **kwargs):
+        if name == "torch":
+            raise KeyboardInterrupt  # what a Ctrl-C during torch's first, slow import raises
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", interrupted_import)
+    code = main(["horizon", "--pitch", "5", "--roll", "2", "--focal", "500", "--size", "640x480"])
+    monkeypatch.setattr(builtins, "__import__", real_import)
+    err = capsys.readouterr().err.strip()
+    assert code == 130 and err == "uprightnet horizon: interrupted", err
+
+
+def test_the_package_names_load_on_first_use():
+    import uprightnet
+
+    assert set(uprightnet.__all__) == {*uprightnet._EXPORTS, "__version__"}
+    assert set(uprightnet.__all__) <= set(dir(uprightnet))
+    for name in uprightnet.__all__:
+        assert getattr(uprightnet, name) is not None
+    assert uprightnet.solve_up is solve_up
+    with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
+        uprightnet.nonexistent  # noqa: B018
+
+
 def test_evaluate_bomb_limit_flag(photo_set, tmp_path, capsys):
     out = tmp_path / "o"
     argv = ["evaluate", "--data", str(photo_set), "--method", "lines", "--no-progress", "--out", str(out)]

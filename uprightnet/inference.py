@@ -45,6 +45,7 @@ from uprightnet.data.images import DEFAULT_MAX_PIXELS, ImageError, LoadedImage, 
 from uprightnet.geometry import horizon_line, pitch_roll_from_up, quarter_turn, vertical_vanishing_point
 from uprightnet.lines.fit import LineConfig, fit_up
 from uprightnet.lines.focal import FocalSearch, estimate_focal, intrinsics
+from uprightnet.methods import METHODS
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL
 
 __all__ = [
@@ -62,7 +63,6 @@ __all__ = [
 ]
 
 Method = Literal["network", "lines", "hybrid"]
-METHODS: tuple[str, ...] = ("network", "lines", "hybrid")
 ImageLike = str | Path | Image.Image | np.ndarray | torch.Tensor | LoadedImage
 
 

@@ -25,7 +25,7 @@ from uprightnet.cli.common import CliError, progress, verb_parser
 
 
 def add_parser(sub: Any) -> None:
-    from uprightnet.inference import METHODS
+    from uprightnet.methods import METHODS
 
     p = verb_parser(sub, "evaluate", "evaluate a method on a dataset folder", __doc__)
     p.add_argument("--data", required=True, help="dataset folder with manifest.json")

@@ -10,10 +10,7 @@ import json
 import math
 from typing import Any
 
-import torch
-
 from uprightnet.cli.common import CliError, verb_parser
-from uprightnet.geometry import horizon_line, up_from_pitch_roll, vertical_vanishing_point
 
 
 def add_parser(sub: Any) -> None:
@@ -41,6 +38,10 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from uprightnet.geometry import horizon_line, up_from_pitch_roll, vertical_vanishing_point
+
     width, height = parse_size(args.size)
     if not args.focal > 0:
         raise CliError(f"focal must be positive, got {args.focal}")

@@ -50,7 +50,7 @@ CSV_FIELDS = (
 
 
 def add_parser(sub: Any) -> None:
-    from uprightnet.inference import METHODS
+    from uprightnet.methods import METHODS
 
     p = verb_parser(sub, "predict", "pitch, roll and horizon of photos", __doc__)
     p.add_argument("images", nargs="*", help="image files or folders")

@@ -19,7 +19,7 @@ from uprightnet.cli.common import CliError, add_intrinsics_arguments, add_turns_
 
 
 def add_parser(sub: Any) -> None:
-    from uprightnet.inference import METHODS
+    from uprightnet.methods import METHODS
 
     p = verb_parser(sub, "straighten", "rectify a photo to a level camera", __doc__)
     p.add_argument("image", help="the photo")

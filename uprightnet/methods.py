@@ -1,0 +1,7 @@
+"""The names of the estimation methods (:mod:`uprightnet.inference` describes them).
+
+Apart from :mod:`uprightnet.inference` so that the command line can offer them without loading
+torch: ``network`` (the network alone), ``lines`` (line segments alone), ``hybrid`` (both).
+"""
+
+METHODS: tuple[str, ...] = ("network", "lines", "hybrid")
