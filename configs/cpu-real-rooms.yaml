@@ -21,8 +21,8 @@ data:
 optim:
   lr: 2.0e-4
   batch_size: 8
-  epochs: 4
-  lr_half_every: 2
+  epochs: 2
+  lr_half_every: 1
 loss:
   turns: 0.5
 init: real-lite0-turns

@@ -18,22 +18,23 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from uprightnet.examples import example_path
-    from uprightnet.geometry import (
-        angular_error,
-        horizon_line,
-        layout_from_frames,
-        leveling_rotation,
-        pitch_roll_errors,
-        pitch_roll_from_up,
-        solve_up,
-        straighten_homography,
-        surface_frames,
-        up_from_pitch_roll,
-        vertical_vanishing_point,
-    )
-    from uprightnet.inference import Estimate, Estimator, EstimatorConfig, estimate
-    from uprightnet.registry import load_model
+    from uprightnet.examples import example_path as example_path
+    from uprightnet.geometry import angular_error as angular_error
+    from uprightnet.geometry import horizon_line as horizon_line
+    from uprightnet.geometry import layout_from_frames as layout_from_frames
+    from uprightnet.geometry import leveling_rotation as leveling_rotation
+    from uprightnet.geometry import pitch_roll_errors as pitch_roll_errors
+    from uprightnet.geometry import pitch_roll_from_up as pitch_roll_from_up
+    from uprightnet.geometry import solve_up as solve_up
+    from uprightnet.geometry import straighten_homography as straighten_homography
+    from uprightnet.geometry import surface_frames as surface_frames
+    from uprightnet.geometry import up_from_pitch_roll as up_from_pitch_roll
+    from uprightnet.geometry import vertical_vanishing_point as vertical_vanishing_point
+    from uprightnet.inference import Estimate as Estimate
+    from uprightnet.inference import Estimator as Estimator
+    from uprightnet.inference import EstimatorConfig as EstimatorConfig
+    from uprightnet.inference import estimate as estimate
+    from uprightnet.registry import load_model as load_model
 
 __version__ = "0.1.0"
 
@@ -60,26 +61,7 @@ _EXPORTS = {
 }
 """Public name -> the module that defines it."""
 
-__all__ = [
-    "Estimate",
-    "Estimator",
-    "EstimatorConfig",
-    "__version__",
-    "angular_error",
-    "estimate",
-    "example_path",
-    "horizon_line",
-    "layout_from_frames",
-    "leveling_rotation",
-    "load_model",
-    "pitch_roll_errors",
-    "pitch_roll_from_up",
-    "solve_up",
-    "straighten_homography",
-    "surface_frames",
-    "up_from_pitch_roll",
-    "vertical_vanishing_point",
-]
+__all__ = sorted([*_EXPORTS, "__version__"])
 
 
 def __getattr__(name: str) -> Any:
