@@ -100,6 +100,28 @@ def test_evaluate_writes_predictions_and_metrics(tiny_set_and_checkpoint, tmp_pa
     assert json.loads((out / "metrics.json").read_text())["all"] == metrics["all"]
 
 
+def test_evaluate_no_turns_takes_every_photo_as_upright(tiny_set_and_checkpoint, tmp_path, monkeypatch):
+    from uprightnet.inference import Estimator
+
+    data, ckpt = tiny_set_and_checkpoint
+    asked = []
+    real = Estimator.turn_probabilities
+
+    def spy(self, *args, **kwargs):
+        asked.append(1)
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(Estimator, "turn_probabilities", spy)
+    argv = ["evaluate", "--data", str(data), "--checkpoint", str(ckpt), "--no-progress", "--method", "network"]
+    assert main([*argv, "--out", str(tmp_path / "a")]) == 0
+    assert len(asked) >= 4  # by default each photo is checked for a quarter-turn (some twice)
+    assert json.loads((tmp_path / "a" / "metrics.json").read_text())["detect_turns"] is True
+    asked.clear()
+    assert main([*argv, "--out", str(tmp_path / "b"), "--no-turns"]) == 0
+    assert not asked
+    assert json.loads((tmp_path / "b" / "metrics.json").read_text())["detect_turns"] is False
+
+
 def test_evaluate_goes_on_past_a_bad_image(tiny_set_and_checkpoint, tmp_path, capsys):
     import shutil
 

@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from uprightnet.cli.common import CliError, progress, verb_parser
+from uprightnet.cli.common import CliError, add_turns_argument, progress, verb_parser
 
 
 def add_parser(sub: Any) -> None:
@@ -44,6 +44,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--max-pixels", type=int, default=None, help="refuse larger images (default Pillow's limit)"
     )
+    add_turns_argument(p)
     p.add_argument("--score-only", action="store_true", help="score DIR/predictions.csv again")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
@@ -87,7 +88,12 @@ def run(args: argparse.Namespace) -> int:
         try:
             if args.method != "lines":
                 checkpoint = str(resolve(args.checkpoint))
-            config = EstimatorConfig(method=args.method, model=args.checkpoint, device=args.device)
+            config = EstimatorConfig(
+                method=args.method,
+                model=args.checkpoint,
+                device=args.device,
+                detect_turns=not args.no_turns,
+            )
             if args.max_pixels:
                 config = dataclasses.replace(config, max_pixels=args.max_pixels)
             estimator = Estimator(config)
@@ -116,6 +122,7 @@ def run(args: argparse.Namespace) -> int:
     metrics["method"] = None if args.score_only else args.method
     metrics["intrinsics"] = None if args.score_only else args.intrinsics
     metrics["checkpoint"] = checkpoint
+    metrics["detect_turns"] = None if args.score_only else not args.no_turns
     metrics["failed"] = failed
     write_json_atomic(out / "metrics.json", metrics)
     plot_cdf(errors, Path(args.data).name, out / "cdf.png")
