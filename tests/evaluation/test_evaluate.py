@@ -112,7 +112,8 @@ def test_evaluate_no_turns_takes_every_photo_as_upright(tiny_set_and_checkpoint,
         return real(self, *args, **kwargs)
 
     monkeypatch.setattr(Estimator, "turn_probabilities", spy)
-    argv = ["evaluate", "--data", str(data), "--checkpoint", str(ckpt), "--no-progress", "--method", "network"]
+    argv = ["evaluate", "--data", str(data), "--checkpoint", str(ckpt), "--no-progress"]
+    argv += ["--method", "network"]
     assert main([*argv, "--out", str(tmp_path / "a")]) == 0
     assert len(asked) >= 4  # by default each photo is checked for a quarter-turn (some twice)
     assert json.loads((tmp_path / "a" / "metrics.json").read_text())["detect_turns"] is True
