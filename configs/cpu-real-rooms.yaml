@@ -4,6 +4,7 @@
 # data/synth_more, `uprightnet synth --out data/synth_more --count 4000 --seed 2`), the rest crops
 # of the real upright panoramas; the same losses (orientation head included) and model selection
 # on crops of held-out panorama groups. Starts from the shipped real-lite0-turns weights (init).
+# Measured (docs/results.md): real photos got worse (validation 9.43 -> 11.14 mean), not shipped.
 model:
   encoder: efficientnet-lite0
   decoder_width: 16
