@@ -3,6 +3,7 @@
 # data/synth_more --count 4000 --seed 2`) beside the crops of the real panoramas, since the
 # shipped classifier learnt its 47 training scene groups better than it generalises
 # (docs/model-card.md). Same losses and augmentation; starts from the shipped weights (init).
+# Measured (docs/results.md): more accurate in one look, but surer where wrong; not shipped.
 model:
   encoder: efficientnet-lite0
   pretrained: false  # every weight comes from init
