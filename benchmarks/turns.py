@@ -21,7 +21,8 @@ from benchmarks.common import header
 from uprightnet.data.images import load_image
 from uprightnet.data.manifest import read_manifest, resolve_image_path
 from uprightnet.geometry import quarter_turn
-from uprightnet.inference import METHODS, Estimator, EstimatorConfig
+from uprightnet.inference import Estimator, EstimatorConfig
+from uprightnet.methods import METHODS
 
 
 def main() -> None:

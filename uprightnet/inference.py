@@ -35,7 +35,7 @@ import time
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import torch
@@ -45,7 +45,7 @@ from uprightnet.data.images import DEFAULT_MAX_PIXELS, ImageError, LoadedImage, 
 from uprightnet.geometry import horizon_line, pitch_roll_from_up, quarter_turn, vertical_vanishing_point
 from uprightnet.lines.fit import LineConfig, fit_up
 from uprightnet.lines.focal import FocalSearch, estimate_focal, intrinsics
-from uprightnet.methods import METHODS
+from uprightnet.methods import METHODS, Method
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL
 
 __all__ = [
@@ -62,7 +62,6 @@ __all__ = [
     "square_views",
 ]
 
-Method = Literal["network", "lines", "hybrid"]
 ImageLike = str | Path | Image.Image | np.ndarray | torch.Tensor | LoadedImage
 
 

@@ -4,4 +4,7 @@ Apart from :mod:`uprightnet.inference` so that the command line can offer them w
 torch: ``network`` (the network alone), ``lines`` (line segments alone), ``hybrid`` (both).
 """
 
-METHODS: tuple[str, ...] = ("network", "lines", "hybrid")
+from typing import Literal, get_args
+
+Method = Literal["network", "lines", "hybrid"]
+METHODS: tuple[str, ...] = get_args(Method)
