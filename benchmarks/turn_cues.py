@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from benchmarks.common import header
+from benchmarks.common import header, turned_photo
 from uprightnet.data.images import load_image
 from uprightnet.data.manifest import read_manifest, resolve_image_path
-from uprightnet.geometry import frame_map_to_frames, quarter_turn
+from uprightnet.geometry import frame_map_to_frames
 from uprightnet.inference import Estimate, Estimator, EstimatorConfig
 
 CUES = ("network residual", "network-to-hybrid angle", "hybrid pitch sigma")
@@ -57,11 +57,9 @@ def main() -> None:
         values = []  # (photos, 4 turns, cues)
         for entry in entries[: args.limit]:
             loaded = load_image(resolve_image_path(folder, entry))
-            h, w = loaded.rgb.shape[:2]
             row = []
             for turn in range(4):
-                K = quarter_turn(torch.from_numpy(entry.K), w, h, turn)[0].numpy()
-                photo = np.ascontiguousarray(np.rot90(loaded.rgb, turn))
+                photo, K, _ = turned_photo(loaded.rgb, entry.K, turn)
                 row.append(cues(estimator.estimate(photo, K=K, return_maps=True)))
             values.append(row)
         X = np.array(values)

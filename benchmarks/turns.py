@@ -15,12 +15,10 @@ import math
 from pathlib import Path
 
 import numpy as np
-import torch
 
-from benchmarks.common import header
+from benchmarks.common import header, turned_photo
 from uprightnet.data.images import load_image
 from uprightnet.data.manifest import read_manifest, resolve_image_path
-from uprightnet.geometry import quarter_turn
 from uprightnet.inference import Estimator, EstimatorConfig
 from uprightnet.methods import METHODS
 
@@ -91,9 +89,7 @@ def main() -> None:
         for turn in range(4):
             found, wrong, errors = 0, 0, []
             for entry, loaded in zip(entries, images, strict=True):
-                h, w = loaded.rgb.shape[:2]
-                K_t, R, _ = (m.numpy() for m in quarter_turn(torch.from_numpy(entry.K), w, h, turn))
-                photo = np.ascontiguousarray(np.rot90(loaded.rgb, turn))
+                photo, K_t, R = turned_photo(loaded.rgb, entry.K, turn)
                 K = K_t if args.intrinsics == "manifest" else None
                 est = estimator.estimate(photo, K=K)
                 found += est.turned == turn
