@@ -104,6 +104,28 @@ def test_image_kinds_agree(estimator):
         estimator.estimate(img.astype(np.float32), K=K)  # 0..255 floats are refused, not misread
 
 
+def test_the_network_sees_the_photo_and_its_mirror_image():
+    """With ``mirror`` the network's answer for a mirrored photo is its answer for the photo,
+    mirrored (roll negated, pitch kept); without, it is the photo's own answer."""
+    from uprightnet.geometry import mirror
+
+    K = intrinsics(300.0, 320, 240)
+    img = draw_room(up_deg(6.0, 9.0), K, size=(320, 240), seed=4)
+    img[:, :100] //= 2  # a photo that is not its own mirror image
+    flipped = np.ascontiguousarray(img[:, ::-1])
+    K_m, M, _ = (m.numpy() for m in mirror(torch.from_numpy(K), 320))
+    both = Estimator(EstimatorConfig(method="network", detect_turns=False))
+    one = Estimator(EstimatorConfig(method="network", detect_turns=False, mirror=False))
+    a, b = both.estimate(img, K=K), both.estimate(flipped, K=K_m)
+    np.testing.assert_allclose(b.up, M @ a.up, atol=1e-5)
+    assert a.pitch_deg == pytest.approx(b.pitch_deg, abs=1e-3)
+    assert a.roll_deg == pytest.approx(-b.roll_deg, abs=1e-3)
+    p, q = one.estimate(img, K=K).up, M @ one.estimate(flipped, K=K_m).up
+    assert np.linalg.norm(p - q) > 1e-4  # the two looks differ, so the test above means something
+    mean = (p + q) / np.linalg.norm(p + q)
+    np.testing.assert_allclose(a.up, mean, atol=2e-3)  # bf16: one batch of two against two of one
+
+
 def test_lines_method_needs_no_network():
     est = Estimator(method="lines")
     K = intrinsics(500.0, 640, 480)

@@ -12,7 +12,7 @@ from uprightnet import (
     up_from_pitch_roll,
     vertical_vanishing_point,
 )
-from uprightnet.geometry import horizon_parameters, pitch_roll_from_up, quarter_turn, up_from_horizon
+from uprightnet.geometry import horizon_parameters, mirror, pitch_roll_from_up, quarter_turn, up_from_horizon
 
 K = torch.tensor([[500.0, 0.0, 319.5], [0.0, 500.0, 239.5], [0.0, 0.0, 1.0]], dtype=torch.float64)
 
@@ -116,6 +116,28 @@ def test_bad_shapes():
         horizon_line(torch.eye(2), torch.zeros(3))
     with pytest.raises(ValueError, match="up"):
         vertical_vanishing_point(K, torch.zeros(2))
+
+
+def test_mirror_matches_numpy_flip_and_mirrors_the_roll() -> None:
+    """A 3D point seen at pixel p is seen at A p in image[:, ::-1], and the mirrored camera K' M
+    projects it there; the mirrored camera's roll is the negative, its pitch the same."""
+    w, h = 7, 4
+    K = torch.tensor([[5.0, 0.3, 2.9], [0.0, 6.0, 1.7], [0.0, 0.0, 1.0]], dtype=torch.float64)
+    Km, M, A = mirror(K, w)
+    image = np.arange(w * h).reshape(h, w)
+    flipped = image[:, ::-1]
+    for y in range(h):
+        for x in range(w):
+            q = A @ torch.tensor([x, y, 1.0], dtype=torch.float64)
+            assert flipped[int(q[1]), int(q[0])] == image[y, x]
+    for point in torch.tensor([[0.4, -0.7, 3.0], [-1.2, 0.5, 2.0]], dtype=torch.float64):
+        p = K @ point
+        seen = Km @ (M @ point)
+        torch.testing.assert_close(seen / seen[2], A @ (p / p[2]))
+    up = up_from_pitch_roll(torch.tensor(0.2, dtype=torch.float64), torch.tensor(0.3, dtype=torch.float64))
+    pitch, roll = pitch_roll_from_up(M @ up)
+    assert pitch.item() == pytest.approx(0.2) and roll.item() == pytest.approx(-0.3)
+    torch.testing.assert_close(M @ M, torch.eye(3, dtype=torch.float64))
 
 
 @pytest.mark.parametrize("turns", [0, 1, 2, 3, 5, -1])

@@ -45,6 +45,11 @@ def add_parser(sub: Any) -> None:
         "--max-pixels", type=int, default=None, help="refuse larger images (default Pillow's limit)"
     )
     add_turns_argument(p)
+    p.add_argument(
+        "--no-mirror",
+        action="store_true",
+        help="the network sees the photo only, not also its mirror image (faster)",
+    )
     p.add_argument("--score-only", action="store_true", help="score DIR/predictions.csv again")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
@@ -93,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
                 model=args.checkpoint,
                 device=args.device,
                 detect_turns=not args.no_turns,
+                mirror=not args.no_mirror,
             )
             if args.max_pixels:
                 config = dataclasses.replace(config, max_pixels=args.max_pixels)
@@ -123,6 +129,7 @@ def run(args: argparse.Namespace) -> int:
     metrics["intrinsics"] = None if args.score_only else args.intrinsics
     metrics["checkpoint"] = checkpoint
     metrics["detect_turns"] = None if args.score_only else not args.no_turns
+    metrics["mirror"] = None if args.score_only else not args.no_mirror
     metrics["failed"] = failed
     write_json_atomic(out / "metrics.json", metrics)
     plot_cdf(errors, Path(args.data).name, out / "cdf.png")

@@ -24,6 +24,7 @@ __all__ = [
     "horizon_line",
     "horizon_parameters",
     "leveling_rotation",
+    "mirror",
     "pixel_rays",
     "quarter_turn",
     "straighten_homography",
@@ -165,6 +166,25 @@ def quarter_turn(K: Tensor, width: int, height: int, turns: int) -> tuple[Tensor
         R = one @ R
         w, h = h, w
     return A @ K @ R.transpose(-1, -2), R.expand_as(K).clone(), A.expand_as(K).clone()
+
+
+def mirror(K: Tensor, width: int) -> tuple[Tensor, Tensor, Tensor]:
+    """The camera of an image mirrored left to right (``image[..., ::-1]`` along its width).
+
+    Returns ``(K_mirrored, M, A)``, each ``(..., 3, 3)`` in ``K``'s dtype, as :func:`quarter_turn`
+    does: a camera-frame vector ``v`` becomes ``M v`` (``M = diag(-1, 1, 1)``, its own inverse), a
+    homogeneous pixel ``p`` becomes ``A p``, and ``K_mirrored = A K M``.
+
+    Convention:
+        Pixel ``(x, y)`` goes to ``(width - 1 - x, y)``; ``(v_x, v_y, v_z)`` to ``(-v_x, v_y, v_z)``.
+        Worked example: a camera rolled by +10 deg (``up = (sin 10, -cos 10, 0)``) mirrored is rolled
+        by -10 deg; the pitch stays.
+    """
+    check_matrix(K, 3, 3, "K")
+    M = torch.diag(torch.tensor([-1.0, 1.0, 1.0], dtype=K.dtype, device=K.device))
+    A = M.clone()
+    A[0, 2] = width - 1
+    return A @ K @ M, M.expand_as(K).clone(), A.expand_as(K).clone()
 
 
 def horizon_parameters(K: Tensor, up: Tensor, width: int, height: int) -> tuple[Tensor, Tensor]:
