@@ -1,6 +1,7 @@
 """Speed of one estimate on a 640x480 photo, split by stage: decode, resize, network, lines, solver.
 
-Run: ``python -m benchmarks.hybrid [--image PHOTO] [--method hybrid] [--repeats 20] [--no-k]``.
+Run: ``python -m benchmarks.hybrid [--image PHOTO] [--method hybrid] [--repeats 20] [--no-k]
+[--mirror always|weak|never]``.
 Without ``--image`` it uses the first photo of ``../shared/realdata/yud_train`` (640x480) when that
 folder exists, else a synthetic room rendered on the spot. Prints the median milliseconds of each
 stage (from :attr:`uprightnet.inference.Estimate.timings`, so the stages are exactly those of the
@@ -22,6 +23,7 @@ import numpy as np
 
 from benchmarks.common import header
 from uprightnet.inference import Estimator, EstimatorConfig
+from uprightnet.methods import MIRRORS
 
 REAL = Path(__file__).resolve().parents[1].parent / "shared" / "realdata" / "yud_train"
 
@@ -46,14 +48,16 @@ def main() -> None:
     parser.add_argument("--method", default="hybrid", choices=("network", "lines", "hybrid"))
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--no-k", action="store_true", help="hide K: the focal length is estimated")
+    parser.add_argument("--mirror", choices=MIRRORS, default=EstimatorConfig.mirror)
     args = parser.parse_args()
-    print(header(f"one estimate, method {args.method}, {'no K' if args.no_k else 'with K'}"))
+    given_k = "no K" if args.no_k else "with K"
+    print(header(f"one estimate, method {args.method}, {given_k}, mirror {args.mirror}"))
     with tempfile.TemporaryDirectory() as tmp:
         if args.image:
             image, K = Path(args.image), None
         else:
             image, K = default_image(Path(tmp))
-        estimator = Estimator(EstimatorConfig(method=args.method))
+        estimator = Estimator(EstimatorConfig(method=args.method, mirror=args.mirror))
         given = None if args.no_k or K is None else np.asarray(K)
         for _ in range(3):  # warm-up (model load, first-call allocations)
             est = estimator.estimate(image, K=given)

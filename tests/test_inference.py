@@ -8,6 +8,7 @@ from PIL import Image
 
 import uprightnet
 from tests.helpers import manhattan_segments
+from uprightnet.data.images import ImageError
 from uprightnet.inference import (
     Estimator,
     EstimatorConfig,
@@ -105,8 +106,9 @@ def test_image_kinds_agree(estimator):
 
 
 def test_the_network_sees_the_photo_and_its_mirror_image():
-    """With ``mirror`` the network's answer for a mirrored photo is its answer for the photo,
-    mirrored (roll negated, pitch kept); without, it is the photo's own answer."""
+    """Looking at the mirror image too (``mirror``: always for the network method by default),
+    the network's answer for a mirrored photo is its answer for the photo, mirrored (roll
+    negated, pitch kept); with ``never``, it is the photo's own answer."""
     from uprightnet.geometry import mirror
 
     K = intrinsics(300.0, 320, 240)
@@ -115,7 +117,7 @@ def test_the_network_sees_the_photo_and_its_mirror_image():
     flipped = np.ascontiguousarray(img[:, ::-1])
     K_m, M, _ = (m.numpy() for m in mirror(torch.from_numpy(K), 320))
     both = Estimator(EstimatorConfig(method="network", detect_turns=False))
-    one = Estimator(EstimatorConfig(method="network", detect_turns=False, mirror=False))
+    one = Estimator(EstimatorConfig(method="network", detect_turns=False, mirror="never"))
     a, b = both.estimate(img, K=K), both.estimate(flipped, K=K_m)
     np.testing.assert_allclose(b.up, M @ a.up, atol=1e-5)
     assert a.pitch_deg == pytest.approx(b.pitch_deg, abs=1e-3)
@@ -124,6 +126,46 @@ def test_the_network_sees_the_photo_and_its_mirror_image():
     assert np.linalg.norm(p - q) > 1e-4  # the two looks differ, so the test above means something
     mean = (p + q) / np.linalg.norm(p + q)
     np.testing.assert_allclose(a.up, mean, atol=2e-3)  # bf16: one batch of two against two of one
+
+
+def test_the_hybrid_asks_about_the_mirror_image_only_where_its_lines_are_weak():
+    """``mirror="weak"``: a photo without lines gets the network's two-look answer (that of the
+    network method), a photo with good lines the one-look prior, and ``always`` two looks there."""
+    blank = np.random.default_rng(0).integers(100, 140, (240, 320, 3), dtype=np.uint8)
+    hybrid, network = Estimator(method="hybrid"), Estimator(method="network")
+    plain = Estimator(method="network", mirror="never")
+    est = hybrid.estimate(blank, focal_px=300.0)
+    assert est.weak and est.network_up is not None
+    two = network.estimate(blank, focal_px=300.0).up
+    np.testing.assert_allclose(est.network_up, two, atol=1e-6)
+    assert np.linalg.norm(two - plain.estimate(blank, focal_px=300.0).up) > 1e-5
+    K = intrinsics(300.0, 320, 240)
+    room = draw_room(up_deg(5.0, -7.0), K, size=(320, 240), seed=6)
+    lined = hybrid.estimate(room, K=K)
+    assert not lined.weak
+    np.testing.assert_allclose(lined.network_up, plain.estimate(room, K=K).up, atol=1e-6)
+    always = Estimator(method="hybrid", mirror="always").estimate(room, K=K)
+    np.testing.assert_allclose(always.network_up, network.estimate(room, K=K).up, atol=1e-6)
+    with pytest.raises(ValueError, match="mirror"):
+        EstimatorConfig(mirror="sometimes")
+
+
+def test_one_photo_and_a_batch_give_the_same_estimate(estimator, tmp_path):
+    """``estimate_iter`` decodes and finds the segments in a thread ahead of the network: the
+    same answer as ``estimate``, every stage timed; a bad file in a batch is its error, in its
+    place."""
+    K = intrinsics(400.0, 320, 240)
+    img = draw_room(up_deg(-4.0, 6.0), K, size=(320, 240), seed=5)
+    one = estimator.estimate(img, K=K)
+    bad = tmp_path / "bad.jpg"
+    bad.write_text("not a photo")
+    many = list(estimator.estimate_iter([img, bad, img], K=K))
+    assert isinstance(many[1], ImageError) and "bad.jpg" in str(many[1])
+    for est in (many[0], many[2]):
+        np.testing.assert_allclose(est.up, one.up, atol=1e-9)
+        assert est.n_vertical == one.n_vertical > 10
+    assert {"decode", "resize", "network", "lines", "solver"} <= set(one.timings)
+    assert all(v >= 0 for v in one.timings.values())
 
 
 def test_lines_method_needs_no_network():

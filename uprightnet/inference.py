@@ -51,7 +51,7 @@ from uprightnet.geometry import (
 )
 from uprightnet.lines.fit import LineConfig, fit_up
 from uprightnet.lines.focal import FocalSearch, estimate_focal, intrinsics
-from uprightnet.methods import METHODS, Method
+from uprightnet.methods import METHODS, MIRRORS, Method, Mirror
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL
 
 __all__ = [
@@ -84,11 +84,14 @@ class EstimatorConfig:
     """The network sees the photo resized to about this many pixels (sides multiples of 32)."""
     bf16: bool = True
     """bfloat16 autocast for the network on the CPU (the solver always runs in float32 or better)."""
-    mirror: bool = True
-    """The network sees the photo mirrored left to right too (in the same batch) and its up vector
-    is the mean of the two answers, the mirrored one mirrored back: a network's leaning to one side
-    cancels out (on the held-out crops of the training panoramas, the shipped network's mean error
-    8.41 -> 7.95 deg). Its maps and orientation head come from the photo as it is."""
+    mirror: Mirror = "weak"
+    """When the network also looks at the photo mirrored left to right, its up vector then being
+    the mean of its two answers, the mirrored one mirrored back (a network's leaning to one side
+    cancels out; its maps and orientation head come from the photo as it is): ``always``; ``weak``
+    (the default): always for the ``network`` method, and for ``hybrid`` only where the lines
+    leave the estimate weak, where the network's answer is what the estimate rests on (the line
+    fit is then made again with that prior), so that a photo with good lines pays nothing;
+    ``never``."""
     prior_sigma_deg: float = 10.0
     """Standard deviation given to the network's up vector as the hybrid's prior."""
     level_prior_sigma_deg: float = 45.0
@@ -136,6 +139,8 @@ class EstimatorConfig:
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.mirror not in MIRRORS:
+            raise ValueError(f"mirror must be one of {', '.join(MIRRORS)}, got {self.mirror!r}")
         for name in ("prior_sigma_deg", "level_prior_sigma_deg", "default_hfov_deg"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -459,40 +464,61 @@ class Estimator:
         return combined.numpy()  # type: ignore[no-any-return]
 
     def _network(
-        self, rgb: np.ndarray, maps: bool, times: dict[str, float], K: np.ndarray | None = None
+        self,
+        rgb: np.ndarray,
+        maps: bool,
+        times: dict[str, float],
+        K: np.ndarray | None = None,
+        looks: tuple[bool, ...] = (False,),
     ) -> tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None]:
         """The network's up vector, its maps (on request; UprightNet only) and its quarter-turn
         probabilities ``(4,)`` (``None`` without an orientation head). ``K``: the photo's
-        intrinsics, for a baseline that needs them (else it uses its own or the default FoV)."""
+        intrinsics, for a baseline that needs them (else it uses its own or the default FoV).
+        ``looks``: one batch of the photo as it is (``False``) or mirrored (``True``); the up
+        vector is the mean of their answers, each mirrored back; maps and turns come from the first."""
         device = torch.device(self.config.device)
         t = time.perf_counter()
         small = prepare_image(rgb, self.config.network_area)
-        times["resize"] = time.perf_counter() - t
+        times["resize"] = times.get("resize", 0.0) + time.perf_counter() - t
         model = self.model  # loaded on first use, outside the timings
         t = time.perf_counter()
         x = self._input(small)
         K_in = self._input_intrinsics(rgb.shape[:2], K) if getattr(model, "takes_intrinsics", False) else None
-        Ks = None if K_in is None else torch.from_numpy(K_in)[None]
-        if self.config.mirror:  # the photo and its mirror image in one batch
-            x = torch.cat([x, x.flip(3)]).contiguous(memory_format=torch.channels_last)
-            if Ks is not None:
-                Ks = torch.cat([Ks, mirror(Ks, small.shape[1])[0]])
-        kwargs = {} if Ks is None else {"K": Ks.float().to(device)}
+        K_t = None if K_in is None else torch.from_numpy(K_in)[None]
+        _, M, _ = mirror(torch.eye(3, dtype=torch.float64), small.shape[1])
+        x = torch.cat([x.flip(3) if m else x for m in looks]).contiguous(memory_format=torch.channels_last)
+        kwargs = {}
+        if K_t is not None:
+            K_m = mirror(K_t, small.shape[1])[0]
+            kwargs = {"K": torch.cat([K_m if m else K_t for m in looks]).float().to(device)}
         with self._inference():
             pred = model(x, **kwargs)
         ups = torch.nn.functional.normalize(pred.up.double().cpu(), dim=-1)
-        if self.config.mirror:  # the mirror image's answer mirrored back, then the mean direction
-            M = mirror(torch.eye(3, dtype=torch.float64), small.shape[1])[1]
-            ups = torch.stack([ups[0], M @ ups[1]])
-        up = ups.sum(0).numpy() if ups.sum(0).norm() > 1e-6 else ups[0].numpy()
+        ups = torch.stack([M @ u if m else u for u, m in zip(ups, looks, strict=True)])
+        up = ups.sum(0) if ups.sum(0).norm() > 1e-6 else ups[0]
         out = None
         if maps and hasattr(pred, "frames"):
             out = {k: getattr(pred, k)[0].float().cpu().numpy() for k in ("frames", "layout", "weights")}
         turns = None
         if pred.orientation is not None:
             turns = torch.softmax(pred.orientation[0].double(), 0).cpu().numpy()
-        times["network"] = time.perf_counter() - t
-        return up / np.linalg.norm(up), out, turns
+        times["network"] = times.get("network", 0.0) + time.perf_counter() - t
+        return (up / up.norm()).numpy(), out, turns
+
+    def _mirrored_mean(
+        self, rgb: np.ndarray, up: np.ndarray, K: np.ndarray | None, times: dict[str, float]
+    ) -> np.ndarray:
+        """The mean direction of the network's ``up`` for the photo and its answer for the mirror
+        image, mirrored back (:attr:`EstimatorConfig.mirror` ``weak``)."""
+        both = up + self._network(rgb, False, times, K, (True,))[0]
+        norm = float(np.linalg.norm(both))
+        return both / norm if norm > 1e-6 else up
+
+    def _first_looks(self) -> tuple[bool, ...]:
+        """The network's looks before any line fit (``EstimatorConfig.mirror``)."""
+        mode = self.config.mirror
+        both = mode == "always" or (mode == "weak" and self.config.method == "network")
+        return (False, True) if both else (False,)
 
     def _input_intrinsics(self, size: tuple[int, int], K: np.ndarray | None) -> np.ndarray | None:
         """``K`` of the network's input for a ``size = (h, w)`` photo; an unknown ``K`` stays
@@ -636,7 +662,7 @@ class Estimator:
                     Kp, source = intrinsics(f, w, h), "estimated"
         turned = 0
         if config.method != "lines" or return_maps:
-            net = self._network(rgb, return_maps, times, Kp)
+            net = self._network(rgb, return_maps, times, Kp, self._first_looks())
             if config.method != "lines" and config.detect_turns:
                 # the classifier when there is one (with the network's own head, weighted), else
                 # the network's head alone (or nothing)
@@ -682,7 +708,7 @@ class Estimator:
             np.ascontiguousarray(np.rot90(prepared.rgb, -turned)), prepared.loaded, segments, {}
         )
         K_upright = K_up if Kp is not None else None
-        net = self._network(upright.rgb, return_maps, times, K_upright)
+        net = self._network(upright.rgb, return_maps, times, K_upright, self._first_looks())
         est = self._solve(upright, K_upright, source, net, times)
         A_inv = np.linalg.inv(A)
         est.up = R.T @ est.up
@@ -713,11 +739,14 @@ class Estimator:
         rgb, loaded, segments = prepared.rgb, prepared.loaded, prepared.segments
         h, w = rgb.shape[:2]
         net_up, maps = (net[0], net[1]) if net is not None else (None, None)
+        K_network = Kp  # what the network saw
         if config.method == "lines":
             prior, prior_sigma = None, config.level_prior_sigma_deg
         else:
             prior, prior_sigma = net_up, config.prior_sigma_deg
         t = time.perf_counter()
+        looked = times.get("resize", 0.0) + times.get("network", 0.0)  # a second look is not the solver's
+        rests_on_network = config.mirror == "weak" and config.method == "hybrid"
         if Kp is None:
             f = None
             if segments is not None and config.estimate_focal:
@@ -729,18 +758,25 @@ class Estimator:
                 source = "default"
         if segments is None:
             assert net_up is not None or config.method == "network"
+            if rests_on_network and net_up is not None:
+                net_up = self._mirrored_mean(rgb, net_up, K_network, times)
             up = net_up if net_up is not None else np.array([0.0, -1.0, 0.0])
             sigma = (math.radians(prior_sigma),) * 2
             weak, reason = config.method != "network", "" if config.method == "network" else "image too small"
             n_vert, n_vp, used, vertical = 0, 0, None, None
         else:
             fit, used_t = fit_up(segments, Kp, (w, h), prior, prior_sigma, config.lines)
+            if fit.weak and rests_on_network and net_up is not None:
+                # the estimate rests on the network: ask it about the mirror image too, fit again
+                net_up = prior = self._mirrored_mean(rgb, net_up, K_network, times)
+                fit, used_t = fit_up(segments, Kp, (w, h), prior, prior_sigma, config.lines)
             up = fit.up.numpy()
             sigma = (float(fit.sigma[0]), float(fit.sigma[1]))
             weak, reason = fit.weak, fit.reason
             n_vert, n_vp = int(fit.vertical.sum()), len(fit.vanishing)
             used, vertical = used_t.numpy(), fit.vertical.numpy()
-        times["solver"] = time.perf_counter() - t
+        looked = times.get("resize", 0.0) + times.get("network", 0.0) - looked
+        times["solver"] = time.perf_counter() - t - looked
         pitch, roll = (float(a) for a in pitch_roll_from_up(torch.from_numpy(up)))
         return Estimate(
             up=up,

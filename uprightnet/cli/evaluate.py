@@ -25,7 +25,7 @@ from uprightnet.cli.common import CliError, add_turns_argument, progress, verb_p
 
 
 def add_parser(sub: Any) -> None:
-    from uprightnet.methods import METHODS
+    from uprightnet.methods import METHODS, MIRRORS
 
     p = verb_parser(sub, "evaluate", "evaluate a method on a dataset folder", __doc__)
     p.add_argument("--data", required=True, help="dataset folder with manifest.json")
@@ -46,9 +46,11 @@ def add_parser(sub: Any) -> None:
     )
     add_turns_argument(p)
     p.add_argument(
-        "--no-mirror",
-        action="store_true",
-        help="the network sees the photo only, not also its mirror image (faster)",
+        "--mirror",
+        choices=MIRRORS,
+        default=None,
+        help="when the network also looks at the photo's mirror image (default weak: always for "
+        "--method network, for hybrid where the lines leave the estimate weak)",
     )
     p.add_argument("--score-only", action="store_true", help="score DIR/predictions.csv again")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -98,8 +100,9 @@ def run(args: argparse.Namespace) -> int:
                 model=args.checkpoint,
                 device=args.device,
                 detect_turns=not args.no_turns,
-                mirror=not args.no_mirror,
             )
+            if args.mirror is not None:
+                config = dataclasses.replace(config, mirror=args.mirror)
             if args.max_pixels:
                 config = dataclasses.replace(config, max_pixels=args.max_pixels)
             estimator = Estimator(config)
@@ -129,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     metrics["intrinsics"] = None if args.score_only else args.intrinsics
     metrics["checkpoint"] = checkpoint
     metrics["detect_turns"] = None if args.score_only else not args.no_turns
-    metrics["mirror"] = None if args.score_only else not args.no_mirror
+    metrics["mirror"] = None if args.score_only else config.mirror
     metrics["failed"] = failed
     write_json_atomic(out / "metrics.json", metrics)
     plot_cdf(errors, Path(args.data).name, out / "cdf.png")
