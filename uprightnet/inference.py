@@ -86,8 +86,8 @@ class EstimatorConfig:
     """bfloat16 autocast for the network on the CPU (the solver always runs in float32 or better)."""
     mirror: Mirror = "weak"
     """When the network also looks at the photo mirrored left to right, its up vector then being
-    the mean of its two answers, the mirrored one mirrored back (a network's leaning to one side
-    cancels out; its maps and orientation head come from the photo as it is): ``always``; ``weak``
+    the mean of its two answers, the mirrored one mirrored back (two looks average out part of
+    each one's error; its maps and orientation head come from the photo as it is): ``always``; ``weak``
     (the default): always for the ``network`` method, and for ``hybrid`` only where the lines
     leave the estimate weak, where the network's answer is what the estimate rests on (the line
     fit is then made again with that prior), so that a photo with good lines pays nothing;
