@@ -1,7 +1,13 @@
 import numpy as np
 import pytest
 
-from uprightnet.data.transforms import crop_intrinsics, crop_resize, fov_crop_box, random_fov_crop
+from uprightnet.data.transforms import (
+    crop_intrinsics,
+    crop_resize,
+    fov_crop_box,
+    mirror_sample,
+    random_fov_crop,
+)
 
 K = np.array([[200.0, 0, 127.5], [0, 200.0, 95.5], [0, 0, 1]])
 
@@ -65,3 +71,67 @@ def test_centered_fov_crop_keeps_the_principal_point_centred():
             else:
                 offsets.append(offset)
     assert max(offsets) > 5.0  # the paper's random placement does move it
+
+
+def test_a_mirrored_sample_keeps_its_geometry_exact():
+    """Mirrored: each pixel's normal is the mirrored normal of its mirror pixel, the vertical
+    vanishing point moves with the pixels, the layout ``F^T up`` the training derives is that of
+    the mirror pixel (the binormal's part up to its sign), and the frames stay right-handed."""
+    import torch
+
+    from uprightnet.geometry import layout_from_frames, surface_frames
+
+    rng = np.random.default_rng(0)
+    h, w = 5, 7
+    normals = rng.normal(size=(h, w, 3))
+    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+    arrays = {"image": rng.integers(0, 255, (h, w, 3), dtype=np.uint8), "normals": normals}
+    K = np.array([[6.0, 0.0, 2.6], [0.0, 6.0, 2.1], [0.0, 0.0, 1.0]])
+    up = np.array([0.2, -0.95, 0.24])
+    up /= np.linalg.norm(up)
+    out, K_m, up_m = mirror_sample(arrays, K, up)
+    assert out["image"][1, 0].tolist() == arrays["image"][1, w - 1].tolist()
+    np.testing.assert_allclose(out["normals"][3, 2], normals[3, w - 3] * [-1, 1, 1])
+    np.testing.assert_allclose(up_m, up * [-1, 1, 1])
+    vp, vp_m = K @ up, K_m @ up_m
+    np.testing.assert_allclose(vp_m[:2] / vp_m[2], [w - 1 - vp[0] / vp[2], vp[1] / vp[2]])
+
+    def layout(n, u):
+        frames = surface_frames(torch.from_numpy(n), torch.from_numpy(u).expand(*n.shape[:2], 3))
+        return frames, layout_from_frames(frames, torch.from_numpy(u))
+
+    frames, f = layout(normals, up)
+    frames_m, f_m = layout(out["normals"], up_m)
+    # n . up and t . up are those of the mirror pixel; b . up too up to its sign (b = n x t turns
+    # with the handedness; it is 0 on walls, small on floors and ceilings, whose t is n x e_x)
+    torch.testing.assert_close(f_m[..., :2], f.flip(1)[..., :2])
+    torch.testing.assert_close(f_m[..., 2].abs(), f.flip(1)[..., 2].abs())
+    assert (torch.linalg.det(frames_m) > 0).all() and (torch.linalg.det(frames) > 0).all()
+
+
+def test_train_view_mirrors_at_its_rate_and_only_when_asked():
+    from uprightnet.data.datasets import TrainView
+    from uprightnet.training.config import DataConfig
+
+    rng = np.random.default_rng(1)
+    sample = {
+        "image": rng.integers(0, 255, (32, 48, 3), dtype=np.uint8),
+        "K": np.array([[40.0, 0.0, 23.5], [0.0, 40.0, 15.5], [0.0, 0.0, 1.0]]),
+        "up": np.array([0.3, -0.9539392, 0.0]),
+    }
+
+    class Source:
+        def __len__(self):
+            return 200
+
+        def __getitem__(self, index):
+            return sample
+
+    def mirrored(rate):
+        view = TrainView(Source(), (48, 32), None, seed=0, mirror=rate)
+        return [bool(view[i]["up"][0] < 0) for i in range(len(view))]
+
+    assert not any(mirrored(0.0)) and all(mirrored(1.0))
+    assert 60 < sum(mirrored(0.5)) < 140
+    with pytest.raises(ValueError, match="mirror"):
+        DataConfig(mirror=1.5)

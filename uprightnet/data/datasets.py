@@ -17,7 +17,7 @@ import torch
 from torch.utils.data import Dataset
 
 from uprightnet.data.manifest import Entry, load_arrays, read_manifest
-from uprightnet.data.transforms import crop_intrinsics, crop_resize, random_fov_crop
+from uprightnet.data.transforms import crop_intrinsics, crop_resize, mirror_sample, random_fov_crop
 
 
 class ArraySource(Protocol):
@@ -85,7 +85,8 @@ def sample_to_tensors(arrays: dict[str, Any]) -> dict[str, Any]:
 
 
 class TrainView(Dataset):
-    """Tensors of an array source at ``size = (W, H)``, with an optional random FoV crop."""
+    """Tensors of an array source at ``size = (W, H)``, with an optional random FoV crop and, with
+    probability ``mirror``, mirrored left to right (:func:`~uprightnet.data.transforms.mirror_sample`)."""
 
     def __init__(
         self,
@@ -94,9 +95,10 @@ class TrainView(Dataset):
         fov_crop: tuple[float, float] | None = None,
         seed: int = 0,
         centered: bool = True,
+        mirror: float = 0.0,
     ) -> None:
         self.source, self.size, self.fov_crop, self.seed = source, size, fov_crop, seed
-        self.centered = centered
+        self.centered, self.mirror = centered, mirror
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -121,7 +123,13 @@ class TrainView(Dataset):
             h, w = arrays["image"].shape[:2]
             box = (0, 0, w, h)
             arrays, K = crop_resize(arrays, box, self.size), crop_intrinsics(K, box, self.size)
-        out = sample_to_tensors({**arrays, "K": K, "up": raw["up"]})
+        up = raw["up"]
+        if (
+            self.mirror > 0
+            and np.random.default_rng([self.seed, self.epoch, index, 1]).random() < self.mirror
+        ):
+            arrays, K, up = mirror_sample(arrays, K, up)
+        out = sample_to_tensors({**arrays, "K": K, "up": up})
         out["index"] = index
         return out
 

@@ -4,7 +4,8 @@ Convention: pixel centres at integer coordinates (the top-left pixel's centre is
 the box ``[x0, x0 + w) x [y0, y0 + h)`` and resizing it to ``W' x H'`` maps a pixel ``x`` to
 ``x' = (x - x0 + 0.5) W' / w - 0.5``, so ``K' = S (K - shift)`` with
 ``fx' = fx W'/w``, ``cx' = (cx - x0 + 0.5) W'/w - 0.5`` (and the same for y). The up vector is
-unchanged: a crop does not rotate the camera.
+unchanged: a crop does not rotate the camera. A mirror image (:func:`mirror_sample`) negates the
+x of every camera-frame vector (the up vector, the normals) and maps ``x`` to ``W - 1 - x``.
 """
 
 from __future__ import annotations
@@ -106,3 +107,23 @@ def random_fov_crop(
     size = size or (width, height)
     box = fov_crop_box(K, (width, height), float(rng.uniform(*vfov_deg)), size[0] / size[1], rng, centered)
     return crop_resize(arrays, box, size), crop_intrinsics(K, box, size)
+
+
+def mirror_sample(
+    arrays: dict[str, np.ndarray], K: np.ndarray, up: np.ndarray
+) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    """A sample mirrored left to right: ``image``, ``mask``, ``depth`` flipped, ``normals``
+    ``(H, W, 3)`` flipped with their x negated, ``K`` and ``up`` those of the mirror image
+    (:func:`uprightnet.geometry.mirror`). The surface frames the training derives from the normals
+    and ``up`` stay right-handed: exact truth for the mirror image (their layout's ``n . up`` and
+    ``t . up`` are those of the mirror pixel)."""
+    import torch
+
+    from uprightnet.geometry import mirror
+
+    width = arrays["image"].shape[1]
+    K_m, M, _ = (m.numpy() for m in mirror(torch.from_numpy(np.asarray(K, dtype=np.float64)), width))
+    out = {k: np.ascontiguousarray(v[:, ::-1]) for k, v in arrays.items()}
+    if "normals" in out:
+        out["normals"] = out["normals"] * np.array([-1, 1, 1], dtype=out["normals"].dtype)
+    return out, K_m, M @ np.asarray(up, dtype=np.float64)

@@ -29,6 +29,9 @@ class DataConfig:
     """Centre the crops on the principal point (the network does not see ``K``: an off-centre
     crop would read as another pitch, see ``transforms.fov_crop_box``); false: the paper's random
     placement."""
+    mirror: float = 0.0
+    """The probability that a training sample is mirrored left to right (its normals, ``K`` and up
+    vector with it): twice the scenes from the same panoramas and rooms. Validation never is."""
     workers: int = 2
     val_limit: int = 200
     """Validate on at most this many samples."""
@@ -41,6 +44,8 @@ class DataConfig:
         _at_least(self, ("width", "height"), 32)
         _at_least(self, ("synthetic_length", "val_limit"), 1)
         _at_least(self, ("workers",), 0)
+        if not 0 <= self.mirror <= 1:
+            raise ValueError(f"data.mirror must be a probability in [0, 1], got {self.mirror!r}")
         if self.fov_crop is not None:
             lo, hi = self.fov_crop
             if not (0 < lo <= hi < 180):

@@ -163,6 +163,7 @@ class Trainer:
             config.data.fov_crop,
             config.seed,
             config.data.fov_crop_centered,
+            config.data.mirror,
         )
         self.val_set = None
         if config.data.val is not None:
