@@ -123,6 +123,22 @@ def test_evaluate_no_turns_takes_every_photo_as_upright(tiny_set_and_checkpoint,
     assert json.loads((tmp_path / "b" / "metrics.json").read_text())["detect_turns"] is False
 
 
+def test_evaluate_mirror_setting_is_used_and_recorded(tiny_set_and_checkpoint, tmp_path):
+    data, ckpt = tiny_set_and_checkpoint
+    argv = ["evaluate", "--data", str(data), "--checkpoint", str(ckpt), "--no-progress", "--no-turns"]
+    argv += ["--method", "network"]
+    ups = {}
+    for mirror in (None, "never", "always"):
+        out = tmp_path / str(mirror)
+        assert main([*argv, "--out", str(out)] + (["--mirror", mirror] if mirror else [])) == 0
+        assert json.loads((out / "metrics.json").read_text())["mirror"] == (mirror or "weak")
+        with (out / "predictions.csv").open() as f:
+            ups[mirror] = [(r["up_x"], r["up_y"], r["up_z"]) for r in csv.DictReader(f)]
+    assert ups[None] == ups["always"] != ups["never"]  # weak: always for the network method
+    with pytest.raises(SystemExit):
+        main([*argv, "--out", str(tmp_path / "x"), "--mirror", "sometimes"])
+
+
 def test_evaluate_goes_on_past_a_bad_image(tiny_set_and_checkpoint, tmp_path, capsys):
     import shutil
 

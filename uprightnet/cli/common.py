@@ -53,13 +53,32 @@ def add_intrinsics_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def add_turns_argument(p: argparse.ArgumentParser) -> None:
-    """``--no-turns``: take the photo as upright (its EXIF orientation still applies)."""
+def add_look_arguments(p: argparse.ArgumentParser) -> None:
+    """``--no-turns`` (take the photo as upright; its EXIF orientation still applies) and
+    ``--mirror`` (when the network also looks at the photo's mirror image)."""
+    from uprightnet.methods import MIRRORS
+
     p.add_argument(
         "--no-turns",
         action="store_true",
         help="do not look for a photo taken sideways or upside down (EXIF orientation still applies)",
     )
+    p.add_argument(
+        "--mirror",
+        choices=MIRRORS,
+        default=None,
+        help="when the network also looks at the photo's mirror image (default weak: always for "
+        "--method network, for hybrid where the lines leave the estimate weak)",
+    )
+
+
+def look_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The :class:`~uprightnet.inference.EstimatorConfig` fields that :func:`add_look_arguments`
+    set (``mirror`` only when given: the config's default otherwise)."""
+    options: dict[str, Any] = {"detect_turns": not args.no_turns}
+    if args.mirror is not None:
+        options["mirror"] = args.mirror
+    return options
 
 
 def progress(

@@ -21,11 +21,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from uprightnet.cli.common import CliError, add_turns_argument, progress, verb_parser
+from uprightnet.cli.common import CliError, add_look_arguments, look_options, progress, verb_parser
 
 
 def add_parser(sub: Any) -> None:
-    from uprightnet.methods import METHODS, MIRRORS
+    from uprightnet.methods import METHODS
 
     p = verb_parser(sub, "evaluate", "evaluate a method on a dataset folder", __doc__)
     p.add_argument("--data", required=True, help="dataset folder with manifest.json")
@@ -44,14 +44,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--max-pixels", type=int, default=None, help="refuse larger images (default Pillow's limit)"
     )
-    add_turns_argument(p)
-    p.add_argument(
-        "--mirror",
-        choices=MIRRORS,
-        default=None,
-        help="when the network also looks at the photo's mirror image (default weak: always for "
-        "--method network, for hybrid where the lines leave the estimate weak)",
-    )
+    add_look_arguments(p)
     p.add_argument("--score-only", action="store_true", help="score DIR/predictions.csv again")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
@@ -96,13 +89,8 @@ def run(args: argparse.Namespace) -> int:
             if args.method != "lines":
                 checkpoint = str(resolve(args.checkpoint))
             config = EstimatorConfig(
-                method=args.method,
-                model=args.checkpoint,
-                device=args.device,
-                detect_turns=not args.no_turns,
+                method=args.method, model=args.checkpoint, device=args.device, **look_options(args)
             )
-            if args.mirror is not None:
-                config = dataclasses.replace(config, mirror=args.mirror)
             if args.max_pixels:
                 config = dataclasses.replace(config, max_pixels=args.max_pixels)
             estimator = Estimator(config)

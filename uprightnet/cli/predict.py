@@ -29,7 +29,8 @@ from typing import Any
 from uprightnet.cli.common import (
     CliError,
     add_intrinsics_arguments,
-    add_turns_argument,
+    add_look_arguments,
+    look_options,
     progress,
     verb_parser,
 )
@@ -60,7 +61,7 @@ def add_parser(sub: Any) -> None:
     fmt.add_argument("--csv", action="store_true", help="CSV with a header")
     add_intrinsics_arguments(p)
     p.add_argument("--method", choices=METHODS, default="hybrid", help="estimation method (default hybrid)")
-    add_turns_argument(p)
+    add_look_arguments(p)
     p.add_argument("--viz", default=None, metavar="DIR", help="write overlays and network maps here")
     p.add_argument("--checkpoint", default=None, help="network checkpoint or model name")
     p.add_argument("--device", default="cpu", help="torch device of the network (default cpu)")
@@ -109,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
             raise CliError(f"cannot create --viz folder {viz}: {error.strerror or error}") from None
     try:
         config = EstimatorConfig(
-            method=args.method, model=args.checkpoint, device=args.device, detect_turns=not args.no_turns
+            method=args.method, model=args.checkpoint, device=args.device, **look_options(args)
         )
         if args.max_pixels:
             config = replace(config, max_pixels=args.max_pixels)

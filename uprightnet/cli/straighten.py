@@ -15,7 +15,13 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from uprightnet.cli.common import CliError, add_intrinsics_arguments, add_turns_argument, verb_parser
+from uprightnet.cli.common import (
+    CliError,
+    add_intrinsics_arguments,
+    add_look_arguments,
+    look_options,
+    verb_parser,
+)
 
 
 def add_parser(sub: Any) -> None:
@@ -29,7 +35,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--crop", choices=("max", "none"), default="max", help="crop to valid pixels (default max)"
     )
-    add_turns_argument(p)
+    add_look_arguments(p)
     p.add_argument("--method", choices=METHODS, default="hybrid", help="estimation method (default hybrid)")
     p.add_argument("--checkpoint", default=None, help="network checkpoint or model name")
     p.add_argument(
@@ -53,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"the folder of {out} does not exist")
     try:
         loaded = load_image(args.image, max_pixels=args.max_pixels or DEFAULT_MAX_PIXELS)
-        config = EstimatorConfig(method=args.method, model=args.checkpoint, detect_turns=not args.no_turns)
+        config = EstimatorConfig(method=args.method, model=args.checkpoint, **look_options(args))
         estimator = Estimator(config)
         est = estimator.estimate(loaded, focal_px=args.focal_px, fov_deg=args.fov_deg)
         result = straighten(loaded.rgb, est.K, est.up, roll_only=args.roll_only, crop=args.crop)
