@@ -494,8 +494,7 @@ class Estimator:
         with self._inference():
             pred = model(x, **kwargs)
         ups = torch.nn.functional.normalize(pred.up.double().cpu(), dim=-1)
-        ups = torch.stack([M @ u if m else u for u, m in zip(ups, looks, strict=True)])
-        up = ups.sum(0) if ups.sum(0).norm() > 1e-6 else ups[0]
+        up = _mean_direction(np.stack([(M @ u if m else u).numpy() for u, m in zip(ups, looks, strict=True)]))
         out = None
         if maps and hasattr(pred, "frames"):
             out = {k: getattr(pred, k)[0].float().cpu().numpy() for k in ("frames", "layout", "weights")}
@@ -503,16 +502,14 @@ class Estimator:
         if pred.orientation is not None:
             turns = torch.softmax(pred.orientation[0].double(), 0).cpu().numpy()
         times["network"] = times.get("network", 0.0) + time.perf_counter() - t
-        return (up / up.norm()).numpy(), out, turns
+        return up, out, turns
 
     def _mirrored_mean(
         self, rgb: np.ndarray, up: np.ndarray, K: np.ndarray | None, times: dict[str, float]
     ) -> np.ndarray:
         """The mean direction of the network's ``up`` for the photo and its answer for the mirror
         image, mirrored back (:attr:`EstimatorConfig.mirror` ``weak``)."""
-        both = up + self._network(rgb, False, times, K, (True,))[0]
-        norm = float(np.linalg.norm(both))
-        return both / norm if norm > 1e-6 else up
+        return _mean_direction(np.stack([up, self._network(rgb, False, times, K, (True,))[0]]))
 
     def _first_looks(self) -> tuple[bool, ...]:
         """The network's looks before any line fit (``EstimatorConfig.mirror``)."""
@@ -808,6 +805,13 @@ class Estimator:
                 raise ValueError(f"a batch must be (B, 3, H, W), got {tuple(images.shape)}")
             images = list(images)
         return [self.estimate(im, **kwargs) for im in images]
+
+
+def _mean_direction(ups: np.ndarray) -> np.ndarray:
+    """The mean direction of ``(N, 3)`` unit vectors (the first, should they cancel out)."""
+    total = ups.sum(0)
+    norm = float(np.linalg.norm(total))
+    return total / norm if norm > 1e-6 else ups[0]
 
 
 def square_views(rgb: np.ndarray, count: int) -> list[np.ndarray]:

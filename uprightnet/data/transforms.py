@@ -124,6 +124,6 @@ def mirror_sample(
     width = arrays["image"].shape[1]
     K_m, M, _ = (m.numpy() for m in mirror(torch.from_numpy(np.asarray(K, dtype=np.float64)), width))
     out = {k: np.ascontiguousarray(v[:, ::-1]) for k, v in arrays.items()}
-    if "normals" in out:
-        out["normals"] = out["normals"] * np.array([-1, 1, 1], dtype=out["normals"].dtype)
+    if "normals" in out:  # (H, W, 3) rows: n -> M n is n @ M^T
+        out["normals"] = out["normals"] @ M.T.astype(out["normals"].dtype)
     return out, K_m, M @ np.asarray(up, dtype=np.float64)
