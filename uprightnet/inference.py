@@ -179,7 +179,7 @@ class Estimate:
     height: int
     method: str
     weak: bool  # True: no usable lines, or lines and network disagree (the answer is the network's)
-    reason: str  # why it is weak ("" otherwise)
+    reason: str  # why it is weak; on a strong estimate a note (lines far from the network's answer) or ""
     n_vertical: int = 0  # vertical segments that support the answer
     n_vanishing: int = 0  # horizontal vanishing points used
     network_up: np.ndarray | None = None  # (3,) the network's own answer

@@ -112,8 +112,33 @@ def test_a_prior_far_off_still_finds_the_verticals_through_the_wide_gate():
     prior = up_deg(5.0, 14.0)  # 12 deg off in roll: beyond the fine gate, within the wide one
     fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
     assert angle(fit.up.numpy(), up) < 0.3 and not fit.weak
-    fine_only, _ = fit_up(segs, K, SIZE, prior, 10.0, LineConfig(gate_deg=8.0, fine_gate_deg=None))
+    fine_only, _ = fit_up(
+        segs, K, SIZE, prior, 10.0, LineConfig(gate_deg=8.0, fine_gate_deg=None, far_from_prior_deg=None)
+    )
     assert fine_only.weak  # the fine gate alone misses them
+
+
+def test_a_prior_badly_off_gives_way_to_lines_that_explain_far_more():
+    # the network fooled (a curtain's folds, a wide lens looking down): 40 deg off, beyond both gates
+    up = up_deg(-25.0, 10.0)
+    segs, vertical = manhattan_segments(up, K, noise_px=0.3, n_outliers=20, seed=41)
+    prior = up_deg(10.0, 30.0)
+    assert 35.0 < angle(prior, up) < 45.0
+    fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
+    assert angle(fit.up.numpy(), up) < 0.3 and fit.strong
+    assert "from the network's up vector" in fit.reason
+    assert int(fit.vertical.sum()) >= 0.8 * vertical.sum()
+    near, _ = fit_up(segs, K, SIZE, prior, 10.0, LineConfig(far_from_prior_deg=None))
+    assert angle(near.up.numpy(), up) > 10.0  # what the gated fit alone says
+
+
+def test_the_far_search_keeps_verticals_that_explain_as_much_as_a_slanted_family():
+    # 20 true verticals, and 15 parallel edges of a family 35 deg off (a staircase's rails)
+    up, slant = up_deg(5.0, -5.0), up_deg(5.0, 30.0)
+    true, _ = manhattan_segments(up, K, n_vertical=20, n_horizontal=30, noise_px=0.3, seed=43)
+    other, _ = manhattan_segments(slant, K, n_vertical=15, n_horizontal=0, noise_px=0.3, seed=44)
+    fit, _ = fit_up(np.concatenate([true, other]), K, SIZE, up_deg(3.0, -2.0), 10.0)
+    assert angle(fit.up.numpy(), up) < 0.3 and fit.strong and fit.reason == ""
 
 
 def test_an_imprecise_fine_fit_gives_way_to_a_precise_wide_one():
@@ -131,7 +156,9 @@ def test_an_imprecise_fine_fit_gives_way_to_a_precise_wide_one():
     prior = up_deg(3.0, 11.0)
     fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
     assert angle(fit.up.numpy(), up) < 0.3 and not fit.weak
-    stay, _ = fit_up(segs, K, SIZE, prior, 10.0, LineConfig(wide_precision_ratio=100.0))
+    stay, _ = fit_up(
+        segs, K, SIZE, prior, 10.0, LineConfig(wide_precision_ratio=100.0, far_from_prior_deg=None)
+    )
     assert angle(stay.up.numpy(), up) > 10.0  # what the fine fit alone says
 
 

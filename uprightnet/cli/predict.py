@@ -86,7 +86,7 @@ def walk(paths: list[str]) -> Iterator[Path]:
 
 def _table_row(name: str, est: Any) -> str:
     sp, sr = est.sigma_deg
-    flag = f"  weak: {est.reason}" if est.weak else ""
+    flag = f"  weak: {est.reason}" if est.weak else (f"  note: {est.reason}" if est.reason else "")
     return (
         f"{name}: pitch {est.pitch_deg:+7.2f} +- {sp:4.2f} deg, roll {est.roll_deg:+7.2f} +- {sr:4.2f} deg, "
         f"focal {est.focal_px:.0f} px ({est.focal_source}){flag}"

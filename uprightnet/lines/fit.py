@@ -22,6 +22,11 @@ Method (per image; every solve is :func:`uprightnet.geometry.solve_unit_norm_lst
        (:mod:`uprightnet.geometry.uncertainty`), scaled up by the residuals' variance factor when
        the segments scatter more than the noise model says; the standard deviations of pitch and
        roll get a systematic floor (``sigma_floor_deg``).
+    6. **Far search** (a prior badly off: the network fooled by an unusual scene): hypotheses from
+       pairs of all segments between ``gate_deg`` and ``far_from_prior_deg`` from the prior; where
+       the best explains ``far_support_ratio`` times the segment length the fit of steps 1-5 does,
+       steps 1-5 are made again around it, and that fit, if strong and still explaining that much
+       more, is the answer (its ``reason`` says how far it is from the prior).
 
 An image with fewer than ``min_vertical`` vertical inliers and no horizontal vanishing point keeps
 the prior (flagged weak), and so does one whose lines disagree with the prior by more than
@@ -31,7 +36,7 @@ the prior (flagged weak), and so does one whose lines disagree with the prior by
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
@@ -76,6 +81,17 @@ class LineConfig:
     than ``fine_sigma_deg``): the wide gate."""
     max_from_prior_deg: float = 30.0
     """Hypotheses farther than this from the prior are not considered."""
+    far_from_prior_deg: float | None = 45.0
+    """The far search (step 6; only with a prior): hypotheses from pairs of all segments between
+    ``gate_deg`` and this from the prior. A horizontal vanishing direction is 90 degrees from up, so
+    it can only be taken for up this way where the prior is more than ``90 - far_from_prior_deg``
+    off; on crops of the held-out training panoramas, 40, 45 and 50 gave the same answers. ``None``:
+    no far search."""
+    far_support_ratio: float = 2.0
+    """The far fit must explain this many times the segment length the first fit does (1.5, 2
+    and 3 gave the same answers on the held-out crops)."""
+    far_hypotheses: int = 400
+    """RANSAC pairs drawn for the far search (from all segments, hence more than ``hypotheses``)."""
     cauchy_scale: float = 2.5
     """Scale of the Cauchy loss, in units of a segment's standard deviation."""
     inlier_sigmas: float = 3.0
@@ -117,7 +133,7 @@ class LineFit:
     vanishing: Tensor  # (k, 3) horizontal vanishing directions used (k <= 2)
     horizontal: list[Tensor] = field(default_factory=list)  # (N,) bool per vanishing direction
     weak: bool = False
-    reason: str = ""
+    reason: str = ""  # why it is weak; on a strong fit, a note (far from the prior) or ""
     lines_used: bool = True  # False: the prior was kept
 
     @property
@@ -187,15 +203,24 @@ def _irls(
     return _Irls(u, H, lam, z)
 
 
-def _hypotheses(normals: Tensor, lengths: Tensor, prior: Tensor, config: LineConfig) -> Tensor:
-    """Up vectors of random pairs of candidates (plus the prior), sign towards the prior: ``(M, 3)``."""
+def _hypotheses(
+    normals: Tensor,
+    lengths: Tensor,
+    prior: Tensor,
+    count: int,
+    max_deg: float,
+    seed: int,
+    min_deg: float = 0.0,
+) -> Tensor:
+    """Up vectors of ``count`` random pairs of segments (length-weighted; plus the prior) between
+    ``min_deg`` and ``max_deg`` from the prior, sign towards the prior: ``(M, 3)``."""
     n = len(normals)
-    gen = torch.Generator().manual_seed(config.seed)
+    gen = torch.Generator().manual_seed(seed)
     out = [prior.unsqueeze(0)]
     if n >= 2:
         p = (lengths / lengths.sum()).float()
-        i = torch.multinomial(p, config.hypotheses, replacement=True, generator=gen)
-        j = torch.multinomial(p, config.hypotheses, replacement=True, generator=gen)
+        i = torch.multinomial(p, count, replacement=True, generator=gen)
+        j = torch.multinomial(p, count, replacement=True, generator=gen)
         keep = i != j
         h = torch.linalg.cross(normals[i[keep]], normals[j[keep]])
         norm = torch.linalg.vector_norm(h, dim=-1, keepdim=True)
@@ -204,21 +229,51 @@ def _hypotheses(normals: Tensor, lengths: Tensor, prior: Tensor, config: LineCon
         h = torch.where((h @ prior).unsqueeze(-1) < 0, -h, h)
         out.append(h)
     hyp = torch.cat(out)
-    near = hyp @ prior >= math.cos(math.radians(config.max_from_prior_deg))
-    return hyp[near]
+    cos = hyp @ prior
+    keep = cos >= math.cos(math.radians(max_deg))
+    if min_deg > 0:
+        keep &= cos <= math.cos(math.radians(min_deg))
+    return hyp[keep]
+
+
+def _support(
+    normals: Tensor, segments: Tensor, lengths: Tensor, K: Tensor, hyp: Tensor, at: Tensor, config: LineConfig
+) -> Tensor:
+    """The length of the segments each hypothesis (``(M, 3)``) explains within ``inlier_sigmas``: ``(M,)``.
+
+    The residuals' standard deviations are taken at ``at`` (they vary slowly with the direction).
+    """
+    s = _stds(segments, K, at, config)
+    z = (normals @ hyp.T) / s.unsqueeze(-1)  # (N, M)
+    return (lengths.unsqueeze(-1) * (z.abs() < config.inlier_sigmas)).sum(0)
 
 
 def _best_hypothesis(
-    normals: Tensor, segments: Tensor, lengths: Tensor, K: Tensor, prior: Tensor, config: LineConfig
-) -> Tensor:
-    hyp = _hypotheses(normals, lengths, prior, config)  # (M, 3)
-    if len(hyp) == 1:
-        return hyp[0]
-    # residual stds at the prior are close enough for scoring (they vary slowly with u)
-    s = _stds(segments, K, prior, config)
-    z = (normals @ hyp.T) / s.unsqueeze(-1)  # (N, M)
-    score = (lengths.unsqueeze(-1) * (z.abs() < config.inlier_sigmas)).sum(0)
-    return hyp[int(torch.argmax(score))]
+    normals: Tensor,
+    segments: Tensor,
+    lengths: Tensor,
+    K: Tensor,
+    prior: Tensor,
+    config: LineConfig,
+    count: int | None = None,
+    max_deg: float | None = None,
+    min_deg: float = 0.0,
+) -> Tensor | None:
+    """The hypothesis (:func:`_hypotheses`, by default ``config.hypotheses`` within
+    ``config.max_from_prior_deg``) that explains the longest total length of segments: ``(3,)``
+    (``None``: no hypothesis in that range)."""
+    hyp = _hypotheses(
+        normals,
+        lengths,
+        prior,
+        config.hypotheses if count is None else count,
+        config.max_from_prior_deg if max_deg is None else max_deg,
+        config.seed,
+        min_deg,
+    )  # (M, 3)
+    if len(hyp) <= 1:
+        return hyp[0] if len(hyp) else None
+    return hyp[int(torch.argmax(_support(normals, segments, lengths, K, hyp, prior, config)))]
 
 
 def _horizontal_basis(u: Tensor) -> tuple[Tensor, Tensor]:
@@ -372,6 +427,7 @@ def fit_up(
             if not config.horizontal:
                 return prior_only("no vertical lines")
         u = _best_hypothesis(normals[cand], seg[cand], lengths[cand], Kt, u0, config)
+        assert u is not None  # the prior itself is a hypothesis
         extra: Tensor | None = None
         vps = torch.zeros(0, 3, dtype=DTYPE)
         hmasks: list[Tensor] = []
@@ -411,21 +467,65 @@ def fit_up(
             return prior_only("non-finite fit")
         return LineFit(u, cov, sigma, vertical, vps, hmasks, weak, reason, True)
 
-    if config.fine_gate_deg is None or prior is None:  # a level-camera guess is not trusted that far
-        return attempt(config.gate_deg), seg
-
     def spread(f: LineFit) -> float:  # the larger of the pitch and roll sigmas, without the floor
         return float(pitch_roll_std(f.up, f.cov).max())
 
-    fit = attempt(config.fine_gate_deg)
-    if fit.strong and spread(fit) <= math.radians(config.fine_sigma_deg):
+    def gated() -> LineFit:
+        if config.fine_gate_deg is None or prior is None:  # a level-camera guess is not trusted that far
+            return attempt(config.gate_deg)
+        fit = attempt(config.fine_gate_deg)
+        if fit.strong and spread(fit) <= math.radians(config.fine_sigma_deg):
+            return fit
+        # a prior far off? the wide gate's fit where it is strong and the fine one is not, or is
+        # far less precise, or kept the prior
+        wide = attempt(config.gate_deg)
+        if wide.strong and (not fit.strong or spread(wide) * config.wide_precision_ratio < spread(fit)):
+            return wide
+        return wide if not fit.lines_used else fit
+
+    fit = gated()
+    if config.far_from_prior_deg is None or prior is None or len(seg) < 2:
         return fit, seg
-    # a prior far off? the wide gate's fit where it is strong and the fine one is not, or is
-    # far less precise, or kept the prior
-    wide = attempt(config.gate_deg)
-    if wide.strong and (not fit.strong or spread(wide) * config.wide_precision_ratio < spread(fit)):
-        return wide, seg
-    return (wide if not fit.lines_used else fit), seg
+    return _far_search(fit, seg, normals, lengths, Kt, size, u0, prior_sigma_deg, config), seg
+
+
+def _far_search(
+    fit: LineFit,
+    seg: Tensor,
+    normals: Tensor,
+    lengths: Tensor,
+    K: Tensor,
+    size: tuple[int, int],
+    u0: Tensor,
+    prior_sigma_deg: float,
+    config: LineConfig,
+) -> LineFit:
+    """Step 6 of the module's method: the fit made again around the best hypothesis within
+    ``far_from_prior_deg`` of the prior ``u0`` where that explains far more of the segments."""
+
+    def explained(u: Tensor) -> float:
+        return float(_support(normals, seg, lengths, K, u.unsqueeze(0), u0, config)[0])
+
+    far = _best_hypothesis(
+        normals,
+        seg,
+        lengths,
+        K,
+        u0,
+        config,
+        config.far_hypotheses,
+        config.far_from_prior_deg,
+        config.gate_deg,
+    )
+    first = explained(fit.up)
+    if far is None or explained(far) <= config.far_support_ratio * first:
+        return fit
+    again, _ = fit_up(seg, K, size, far, prior_sigma_deg, replace(config, far_from_prior_deg=None))
+    if not again.strong or explained(again.up) <= config.far_support_ratio * first:
+        return fit
+    angle = math.degrees(math.acos(max(-1.0, min(1.0, float(again.up @ u0)))))
+    again.reason = f"lines {angle:.0f} deg from the network's up vector"
+    return again
 
 
 def manhattan_cost(

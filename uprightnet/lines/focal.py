@@ -12,7 +12,7 @@ too few segments), the focal length is not identifiable and ``None`` is returned
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -60,6 +60,8 @@ def estimate_focal(
         search: the candidates' range.
     """
     search = search or FocalSearch()
+    # each candidate's fit stays near the prior (its far search would only add spurious frames)
+    config = replace(config or LineConfig(), far_from_prior_deg=None)
     width, height = size
     if len(segments) < search.min_segments or width < 2:
         return None
