@@ -141,6 +141,23 @@ def test_the_far_search_keeps_verticals_that_explain_as_much_as_a_slanted_family
     assert angle(fit.up.numpy(), up) < 0.3 and fit.strong and fit.reason == ""
 
 
+def test_a_sloping_family_is_not_taken_for_a_horizontal_vanishing_point():
+    # a camera near level (its verticals nearly parallel pin the pitch poorly) under a ceiling
+    # that slopes 6 deg as it recedes (an attic's planks): its vanishing point is off the horizon
+    up = up_deg(-2.0, 3.0)
+    a = np.cross(up, [0.0, 0.0, 1.0])
+    away = np.cross(up, a / np.linalg.norm(a))
+    t = math.radians(6.0)
+    slope = math.cos(t) * away + math.sin(t) * up
+    true, _ = manhattan_segments(up, K, n_vertical=8, n_horizontal=0, noise_px=0.5, seed=51)
+    ceiling, _ = manhattan_segments(slope, K, n_vertical=40, n_horizontal=0, noise_px=0.3, seed=52)
+    segs, prior = np.concatenate([true, ceiling]), up_deg(0.0, 5.0)
+    fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
+    assert angle(fit.up.numpy(), up) < 1.0 and len(fit.vanishing) == 0
+    trusting, _ = fit_up(segs, K, SIZE, prior, 10.0, LineConfig(vanishing_check_sigmas=None))
+    assert len(trusting.vanishing) == 1 and angle(trusting.up.numpy(), up) > 3.0  # pulled by it
+
+
 def test_an_imprecise_fine_fit_gives_way_to_a_precise_wide_one():
     # the prior is 11 deg off in roll: the fine gate misses the 30 true verticals and keeps 7 short,
     # clustered edges of a family 13 deg off, a strong fit but a poorly determined one

@@ -16,8 +16,10 @@ Method (per image; every solve is :func:`uprightnet.geometry.solve_unit_norm_lst
     4. **Horizontal vanishing points**: the other segments' horizontal directions ``m x u`` are
        clustered by azimuth modulo 90 degrees (a Manhattan scene); each cluster's vanishing
        direction ``d`` is fitted by the same IRLS and adds ``(d . u)^2 / var(d . u)`` to the
-       up-vector problem (``var`` with a floor, ``sigma_vanishing_deg``). Steps 3-4 alternate
-       ``outer_steps`` times.
+       up-vector problem (``var`` with a floor, ``sigma_vanishing_deg``), unless it lies farther
+       from the horizon plane of the first fit of step 3 (verticals and prior alone) than
+       ``vanishing_check_sigmas`` combined standard deviations (a sloping family: a ceiling's,
+       a staircase's). Steps 3-4 alternate ``outer_steps`` times.
     5. **Uncertainty**: the covariance on the sphere from the Hessian of the final objective
        (:mod:`uprightnet.geometry.uncertainty`), scaled up by the residuals' variance factor when
        the segments scatter more than the noise model says; the standard deviations of pitch and
@@ -106,6 +108,11 @@ class LineConfig:
     """Segments needed for a horizontal vanishing point."""
     horizontal: bool = True
     """Use horizontal vanishing points."""
+    vanishing_check_sigmas: float | None = 3.0
+    """A horizontal vanishing direction farther than this many combined standard deviations from
+    the horizon plane of the verticals' (and prior's) own fit is left out; ``None``: all are used.
+    Set on the held-out panorama crops (2, 3, 4, 6: mean error 1.76, 1.51, 1.56, 1.57 against 1.77
+    with none)."""
     sigma_vanishing_deg: float = 0.5
     """Floor of a horizontal vanishing direction's angle to the horizon plane (the scene's
     horizontal lines are not exactly level, nor exactly parallel), degrees."""
@@ -201,6 +208,15 @@ def _irls(
         if moved < 1e-6:  # radians
             break
     return _Irls(u, H, lam, z)
+
+
+def _covariance(fit: _Irls, config: LineConfig) -> Tensor:
+    """``(3, 3)`` covariance of an IRLS fit on the sphere, inflated by the residuals' variance factor
+    where the inliers scatter more than their noise model says."""
+    cov = up_covariance(fit.H, fit.u, fit.lam)
+    z_in = fit.z[fit.z.abs() < config.inlier_sigmas]
+    factor = float((z_in * z_in).sum()) / max(len(z_in) - 2, 1) if len(z_in) > 2 else 1.0
+    return cov * max(1.0, factor)
 
 
 def _hypotheses(
@@ -319,8 +335,14 @@ def _horizontal_vps(
     u: Tensor,
     free: Tensor,
     config: LineConfig,
+    vertical_fit: tuple[Tensor, Tensor] | None = None,
 ) -> tuple[Tensor, list[Tensor], Tensor]:
     """Horizontal vanishing directions among the ``free`` segments and their term in the up problem.
+
+    ``vertical_fit``: ``(u_v, cov_v)``, the up vector ``(3,)`` of the vertical segments and the
+    prior alone and its ``(3, 3)`` covariance; a direction farther from its horizon plane than
+    ``vanishing_check_sigmas`` combined standard deviations is left out (not level, so not one of
+    the scene's horizontal directions: a sloping ceiling's, a staircase's).
 
     Returns ``(k, 3)`` directions, their ``(N,)`` inlier masks and ``H`` ``(3, 3)`` of
     ``sum_k (d_k . u)^2 / var(d_k . u)``.
@@ -350,6 +372,11 @@ def _horizontal_vps(
             continue
         floor = math.sin(math.radians(config.sigma_vanishing_deg)) ** 2
         d = fit.u
+        if vertical_fit is not None and config.vanishing_check_sigmas is not None:
+            u_v, cov_v = vertical_fit
+            spread = math.sqrt(var + floor + float(d @ cov_v @ d))
+            if abs(float(d @ u_v)) > config.vanishing_check_sigmas * spread:
+                continue
         H = H + torch.outer(d, d) / (var + floor)
         found.append(d)
         mask = torch.zeros(len(normals), dtype=torch.bool)
@@ -433,6 +460,7 @@ def fit_up(
         hmasks: list[Tensor] = []
         fit = None
         vertical = torch.zeros(len(seg), dtype=torch.bool)
+        vertical_fit: tuple[Tensor, Tensor] | None = None
         for step in range(config.outer_steps + 1):
             cand = _vp_angle(seg, dirs, Kt, u) < gate
             fit = _irls(normals[cand], seg[cand], Kt, u, u0, kappa, config, extra)
@@ -441,19 +469,17 @@ def fit_up(
             vertical[torch.nonzero(cand).squeeze(-1)[fit.z.abs() < config.inlier_sigmas]] = True
             if not config.horizontal or step == config.outer_steps:
                 break
+            if step == 0:  # the verticals and the prior alone, for checking the vanishing points
+                vertical_fit = (u, _covariance(fit, config))
             free = ~cand
-            vps, hmasks, extra = _horizontal_vps(normals, seg, lengths, Kt, u, free, config)
+            vps, hmasks, extra = _horizontal_vps(normals, seg, lengths, Kt, u, free, config, vertical_fit)
         assert fit is not None
         n_vertical = int(vertical.sum())
         if n_vertical < config.min_vertical and len(vps) == 0:
             return prior_only(f"{n_vertical} vertical lines")
         # covariance of the whole estimate (lines, vanishing points and prior), inflated by the
         # residuals' variance factor; it also sets the tolerance of the disagreement test below
-        cov = up_covariance(fit.H, u, fit.lam)
-        dof = max(n_vertical - 2, 1)
-        z_in = fit.z[fit.z.abs() < config.inlier_sigmas]
-        factor = float((z_in * z_in).sum()) / dof if len(z_in) > 2 else 1.0
-        cov = cov * max(1.0, factor)
+        cov = _covariance(fit, config)
         floor = torch.tensor([math.radians(x) for x in config.sigma_floor_deg], dtype=DTYPE)
         sigma = torch.sqrt(pitch_roll_std(u, cov) ** 2 + floor**2)
         lines_var = float(torch.trace(cov).clamp_min(0)) / 2
