@@ -60,8 +60,10 @@ def estimate_focal(
         search: the candidates' range.
     """
     search = search or FocalSearch()
-    # each candidate's fit stays near the prior (its far search would only add spurious frames)
-    config = replace(config or LineConfig(), far_from_prior_deg=None)
+    # each candidate's fit stays near the prior (a far search would only add spurious frames) and
+    # keeps every vanishing point: at a wrong focal length they leave the horizon, which is what
+    # the cost is to see, not to have checked away
+    config = replace(config or LineConfig(), far_from_prior_deg=None, vanishing_check_sigmas=None)
     width, height = size
     if len(segments) < search.min_segments or width < 2:
         return None
