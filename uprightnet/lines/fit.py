@@ -44,6 +44,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from uprightnet.geometry.angles import angular_error
 from uprightnet.geometry.lines import (
     segment_directions,
     segment_normals,
@@ -469,8 +470,8 @@ def fit_up(
             vertical[torch.nonzero(cand).squeeze(-1)[fit.z.abs() < config.inlier_sigmas]] = True
             if not config.horizontal or step == config.outer_steps:
                 break
-            if step == 0:  # the verticals and the prior alone, for checking the vanishing points
-                vertical_fit = (u, _covariance(fit, config))
+            if step == 0 and config.vanishing_check_sigmas is not None:
+                vertical_fit = (u, _covariance(fit, config))  # the verticals and the prior alone
             free = ~cand
             vps, hmasks, extra = _horizontal_vps(normals, seg, lengths, Kt, u, free, config, vertical_fit)
         assert fit is not None
@@ -526,8 +527,9 @@ def _far_search(
     prior_sigma_deg: float,
     config: LineConfig,
 ) -> LineFit:
-    """Step 6 of the module's method: the fit made again around the best hypothesis within
-    ``far_from_prior_deg`` of the prior ``u0`` where that explains far more of the segments."""
+    """Step 6 of the module's method: the fit made again around the best hypothesis between
+    ``gate_deg`` and ``far_from_prior_deg`` from the prior ``u0`` where that explains far more of
+    the segments."""
 
     def explained(u: Tensor) -> float:
         return float(_support(normals, seg, lengths, K, u.unsqueeze(0), u0, config)[0])
@@ -549,7 +551,7 @@ def _far_search(
     again, _ = fit_up(seg, K, size, far, prior_sigma_deg, replace(config, far_from_prior_deg=None))
     if not again.strong or explained(again.up) <= config.far_support_ratio * first:
         return fit
-    angle = math.degrees(math.acos(max(-1.0, min(1.0, float(again.up @ u0)))))
+    angle = math.degrees(float(angular_error(again.up, u0)))
     again.reason = f"lines {angle:.0f} deg from the network's up vector"
     return again
 
