@@ -4,8 +4,9 @@ Run: ``python -m benchmarks.turns --sets ../shared/realdata/{pano_crops_dev,yud_
 Every photo of each set is turned by 0, 1, 2 and 3 quarter-turns counter-clockwise
 (``numpy.rot90``, so a roll near -90 k deg) and estimated (``hybrid`` by default; with the set's
 ``K`` turned the same way, or ``--intrinsics none``). Prints, per set and turn, how often the
-estimate reports the right turn, how often an upright photo is wrongly turned, and the angular
-error against the turned ground truth (mean / median, degrees).
+estimate reports the right turn, how often an upright photo is wrongly turned, how often a photo
+is marked ``orientation_doubt`` (for an upright one, needlessly; for a turned one, where the turn
+was not found), and the angular error against the turned ground truth (mean / median, degrees).
 """
 
 from __future__ import annotations
@@ -79,28 +80,31 @@ def main() -> None:
     by = f"{orientation} ({args.views} views, {weights})" if orientation else "the network's head"
     by += f", turn prior {' '.join(f'{x:g}' for x in args.turn_prior)}, threshold {args.threshold:g}"
     print(header(f"turned photos, {args.method}, intrinsics {args.intrinsics}, turns told by {by}"))
-    print("| set | turn | n | turn found | turned wrongly | mean | median |")
-    print("|---|---|---|---|---|---|---|")
+    print("| set | turn | n | turn found | turned wrongly | in doubt | not found, in doubt | mean | median |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for data in args.sets:
         folder = Path(data)
         _, entries = read_manifest(folder)
         entries = entries[: args.limit]
         images = [load_image(resolve_image_path(folder, e)) for e in entries]
         for turn in range(4):
-            found, wrong, errors = 0, 0, []
+            found, wrong, doubt, missed_doubt, errors = 0, 0, 0, 0, []
             for entry, loaded in zip(entries, images, strict=True):
                 photo, K_t, R = turned_photo(loaded.rgb, entry.K, turn)
                 K = K_t if args.intrinsics == "manifest" else None
                 est = estimator.estimate(photo, K=K)
                 found += est.turned == turn
                 wrong += est.turned not in (turn, 0)  # for turn 0: any turn at all
+                doubt += est.orientation_doubt
+                missed_doubt += est.orientation_doubt and est.turned != turn
                 truth = R @ entry.up
                 errors.append(math.degrees(math.acos(float(np.clip(est.up @ truth, -1, 1)))))
             n = len(entries)
             e = np.array(errors)
+            missed = f"{missed_doubt / (n - found):.2f}" if turn and n > found else "-"
             print(
-                f"| {folder.name} | {turn} | {n} | {found / n:.2f} | {wrong / n:.2f} | "
-                f"{e.mean():.2f} | {np.median(e):.2f} |",
+                f"| {folder.name} | {turn} | {n} | {found / n:.2f} | {wrong / n:.2f} | {doubt / n:.2f} | "
+                f"{missed} | {e.mean():.2f} | {np.median(e):.2f} |",
                 flush=True,
             )
 

@@ -194,6 +194,9 @@ def test_config_rejects_bad_values():
             EstimatorConfig(head_turn_weight=weight)
         with pytest.raises(ValueError, match="classifier_turn_weight"):
             EstimatorConfig(classifier_turn_weight=weight)
+    for doubt in (-0.1, 1.5):
+        with pytest.raises(ValueError, match="turn_doubt"):
+            EstimatorConfig(turn_doubt=doubt)
 
 
 def model_that_says(tmp_path, turned: int, strength: float = 20.0):
@@ -350,6 +353,41 @@ def test_the_classifier_looks_at_more_only_when_in_doubt(monkeypatch, centre, mo
     asked.clear()
     assert Estimator(replace(config, orientation_views=1)).estimate(photo, K=K).turned == 0
     assert asked == [1]
+
+
+@pytest.mark.parametrize(
+    "says, turned, doubt",
+    [
+        ([0.40, 0.55, 0.0, 0.05], 0, True),  # not sure enough to turn, nor that it is upright
+        ([0.90, 0.10, 0.0, 0.0], 0, False),  # likely upright
+        ([0.001, 0.999, 0.0, 0.0], 1, False),  # sure: turned, and no doubt left
+    ],
+)
+def test_an_orientation_in_doubt_is_reported_with_its_odds(monkeypatch, says, turned, doubt):
+    K = intrinsics(520.0, 640, 480)
+    photo = draw_room(up_deg(8.0, 5.0), K)
+    monkeypatch.setattr(
+        Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None, centre=None: np.array(says)
+    )
+    config = EstimatorConfig(
+        orientation_model="any", classifier_turn_weight=1.0, head_turn_weight=0.0, turn_prior=(1, 1, 1, 1)
+    )
+    est = Estimator(config).estimate(photo, K=K)
+    assert est.turned == turned and est.orientation_doubt == doubt
+    assert est.turn_probabilities is not None
+    np.testing.assert_allclose(est.turn_probabilities, says, atol=1e-9)
+    j = est.to_json()
+    assert j["orientation_doubt"] == doubt and j["turn_probabilities"] == pytest.approx(says, abs=1e-4)
+    if doubt:  # the reported orientation's odds and the likeliest other one's
+        note = "orientation in doubt: upright 0.40, turned 90 deg counter-clockwise 0.55"
+        assert est.orientation_note == note
+    else:
+        assert est.orientation_note == ""
+    # a lower bar leaves it unmarked; without turn detection there are no odds to tell
+    assert not Estimator(replace(config, turn_doubt=0.3)).estimate(photo, K=K).orientation_doubt
+    blind = Estimator(replace(config, detect_turns=False)).estimate(photo, K=K)
+    assert blind.turn_probabilities is None and not blind.orientation_doubt
+    assert blind.to_json()["turn_probabilities"] is None
 
 
 def test_combined_turn_probabilities():

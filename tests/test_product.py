@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from PIL import Image, ImageCms
 
+from uprightnet import inference
 from uprightnet.cli.main import main
 from uprightnet.examples import example_path, example_truth
 from uprightnet.inference import Estimator
@@ -55,6 +56,23 @@ def test_predict_reports_a_sideways_photo_unless_told_not_to_look(tmp_path, caps
     assert [r["turned"] for r in rows] == [1, 0]
     # found: the roll of the photo as it is, -90 deg plus the example's own roll
     assert abs(rows[0]["roll_deg"] - (example_truth()["roll_deg"] - 90)) < 2.0
+
+
+def test_predict_and_straighten_say_when_the_orientation_is_in_doubt(tmp_path, capsys, monkeypatch):
+    # the turn decision (classifier, network head and prior together) leaves it in doubt
+    monkeypatch.setattr(
+        inference, "combine_turn_probabilities", lambda *a, **k: np.array([0.3, 0.1, 0.0, 0.6])
+    )
+    assert main(["predict", str(example_path()), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "note: orientation in doubt: upright 0.30, turned 90 deg clockwise 0.60" in out
+    assert main(["predict", str(example_path()), "--csv"]) == 0
+    row = capsys.readouterr().out.splitlines()[1]
+    assert row.endswith(",0,True,")  # turned, orientation_doubt, no error
+    assert main(["straighten", str(example_path()), "-o", str(tmp_path / "s.jpg")]) == 0
+    assert "note: orientation in doubt" in capsys.readouterr().out
+    assert main(["predict", str(example_path()), "--no-progress", "--no-turns"]) == 0
+    assert "orientation in doubt" not in capsys.readouterr().out
 
 
 def test_predict_csv_and_bad_arguments(tmp_path, capsys):

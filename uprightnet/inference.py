@@ -121,6 +121,10 @@ class EstimatorConfig:
     the same decisions as looking at all of them always, at a third of the cost for most photos)."""
     turn_threshold: float = 0.98
     """The probability of one non-zero quarter-turn needed to turn the photo."""
+    turn_doubt: float = 0.5
+    """An estimate whose orientation as reported (upright, or the turn found) has a probability
+    below this is marked ``Estimate.orientation_doubt``: the photo may be turned by a quarter-turn
+    or two that was not sure enough to act on (its answer then 90 or 180 degrees off)."""
     turn_prior: tuple[float, float, float, float] = (0.85, 0.07, 0.01, 0.07)
     """How often a photo without EXIF orientation comes turned by 0, 1, 2, 3 quarter-turns: the
     quarter-turn answers are multiplied by it (their classifiers learnt from balanced turns), so an
@@ -160,6 +164,8 @@ class EstimatorConfig:
             raise ValueError(f"turn_recheck must be in [0, 1], got {self.turn_recheck!r}")
         if not 0 < self.turn_threshold <= 1:
             raise ValueError(f"turn_threshold must be in (0, 1], got {self.turn_threshold!r}")
+        if not 0 <= self.turn_doubt <= 1:
+            raise ValueError(f"turn_doubt must be in [0, 1], got {self.turn_doubt!r}")
         if not 0 < self.default_hfov_deg < 180:
             raise ValueError(f"default_hfov_deg must be in (0, 180), got {self.default_hfov_deg}")
 
@@ -191,6 +197,10 @@ class Estimate:
     image: str | None = None  # the file, when one was given
     pixels: np.ndarray | None = None  # (H, W, 3) uint8, the decoded photo (with return_maps, for overlays)
     turned: int = 0  # quarter-turns (counter-clockwise) found from upright: roll near -90 k deg
+    turn_probabilities: np.ndarray | None = None
+    """``(4,)`` how likely the photo is turned by 0-3 quarter-turns counter-clockwise (the turn
+    decision's combined answer; ``None`` where turns are not looked for)."""
+    orientation_doubt: bool = False  # the orientation reported is less likely than ``turn_doubt``
 
     @property
     def pitch_deg(self) -> float:
@@ -218,6 +228,18 @@ class Estimate:
     def vertical_vanishing_point(self) -> np.ndarray:
         """``(3,)`` homogeneous ``K up`` (last entry 0: at infinity)."""
         return vertical_vanishing_point(torch.from_numpy(self.K), torch.from_numpy(self.up)).numpy()
+
+    @property
+    def orientation_note(self) -> str:
+        """Where the orientation is in doubt, what else it may be: "" otherwise."""
+        probs = self.turn_probabilities
+        if not self.orientation_doubt or probs is None:
+            return ""
+        other = max((k for k in range(4) if k != self.turned), key=lambda k: probs[k])
+        return (
+            f"orientation in doubt: {_TURN_WORDS[self.turned]} {probs[self.turned]:.2f}, "
+            f"{_TURN_WORDS[other]} {probs[other]:.2f}"
+        )
 
     def horizon_points(self) -> list[tuple[float, float]]:
         """Where the horizon meets the image border (0 or 2 points, pixels)."""
@@ -259,6 +281,10 @@ class Estimate:
             "n_vertical": self.n_vertical,
             "n_vanishing": self.n_vanishing,
             "turned": self.turned,
+            "turn_probabilities": None
+            if self.turn_probabilities is None
+            else [num(p, 4) for p in self.turn_probabilities],
+            "orientation_doubt": self.orientation_doubt,
             "width": self.width,
             "height": self.height,
         }
@@ -658,6 +684,7 @@ class Estimator:
                 if f is not None and math.isfinite(f) and f > 0:
                     Kp, source = intrinsics(f, w, h), "estimated"
         turned = 0
+        probs: np.ndarray | None = None  # the turn decision's (4,) probabilities
         if config.method != "lines" or return_maps:
             net = self._network(rgb, return_maps, times, Kp, self._first_looks())
             if config.method != "lines" and config.detect_turns:
@@ -681,6 +708,9 @@ class Estimator:
             est = self._turned(prepared, turned, Kp, source, return_maps, times)
         else:
             est = self._solve(prepared, Kp, source, net, times)
+        if probs is not None:
+            est.turn_probabilities = probs
+            est.orientation_doubt = bool(probs[turned] < config.turn_doubt)
         est.pixels = prepared.rgb if return_maps else None
         return est
 
@@ -805,6 +835,10 @@ class Estimator:
                 raise ValueError(f"a batch must be (B, 3, H, W), got {tuple(images.shape)}")
             images = list(images)
         return [self.estimate(im, **kwargs) for im in images]
+
+
+_TURN_WORDS = ("upright", "turned 90 deg counter-clockwise", "upside down", "turned 90 deg clockwise")
+"""What 0-3 counter-clockwise quarter-turns from upright look like, in words."""
 
 
 def _mean_direction(ups: np.ndarray) -> np.ndarray:

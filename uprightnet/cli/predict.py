@@ -46,6 +46,8 @@ CSV_FIELDS = (
     "focal_source",
     "weak",
     "reason",
+    "turned",
+    "orientation_doubt",
     "error",
 )
 
@@ -86,7 +88,10 @@ def walk(paths: list[str]) -> Iterator[Path]:
 
 def _table_row(name: str, est: Any) -> str:
     sp, sr = est.sigma_deg
-    flag = f"  weak: {est.reason}" if est.weak else (f"  note: {est.reason}" if est.reason else "")
+    notes = [est.reason] if est.reason and not est.weak else []
+    notes += [est.orientation_note] if est.orientation_doubt else []
+    flag = f"  weak: {est.reason}" if est.weak else ""
+    flag += f"  note: {'; '.join(notes)}" if notes else ""
     return (
         f"{name}: pitch {est.pitch_deg:+7.2f} +- {sp:4.2f} deg, roll {est.roll_deg:+7.2f} +- {sr:4.2f} deg, "
         f"focal {est.focal_px:.0f} px ({est.focal_source}){flag}"

@@ -83,5 +83,6 @@ def run(args: argparse.Namespace) -> int:
         f"roll {est.roll_deg:+.2f} +- {sr:.2f} deg, "
         f"focal {est.focal_px:.0f} px ({est.focal_source}) -> {out} ({image.width}x{image.height}"
         f"{', roll only' if args.roll_only else ''})"
+        + (f"  note: {est.orientation_note}" if est.orientation_doubt else "")
     )
     return 0
