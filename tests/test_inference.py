@@ -150,6 +150,30 @@ def test_the_hybrid_asks_about_the_mirror_image_only_where_its_lines_are_weak():
         EstimatorConfig(mirror="sometimes")
 
 
+def test_a_second_network_is_asked_where_the_mirror_image_is():
+    """``second_model``: the network method's answer is the mean direction of the two networks'
+    two-look answers; the hybrid asks it only where the lines are weak, as it asks the mirror."""
+    K = intrinsics(300.0, 320, 240)
+    room = draw_room(up_deg(5.0, -7.0), K, size=(320, 240), seed=6)
+    blank = np.random.default_rng(0).integers(100, 140, (240, 320, 3), dtype=np.uint8)
+    first = Estimator(method="network", detect_turns=False)
+    second = Estimator(method="network", detect_turns=False, model="synthetic-r18")
+    both = Estimator(method="network", detect_turns=False, second_model="synthetic-r18")
+    for img in (room, blank):
+        a, b = first.estimate(img, K=K).up, second.estimate(img, K=K).up
+        assert np.degrees(np.arccos(np.clip(a @ b, -1, 1))) > 0.5  # two networks that disagree
+        np.testing.assert_allclose(both.estimate(img, K=K).up, (a + b) / np.linalg.norm(a + b), atol=1e-6)
+    hybrid = Estimator(method="hybrid", detect_turns=False, second_model="synthetic-r18")
+    weak = hybrid.estimate(blank, K=K)
+    assert weak.weak
+    np.testing.assert_allclose(weak.network_up, both.estimate(blank, K=K).up, atol=1e-6)
+    fresh = Estimator(method="hybrid", detect_turns=False, second_model="synthetic-r18")
+    lined = fresh.estimate(room, K=K)
+    assert not lined.weak and fresh._second_model is None  # good lines: not even loaded
+    with pytest.raises(ValueError, match="quarter-turn classifier"):
+        Estimator(second_model="orientation-lite0").estimate(blank, K=K)
+
+
 def test_one_photo_and_a_batch_give_the_same_estimate(estimator, tmp_path):
     """``estimate_iter`` decodes and finds the segments in a thread ahead of the network: the
     same answer as ``estimate``, every stage timed; a bad file in a batch is its error, in its

@@ -92,6 +92,11 @@ class EstimatorConfig:
     leave the estimate weak, where the network's answer is what the estimate rests on (the line
     fit is then made again with that prior), so that a photo with good lines pays nothing;
     ``never``."""
+    second_model: str | None = None
+    """A second up-vector network (registry name or checkpoint), asked wherever the mirror image
+    is (``mirror``), about the photo and its mirror image: the up vector is then the mean
+    direction of the two networks' answers, each the mean of its two looks (two networks err
+    differently; its maps and orientation head, if any, are not used); ``None``: one network."""
     prior_sigma_deg: float = 10.0
     """Standard deviation given to the network's up vector as the hybrid's prior."""
     level_prior_sigma_deg: float = 45.0
@@ -403,6 +408,7 @@ class Estimator:
         self.config = replace(base, **overrides) if overrides else base
         self._model: torch.nn.Module | None = None
         self._orientation_model: torch.nn.Module | None = None
+        self._second_model: torch.nn.Module | None = None
 
     def _load(self, name: str | None) -> torch.nn.Module:
         from uprightnet.registry import load_model
@@ -434,6 +440,18 @@ class Estimator:
                 )
             self._model = model
         return self._model
+
+    @property
+    def second_model(self) -> torch.nn.Module | None:
+        """The second up-vector network (loaded on first use), or ``None``."""
+        if self.config.second_model is None:
+            return None
+        if self._second_model is None:
+            model = self._load(self.config.second_model)
+            if getattr(getattr(model, "config", None), "classifier", False):
+                raise ValueError(f"second_model {self.config.second_model!r} is a quarter-turn classifier")
+            self._second_model = model
+        return self._second_model
 
     @property
     def orientation_model(self) -> torch.nn.Module | None:
@@ -496,17 +514,19 @@ class Estimator:
         times: dict[str, float],
         K: np.ndarray | None = None,
         looks: tuple[bool, ...] = (False,),
+        network: torch.nn.Module | None = None,
     ) -> tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None]:
         """The network's up vector, its maps (on request; UprightNet only) and its quarter-turn
         probabilities ``(4,)`` (``None`` without an orientation head). ``K``: the photo's
         intrinsics, for a baseline that needs them (else it uses its own or the default FoV).
         ``looks``: one batch of the photo as it is (``False``) or mirrored (``True``); the up
-        vector is the mean of their answers, each mirrored back; maps and turns come from the first."""
+        vector is the mean of their answers, each mirrored back; maps and turns come from the first.
+        ``network``: which network (default :attr:`model`)."""
         device = torch.device(self.config.device)
         t = time.perf_counter()
         small = prepare_image(rgb, self.config.network_area)
         times["resize"] = times.get("resize", 0.0) + time.perf_counter() - t
-        model = self.model  # loaded on first use, outside the timings
+        model = network if network is not None else self.model  # loaded on first use, outside the timings
         t = time.perf_counter()
         x = self._input(small)
         K_in = self._input_intrinsics(rgb.shape[:2], K) if getattr(model, "takes_intrinsics", False) else None
@@ -534,8 +554,32 @@ class Estimator:
         self, rgb: np.ndarray, up: np.ndarray, K: np.ndarray | None, times: dict[str, float]
     ) -> np.ndarray:
         """The mean direction of the network's ``up`` for the photo and its answer for the mirror
-        image, mirrored back (:attr:`EstimatorConfig.mirror` ``weak``)."""
-        return _mean_direction(np.stack([up, self._network(rgb, False, times, K, (True,))[0]]))
+        image, mirrored back (:attr:`EstimatorConfig.mirror` ``weak``), with the second network's
+        (:meth:`_second_opinion`)."""
+        up = _mean_direction(np.stack([up, self._network(rgb, False, times, K, (True,))[0]]))
+        return self._second_opinion(rgb, up, K, times)
+
+    def _second_opinion(
+        self, rgb: np.ndarray, up: np.ndarray, K: np.ndarray | None, times: dict[str, float]
+    ) -> np.ndarray:
+        """``up`` (the first network's answer) and the second network's for the photo and its
+        mirror image, weighted alike (:attr:`EstimatorConfig.second_model`); ``up`` without one."""
+        second = self.second_model
+        if second is None:
+            return up
+        other = self._network(rgb, False, times, K, (False, True), second)[0]
+        return _mean_direction(np.stack([up, other]))
+
+    def _first_network(
+        self, rgb: np.ndarray, maps: bool, times: dict[str, float], K: np.ndarray | None
+    ) -> tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None]:
+        """:meth:`_network` with the looks asked before any line fit (:meth:`_first_looks`), the
+        second network's among them where the mirror image is one."""
+        looks = self._first_looks()
+        up, out, turns = self._network(rgb, maps, times, K, looks)
+        if len(looks) > 1:
+            up = self._second_opinion(rgb, up, K, times)
+        return up, out, turns
 
     def _first_looks(self) -> tuple[bool, ...]:
         """The network's looks before any line fit (``EstimatorConfig.mirror``)."""
@@ -686,7 +730,7 @@ class Estimator:
         turned = 0
         probs: np.ndarray | None = None  # the turn decision's (4,) probabilities
         if config.method != "lines" or return_maps:
-            net = self._network(rgb, return_maps, times, Kp, self._first_looks())
+            net = self._first_network(rgb, return_maps, times, Kp)
             if config.method != "lines" and config.detect_turns:
                 # the classifier when there is one (with the network's own head, weighted), else
                 # the network's head alone (or nothing)
@@ -735,7 +779,7 @@ class Estimator:
             np.ascontiguousarray(np.rot90(prepared.rgb, -turned)), prepared.loaded, segments, {}
         )
         K_upright = K_up if Kp is not None else None
-        net = self._network(upright.rgb, return_maps, times, K_upright, self._first_looks())
+        net = self._first_network(upright.rgb, return_maps, times, K_upright)
         est = self._solve(upright, K_upright, source, net, times)
         A_inv = np.linalg.inv(A)
         est.up = R.T @ est.up

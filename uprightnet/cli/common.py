@@ -54,8 +54,9 @@ def add_intrinsics_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_look_arguments(p: argparse.ArgumentParser) -> None:
-    """``--no-turns`` (take the photo as upright; its EXIF orientation still applies) and
-    ``--mirror`` (when the network also looks at the photo's mirror image)."""
+    """``--no-turns`` (take the photo as upright; its EXIF orientation still applies),
+    ``--mirror`` (when the network also looks at the photo's mirror image) and ``--second-model``
+    (a second network asked with it)."""
     from uprightnet.methods import MIRRORS
 
     p.add_argument(
@@ -70,14 +71,23 @@ def add_look_arguments(p: argparse.ArgumentParser) -> None:
         help="when the network also looks at the photo's mirror image (default weak: always for "
         "--method network, for hybrid where the lines leave the estimate weak)",
     )
+    p.add_argument(
+        "--second-model",
+        default=None,
+        metavar="NAME",
+        help="a second network asked wherever the mirror image is, the two answers averaged "
+        "(model name or checkpoint; 'none': one network; default: the shipped setting)",
+    )
 
 
 def look_options(args: argparse.Namespace) -> dict[str, Any]:
     """The :class:`~uprightnet.inference.EstimatorConfig` fields that :func:`add_look_arguments`
-    set (``mirror`` only when given: the config's default otherwise)."""
+    set (``mirror`` and ``second_model`` only when given: the config's defaults otherwise)."""
     options: dict[str, Any] = {"detect_turns": not args.no_turns}
     if args.mirror is not None:
         options["mirror"] = args.mirror
+    if args.second_model is not None:
+        options["second_model"] = None if args.second_model.lower() == "none" else args.second_model
     return options
 
 

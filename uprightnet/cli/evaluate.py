@@ -96,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
             estimator = Estimator(config)
             if args.method != "lines":
                 estimator.model  # noqa: B018 (load now: a bad checkpoint is an error before any work)
+                estimator.second_model  # noqa: B018
         except (FileNotFoundError, ValueError, RuntimeError) as error:
             raise CliError(str(error).splitlines()[0]) from None
 
