@@ -429,28 +429,27 @@ class Estimator:
         with torch.no_grad(), torch.autocast(kind, dtype=torch.bfloat16, enabled=bf16):
             yield
 
+    def _load_up_network(self, name: str | None, role: str) -> torch.nn.Module:
+        """An up-vector network (not a quarter-turn classifier) for ``role``."""
+        model = self._load(name)
+        if getattr(getattr(model, "config", None), "classifier", False):
+            raise ValueError(
+                f"{role} {name!r} is a quarter-turn classifier, not an up-vector network: "
+                "give it as orientation_model"
+            )
+        return model
+
     @property
     def model(self) -> torch.nn.Module:
         if self._model is None:
-            model = self._load(self.config.model)
-            if getattr(getattr(model, "config", None), "classifier", False):
-                raise ValueError(
-                    f"{self.config.model!r} is a quarter-turn classifier, not an up-vector network: "
-                    "give it as orientation_model"
-                )
-            self._model = model
+            self._model = self._load_up_network(self.config.model, "model")
         return self._model
 
     @property
     def second_model(self) -> torch.nn.Module | None:
         """The second up-vector network (loaded on first use), or ``None``."""
-        if self.config.second_model is None:
-            return None
-        if self._second_model is None:
-            model = self._load(self.config.second_model)
-            if getattr(getattr(model, "config", None), "classifier", False):
-                raise ValueError(f"second_model {self.config.second_model!r} is a quarter-turn classifier")
-            self._second_model = model
+        if self._second_model is None and self.config.second_model is not None:
+            self._second_model = self._load_up_network(self.config.second_model, "second_model")
         return self._second_model
 
     @property
