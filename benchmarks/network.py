@@ -1,9 +1,10 @@
 """Forward time of the network alone at 256x192, by encoder and precision, on this CPU.
 
 Run: ``python -m benchmarks.network [--repeats 20]``. Times one image through the model's maps and
-the solver (``model(x)``), ResNet-18 and EfficientNet-Lite0 with the slim decoders (width 16), in
-float32 and in bfloat16 autocast, channels-last (what :class:`uprightnet.Estimator` runs). Target
-(network issue): at most 40 ms in bf16.
+the solver (``model(x)``), ResNet-18 and EfficientNet-Lite0 with the slim decoders (width 16), and the
+regression network on EfficientNet-Lite0 (the shipped second network), in float32 and in bfloat16
+autocast, channels-last (what :class:`uprightnet.Estimator` runs). Target (network issue): at most
+40 ms in bf16.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import argparse
 import torch
 
 from benchmarks.common import header, time_call
-from uprightnet.models import ModelConfig, UprightNet
+from uprightnet.models import ModelConfig, build_model
 
 
 def main() -> None:
@@ -22,10 +23,15 @@ def main() -> None:
     args = parser.parse_args()
     print(header("network forward, 1 image of 256x192"))
     x = torch.rand(1, 3, 192, 256).contiguous(memory_format=torch.channels_last)
-    print("| encoder | params (M) | fp32 ms | bf16 ms |")
-    print("|---|---|---|---|")
-    for encoder in ("resnet18", "efficientnet-lite0"):
-        model = UprightNet(ModelConfig(encoder=encoder, decoder_width=16)).eval()
+    print("| encoder | head | params (M) | fp32 ms | bf16 ms |")
+    print("|---|---|---|---|---|")
+    for encoder, head in (
+        ("resnet18", "uprightnet"),
+        ("efficientnet-lite0", "uprightnet"),
+        ("efficientnet-lite0", "regression"),
+    ):
+        config = ModelConfig(encoder=encoder, decoder_width=16, head=head, pretrained=False)  # type: ignore[arg-type]
+        model = build_model(config).eval()
         model = model.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         params = sum(p.numel() for p in model.parameters()) / 1e6
         times = []
@@ -36,7 +42,7 @@ def main() -> None:
                     model(x)
 
             times.append(1000 * time_call(run, repeats=args.repeats))
-        print(f"| {encoder} | {params:.1f} | {times[0]:.1f} | {times[1]:.1f} |")
+        print(f"| {encoder} | {head} | {params:.1f} | {times[0]:.1f} | {times[1]:.1f} |")
 
 
 if __name__ == "__main__":

@@ -116,8 +116,8 @@ def test_the_network_sees_the_photo_and_its_mirror_image():
     img[:, :100] //= 2  # a photo that is not its own mirror image
     flipped = np.ascontiguousarray(img[:, ::-1])
     K_m, M, _ = (m.numpy() for m in mirror(torch.from_numpy(K), 320))
-    both = Estimator(EstimatorConfig(method="network", detect_turns=False))
-    one = Estimator(EstimatorConfig(method="network", detect_turns=False, mirror="never"))
+    both = Estimator(EstimatorConfig(method="network", detect_turns=False, second_model=None))
+    one = Estimator(EstimatorConfig(method="network", detect_turns=False, mirror="never", second_model=None))
     a, b = both.estimate(img, K=K), both.estimate(flipped, K=K_m)
     np.testing.assert_allclose(b.up, M @ a.up, atol=1e-5)
     assert a.pitch_deg == pytest.approx(b.pitch_deg, abs=1e-3)
@@ -156,8 +156,8 @@ def test_a_second_network_is_asked_where_the_mirror_image_is():
     K = intrinsics(300.0, 320, 240)
     room = draw_room(up_deg(5.0, -7.0), K, size=(320, 240), seed=6)
     blank = np.random.default_rng(0).integers(100, 140, (240, 320, 3), dtype=np.uint8)
-    first = Estimator(method="network", detect_turns=False)
-    second = Estimator(method="network", detect_turns=False, model="synthetic-r18")
+    first = Estimator(method="network", detect_turns=False, second_model=None)
+    second = Estimator(method="network", detect_turns=False, model="synthetic-r18", second_model=None)
     both = Estimator(method="network", detect_turns=False, second_model="synthetic-r18")
     for img in (room, blank):
         a, b = first.estimate(img, K=K).up, second.estimate(img, K=K).up

@@ -17,7 +17,9 @@ def test_shipped_model_file_is_small_and_registered():
     assert path == WEIGHTS_DIR / MODELS[DEFAULT_MODEL]
     assert path.stat().st_size <= 25 * 2**20
     state = torch.load(path, weights_only=True)
-    assert all(v.dtype in (torch.float16, torch.int64) for v in state["model"].values())
+    # int8 weights with float32 per-channel scales, float16 for the rest (used in float32)
+    dtypes = {v.dtype for v in state["model"].values()}
+    assert dtypes <= {torch.float16, torch.int8, torch.float32, torch.int64} and torch.int8 in dtypes
 
 
 def test_shipped_model_predicts_synthetic_rooms():
@@ -69,6 +71,21 @@ def test_every_shipped_model_loads_and_all_fit_the_package_budget():
     assert total <= 25 * 2**20
     for name in MODELS:
         assert load_model(name).training is False
+
+
+def test_the_shipped_second_network_is_a_regression_and_the_estimators_default():
+    import torch
+
+    from uprightnet.inference import EstimatorConfig
+    from uprightnet.models.baselines import BaselineNet
+    from uprightnet.registry import DEFAULT_SECOND_MODEL
+
+    assert EstimatorConfig().second_model == DEFAULT_SECOND_MODEL
+    model = load_model(DEFAULT_SECOND_MODEL)
+    assert isinstance(model, BaselineNet) and model.config.head == "regression"
+    with torch.no_grad():
+        up = model(torch.rand(2, 3, 192, 256)).up
+    assert up.shape == (2, 3) and torch.allclose(up.norm(dim=-1), torch.ones(2), atol=1e-5)
 
 
 def test_the_shipped_quarter_turn_classifier_is_the_estimators_default():

@@ -3,11 +3,14 @@
 The Python API (:func:`estimate`, :class:`Estimator`), the CLI and ``evaluate`` all run
 :meth:`Estimator.estimate`. Methods:
 
-- ``network``: UprightNet alone (the solver over the network's per-pixel maps);
+- ``network``: no lines: UprightNet (the solver over the network's per-pixel maps), by default on
+  the photo and its mirror image and with a second network's answer averaged in
+  (:attr:`EstimatorConfig.mirror`, :attr:`EstimatorConfig.second_model`);
 - ``lines``: line segments and vanishing points, no network (the classical baseline), with a weak
   level-camera prior so that an image without lines still gets a finite (flagged) answer;
 - ``hybrid`` (default): the line fit of :mod:`uprightnet.lines.fit` with the network's up vector as
-  its prior, in the same solver.
+  its prior, in the same solver (where the lines leave it weak, the prior is the network method's
+  answer and the fit is made again).
 
 Intrinsics, in this order: ``K``; a focal length in pixels or a horizontal field of view (the
 principal point at the image centre); the EXIF 35 mm-equivalent focal length; for ``lines`` and
@@ -19,7 +22,8 @@ A photo taken sideways or upside down (without EXIF to say so) is told by the qu
 classifier (:attr:`EstimatorConfig.orientation_model`) and the network's own orientation head
 together, times a prior over the turns (:func:`combine_turn_probabilities`): when one turn is
 sure enough, the estimate is made on the photo turned upright and reported in the photo's own
-frame (``Estimate.turned``).
+frame (``Estimate.turned``); where the orientation reported is less likely than
+:attr:`EstimatorConfig.turn_doubt`, ``Estimate.orientation_doubt`` says so.
 
 Convention: every pixel quantity (``K``, the horizon, the vanishing point, segments) is in the
 caller's image, after EXIF orientation, with the centre of the top-left pixel at ``(0, 0)``.
@@ -52,7 +56,7 @@ from uprightnet.geometry import (
 from uprightnet.lines.fit import LineConfig, fit_up
 from uprightnet.lines.focal import FocalSearch, estimate_focal, intrinsics
 from uprightnet.methods import METHODS, MIRRORS, Method, Mirror
-from uprightnet.registry import DEFAULT_ORIENTATION_MODEL
+from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, DEFAULT_SECOND_MODEL
 
 __all__ = [
     "METHODS",
@@ -92,7 +96,7 @@ class EstimatorConfig:
     leave the estimate weak, where the network's answer is what the estimate rests on (the line
     fit is then made again with that prior), so that a photo with good lines pays nothing;
     ``never``."""
-    second_model: str | None = None
+    second_model: str | None = DEFAULT_SECOND_MODEL
     """A second up-vector network (registry name or checkpoint), asked wherever the mirror image
     is (``mirror``), about the photo and its mirror image: the up vector is then the mean
     direction of the two networks' answers, each the mean of its two looks (two networks err

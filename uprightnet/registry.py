@@ -1,7 +1,8 @@
 """Named models: ``load_model(name_or_path)`` maps a registry name or a checkpoint path to a model.
 
 Weights load with ``weights_only=True`` and ``strict=True`` (a mismatch is an error, never a
-silent partial load). The shipped model is stored in float16 inside the package and used in float32.
+silent partial load). The shipped models are stored in int8 or float16 inside the package and used
+in float32.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ if TYPE_CHECKING:
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 MODELS = {
     "real-lite0-turns": "uprightnet-real-lite0-turns.pt",
+    "real-lite0-reg": "uprightnet-real-lite0-reg.pt",
     "synthetic-r18": "uprightnet-synthetic-r18.pt",
     "orientation-lite0": "uprightnet-orientation-lite0.pt",
 }
@@ -26,6 +28,9 @@ ALIASES = {"real-lite0": "real-lite0-turns"}
 """Old names that keep working: ``real-lite0`` is now its own run continued (the package holds one
 EfficientNet-Lite0 model, to stay within its 25 MB)."""
 DEFAULT_MODEL = "real-lite0-turns"
+DEFAULT_SECOND_MODEL = "real-lite0-reg"
+"""The second up-vector network, asked with the first wherever the mirror image is (a pitch and
+roll regression on the same encoder; int8 weights)."""
 DEFAULT_ORIENTATION_MODEL = "orientation-lite0"
 """The quarter-turn classifier the estimator asks whether a photo is sideways (int8 weights)."""
 
