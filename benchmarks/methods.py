@@ -53,6 +53,9 @@ def main() -> None:
     parser.add_argument("--intrinsics", nargs="+", default=["manifest", "none"], choices=("manifest", "none"))
     parser.add_argument("--force", action="store_true", help="re-run finished evaluations")
     parser.add_argument("--checkpoint", default=None, help="the network (default: the shipped model)")
+    parser.add_argument(
+        "--second-model", default=None, help="the second network ('none': one network; default: shipped)"
+    )
     args = parser.parse_args()
     lines = [
         "| set | method | intrinsics (focal sources) | n | mean | median | AUC@1 | AUC@5 | AUC@10 | weak "
@@ -69,6 +72,8 @@ def main() -> None:
                     argv += ["--out", str(folder), "--no-progress"]
                     if args.checkpoint:
                         argv += ["--checkpoint", args.checkpoint]
+                    if args.second_model:
+                        argv += ["--second-model", args.second_model]
                     cli(argv)
                 lines += row(name, method, intrinsics, folder)
     print("\n".join(lines))
