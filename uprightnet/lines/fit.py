@@ -253,44 +253,27 @@ def _hypotheses(
     return hyp[keep]
 
 
-def _support(
-    normals: Tensor, segments: Tensor, lengths: Tensor, K: Tensor, hyp: Tensor, at: Tensor, config: LineConfig
-) -> Tensor:
+def _support(normals: Tensor, lengths: Tensor, hyp: Tensor, stds: Tensor, config: LineConfig) -> Tensor:
     """The length of the segments each hypothesis (``(M, 3)``) explains within ``inlier_sigmas``: ``(M,)``.
 
-    The residuals' standard deviations are taken at ``at`` (they vary slowly with the direction).
+    ``stds``: the segments' ``(N,)`` residual standard deviations, taken at one direction for all
+    hypotheses (they vary slowly with it).
     """
-    s = _stds(segments, K, at, config)
-    z = (normals @ hyp.T) / s.unsqueeze(-1)  # (N, M)
+    z = (normals @ hyp.T) / stds.unsqueeze(-1)  # (N, M)
     return (lengths.unsqueeze(-1) * (z.abs() < config.inlier_sigmas)).sum(0)
 
 
 def _best_hypothesis(
-    normals: Tensor,
-    segments: Tensor,
-    lengths: Tensor,
-    K: Tensor,
-    prior: Tensor,
-    config: LineConfig,
-    count: int | None = None,
-    max_deg: float | None = None,
-    min_deg: float = 0.0,
-) -> Tensor | None:
-    """The hypothesis (:func:`_hypotheses`, by default ``config.hypotheses`` within
-    ``config.max_from_prior_deg``) that explains the longest total length of segments: ``(3,)``
-    (``None``: no hypothesis in that range)."""
-    hyp = _hypotheses(
-        normals,
-        lengths,
-        prior,
-        config.hypotheses if count is None else count,
-        config.max_from_prior_deg if max_deg is None else max_deg,
-        config.seed,
-        min_deg,
-    )  # (M, 3)
-    if len(hyp) <= 1:
-        return hyp[0] if len(hyp) else None
-    return hyp[int(torch.argmax(_support(normals, segments, lengths, K, hyp, prior, config)))]
+    normals: Tensor, segments: Tensor, lengths: Tensor, K: Tensor, prior: Tensor, config: LineConfig
+) -> Tensor:
+    """The hypothesis (:func:`_hypotheses`: ``config.hypotheses`` pairs within
+    ``config.max_from_prior_deg``, and the prior) that explains the longest total length of
+    segments: ``(3,)``."""
+    hyp = _hypotheses(normals, lengths, prior, config.hypotheses, config.max_from_prior_deg, config.seed)
+    if len(hyp) == 1:
+        return hyp[0]
+    stds = _stds(segments, K, prior, config)
+    return hyp[int(torch.argmax(_support(normals, lengths, hyp, stds, config)))]
 
 
 def _horizontal_basis(u: Tensor) -> tuple[Tensor, Tensor]:
@@ -455,7 +438,6 @@ def fit_up(
             if not config.horizontal:
                 return prior_only("no vertical lines")
         u = _best_hypothesis(normals[cand], seg[cand], lengths[cand], Kt, u0, config)
-        assert u is not None  # the prior itself is a hypothesis
         extra: Tensor | None = None
         vps = torch.zeros(0, 3, dtype=DTYPE)
         hmasks: list[Tensor] = []
@@ -531,22 +513,20 @@ def _far_search(
     ``gate_deg`` and ``far_from_prior_deg`` from the prior ``u0`` where that explains far more of
     the segments."""
 
-    def explained(u: Tensor) -> float:
-        return float(_support(normals, seg, lengths, K, u.unsqueeze(0), u0, config)[0])
+    assert config.far_from_prior_deg is not None  # fit_up calls this only with a far search
+    stds = _stds(seg, K, u0, config)  # once: every support below is scored at the prior
 
-    far = _best_hypothesis(
-        normals,
-        seg,
-        lengths,
-        K,
-        u0,
-        config,
-        config.far_hypotheses,
-        config.far_from_prior_deg,
-        config.gate_deg,
+    def explained(u: Tensor) -> float:
+        return float(_support(normals, lengths, u.unsqueeze(0), stds, config)[0])
+
+    hyp = _hypotheses(
+        normals, lengths, u0, config.far_hypotheses, config.far_from_prior_deg, config.seed, config.gate_deg
     )
+    if len(hyp) == 0:  # no pair between the two bounds
+        return fit
+    far = hyp[int(torch.argmax(_support(normals, lengths, hyp, stds, config)))]
     first = explained(fit.up)
-    if far is None or explained(far) <= config.far_support_ratio * first:
+    if explained(far) <= config.far_support_ratio * first:
         return fit
     again, _ = fit_up(seg, K, size, far, prior_sigma_deg, replace(config, far_from_prior_deg=None))
     if not again.strong or explained(again.up) <= config.far_support_ratio * first:
