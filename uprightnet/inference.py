@@ -573,16 +573,19 @@ class Estimator:
         other = self._network(rgb, False, times, K, (False, True), second)[0]
         return _mean_direction(np.stack([up, other]))
 
-    def _first_network(
-        self, rgb: np.ndarray, maps: bool, times: dict[str, float], K: np.ndarray | None
+    def _with_second(
+        self,
+        rgb: np.ndarray,
+        net: tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None],
+        K: np.ndarray | None,
+        times: dict[str, float],
     ) -> tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None]:
-        """:meth:`_network` with the looks asked before any line fit (:meth:`_first_looks`), the
-        second network's among them where the mirror image is one."""
-        looks = self._first_looks()
-        up, out, turns = self._network(rgb, maps, times, K, looks)
-        if len(looks) > 1:
-            up = self._second_opinion(rgb, up, K, times)
-        return up, out, turns
+        """``net``, the first network's answer from :meth:`_first_looks`, with the second network's
+        averaged in where those looks include the mirror image (asked only once the photo's turn
+        is settled: a photo found turned is looked at again upright)."""
+        if len(self._first_looks()) == 1:
+            return net
+        return self._second_opinion(rgb, net[0], K, times), net[1], net[2]
 
     def _first_looks(self) -> tuple[bool, ...]:
         """The network's looks before any line fit (``EstimatorConfig.mirror``)."""
@@ -733,7 +736,7 @@ class Estimator:
         turned = 0
         probs: np.ndarray | None = None  # the turn decision's (4,) probabilities
         if config.method != "lines" or return_maps:
-            net = self._first_network(rgb, return_maps, times, Kp)
+            net = self._network(rgb, return_maps, times, Kp, self._first_looks())
             if config.method != "lines" and config.detect_turns:
                 # the classifier when there is one (with the network's own head, weighted), else
                 # the network's head alone (or nothing)
@@ -754,6 +757,7 @@ class Estimator:
         if turned:
             est = self._turned(prepared, turned, Kp, source, return_maps, times)
         else:
+            net = None if net is None else self._with_second(rgb, net, Kp, times)
             est = self._solve(prepared, Kp, source, net, times)
         if probs is not None:
             est.turn_probabilities = probs
@@ -782,7 +786,8 @@ class Estimator:
             np.ascontiguousarray(np.rot90(prepared.rgb, -turned)), prepared.loaded, segments, {}
         )
         K_upright = K_up if Kp is not None else None
-        net = self._first_network(upright.rgb, return_maps, times, K_upright)
+        net = self._network(upright.rgb, return_maps, times, K_upright, self._first_looks())
+        net = self._with_second(upright.rgb, net, K_upright, times)
         est = self._solve(upright, K_upright, source, net, times)
         A_inv = np.linalg.inv(A)
         est.up = R.T @ est.up
