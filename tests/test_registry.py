@@ -74,8 +74,6 @@ def test_every_shipped_model_loads_and_all_fit_the_package_budget():
 
 
 def test_the_shipped_second_network_is_a_regression_and_the_estimators_default():
-    import torch
-
     from uprightnet.inference import EstimatorConfig
     from uprightnet.models.baselines import BaselineNet
     from uprightnet.registry import DEFAULT_SECOND_MODEL
