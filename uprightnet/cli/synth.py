@@ -1,6 +1,7 @@
-"""``uprightnet synth``: write a synthetic indoor dataset to disk (resumable).
+"""``uprightnet synth``: write a synthetic dataset (indoor rooms, or streets) to disk (resumable).
 
-Example: ``uprightnet synth --out /tmp/s --count 16 --seed 0 --size 256x192 --workers 2``.
+Example: ``uprightnet synth --out /tmp/s --count 16 --seed 0 --size 256x192 --workers 2``
+(``--scene streets`` for outdoor streets lined with buildings).
 Running the same command again after an interruption renders only the missing samples.
 """
 
@@ -19,7 +20,7 @@ log = logging.getLogger(__name__)
 
 
 def add_parser(sub: Any) -> None:
-    p = verb_parser(sub, "synth", "render a synthetic indoor dataset", __doc__)
+    p = verb_parser(sub, "synth", "render a synthetic dataset of rooms or streets", __doc__)
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--count", type=int, required=True, help="number of samples")
     p.add_argument("--seed", type=int, default=0, help="dataset seed (default 0)")
@@ -28,6 +29,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--spp", type=int, default=None, help="path-traced samples per pixel (default 4)")
     p.add_argument("--format", choices=("png", "jpg"), default="png", help="image format (default png)")
     p.add_argument("--depth", action="store_true", help="also write depth maps")
+    p.add_argument(
+        "--scene", choices=("rooms", "streets"), default="rooms", help="furnished rooms (default) or streets"
+    )
     p.add_argument("--no-effects", action="store_true", help="no exposure/white-balance/camera effects")
     p.add_argument(
         "--pitch", default=None, metavar="LO,HI", help="camera pitch range in degrees, e.g. --pitch=-30,30"
@@ -63,7 +67,9 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise CliError(f"workers must be at least 1, got {args.workers}")
     try:
-        config = SynthConfig(width=width, height=height, image_format=args.format, write_depth=args.depth)
+        config = SynthConfig(
+            width=width, height=height, image_format=args.format, write_depth=args.depth, scene=args.scene
+        )
         if args.spp is not None:
             config = replace(config, spp=args.spp)
         if args.no_effects:

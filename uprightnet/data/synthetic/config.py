@@ -1,4 +1,4 @@
-"""Configuration of the synthetic-room generator: the single source of its defaults."""
+"""Configuration of the synthetic-scene generator (rooms and streets): the single source of its defaults."""
 
 from __future__ import annotations
 
@@ -101,11 +101,16 @@ class SynthConfig:
     denoise: bool = True
     image_format: Literal["png", "jpg"] = "png"
     write_depth: bool = False
+    scene: Literal["rooms", "streets"] = "rooms"
+    """What the samples show: furnished rooms (:mod:`~uprightnet.data.synthetic.rooms`) or
+    streets lined with buildings (:mod:`~uprightnet.data.synthetic.streets`)."""
 
     def __post_init__(self) -> None:
         if self.width < 16 or self.height < 16:
             raise ValueError(f"image size must be at least 16x16, got {self.width}x{self.height}")
         if self.spp < 1 or self.bounces < 0:
             raise ValueError("spp must be >= 1 and bounces >= 0")
+        if self.scene not in ("rooms", "streets"):
+            raise ValueError(f"scene must be 'rooms' or 'streets', got {self.scene!r}")
         if self.image_format not in ("png", "jpg"):
             raise ValueError(f"image_format must be 'png' or 'jpg', got {self.image_format!r}")

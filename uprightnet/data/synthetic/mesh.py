@@ -26,6 +26,8 @@ class Surface(IntEnum):
     OBJECT = 4
     LIGHT = 5
     WINDOW = 6
+    SKY = 7
+    """The sky of a street (an emitter around the scene): no ground truth there."""
 
 
 @dataclass(frozen=True)

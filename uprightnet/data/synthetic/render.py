@@ -1,4 +1,4 @@
-"""Rendering synthetic rooms: exact ground truth from pixel-centre rays, a path-traced photo.
+"""Rendering synthetic rooms and streets: exact ground truth from pixel-centre rays, a path-traced photo.
 
 The renderer interface is :class:`Renderer`: ``render(mesh, camera, rng) -> RenderOutput``. The
 implementation here, :class:`PathTracer`, casts rays with Embree (``embreex``), shades in numpy
@@ -9,7 +9,8 @@ walls at about 0.5 s per 256x192 image (4 samples per pixel), far more realistic
 rasterisation.
 
 Ground truth (normals, depth, mask, surface classes) comes from one ray through each pixel centre:
-the normal is the hit triangle's geometric normal, turned to face the camera, never blended.
+the normal is the hit triangle's geometric normal, turned to face the camera, never blended. A
+pixel that sees the sky (``Surface.SKY``) is off the mask.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from embreex import rtcore_scene
 from embreex.mesh_construction import TriangleMesh as EmbreeMesh
 
 from uprightnet.data.synthetic.camera import Camera
-from uprightnet.data.synthetic.mesh import TriangleMesh
+from uprightnet.data.synthetic.mesh import Surface, TriangleMesh
 from uprightnet.data.synthetic.textures import TextureBank
 
 EPS = 1e-4
@@ -116,13 +117,13 @@ class PathTracer:
         # ground truth and denoiser guides from the pixel-centre rays
         dirs = camera.pixel_rays()
         tri, dist = scene.intersect(origin, dirs)
-        hit = tri >= 0
+        hit = (tri >= 0) & (mesh.surface[np.maximum(tri, 0)] != Surface.SKY)  # the sky has no ground truth
         normals_w = self._facing_normals(scene, tri, dirs)
         points = origin + dirs * dist[:, None]
         albedo, emission = self._shade_params(scene, tri, points)
         normals_c = normals_w @ camera.R_wc  # world -> camera
         depth = (dirs @ camera.R_wc)[:, 2] * dist
-        surface = np.where(hit, mesh.surface[np.maximum(tri, 0)], 0).astype(np.uint8)
+        surface = np.where(tri >= 0, mesh.surface[np.maximum(tri, 0)], 0).astype(np.uint8)
 
         acc = np.zeros((n_px, 3))
         for _ in range(self.spp):

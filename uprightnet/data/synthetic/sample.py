@@ -2,7 +2,7 @@
 
 Sample ``i`` of a dataset with seed ``s`` draws everything from ``numpy.random.SeedSequence([s, i])``,
 split into independent streams for the scene, the camera, the renderer's noise and the photo's
-development, so the same (s, i) gives the same room, camera and ground truth in any process, any
+development, so the same (s, i) gives the same room (or street), camera and ground truth in any process, any
 worker and any order; changing the rendering quality keeps the room and the camera.
 """
 
@@ -22,6 +22,7 @@ from uprightnet.data.synthetic.mesh import Surface
 from uprightnet.data.synthetic.post import develop
 from uprightnet.data.synthetic.render import PathTracer, RayScene
 from uprightnet.data.synthetic.rooms import Room, generate_room
+from uprightnet.data.synthetic.streets import generate_street, sample_street_camera
 from uprightnet.data.synthetic.textures import texture_bank
 
 
@@ -100,11 +101,26 @@ def render_sample(config: SynthConfig, seed: int, index: int) -> Sample:
     bank = texture_bank()
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    scene = generate_room(rng_scene, bank)
-    rays = RayScene(scene.mesh)
-    camera, cam_params = sample_camera(
-        rng_camera, scene.room, rays, config.camera, config.width, config.height
-    )
+    if config.scene == "streets":
+        street = generate_street(rng_scene, bank)
+        mesh, scene_params = street.mesh, street.params
+        rays = RayScene(mesh)
+        camera, cam_params = sample_street_camera(
+            rng_camera,
+            street.street,
+            rays.intersect,
+            mesh.surface,
+            config.camera,
+            config.width,
+            config.height,
+        )
+    else:
+        scene = generate_room(rng_scene, bank)
+        mesh, scene_params = scene.mesh, scene.params
+        rays = RayScene(mesh)
+        camera, cam_params = sample_camera(
+            rng_camera, scene.room, rays, config.camera, config.width, config.height
+        )
     t1 = time.perf_counter()
     tracer = PathTracer(bank, spp=config.spp, bounces=config.bounces, denoise=config.denoise)
     out = tracer.render(rays, camera, rng_render)
@@ -112,5 +128,5 @@ def render_sample(config: SynthConfig, seed: int, index: int) -> Sample:
     image = develop(out.radiance, rng_post, config.effects)
     t3 = time.perf_counter()
     timings.update(scene=t1 - t0, render=t2 - t1, develop=t3 - t2, **tracer.timings)
-    params = {**scene.params, **{k: round(v, 4) for k, v in cam_params.items()}}
+    params = {**scene_params, **{k: round(v, 4) for k, v in cam_params.items()}}
     return Sample(image, out.normals, out.mask, out.depth, out.surface, camera.K, camera.up, params, timings)

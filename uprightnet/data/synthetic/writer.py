@@ -94,9 +94,10 @@ def write_sample(out: Path, config: SynthConfig, seed: int, index: int) -> Entry
 
 
 def _header(config: SynthConfig, seed: int) -> dict:
+    what = "indoor rooms" if config.scene == "rooms" else "streets"
     return {
-        "name": "uprightnet-synthetic-rooms",
-        "source": "uprightnet procedural indoor rooms, path-traced (embree + numpy) and denoised (OIDN)",
+        "name": f"uprightnet-synthetic-{config.scene}",
+        "source": f"uprightnet procedural {what}, path-traced (embree + numpy) and denoised (OIDN)",
         "license": "generated data; the poster photographs come from scikit-image's data module",
         "convention": CONVENTION,
         "seed": seed,
@@ -198,6 +199,8 @@ def write_dataset(
     spec = {"seed": seed, "config": header["config"]}
     if spec_path.exists():
         previous = json.loads(spec_path.read_text())
+        if isinstance(previous.get("config"), dict):  # written before streets existed: rooms
+            previous["config"].setdefault("scene", "rooms")
         if previous != json.loads(json.dumps(spec)):
             raise DatasetMismatchError(
                 f"{out} holds a dataset made with another seed or configuration (see {spec_path}); "
