@@ -3,6 +3,8 @@
 Run: ``python scripts/synthetic_docs.py [--realdata ../shared/realdata]``. Writes
 
 - ``docs/img/synthetic_contact_sheet.jpg``: 24 random samples (seed 2026), RGB beside normals;
+- ``docs/img/synthetic_streets.jpg``: 12 random streets (``scene="streets"``, seed 2026), RGB beside
+  normals (black: the sky, off the mask);
 - ``docs/img/synthetic_cameras.png``: the camera-parameter distributions (500 drawn cameras), with the
   pitch and roll of the real sets (from their manifests) for comparison;
 - ``docs/img/synthetic_vs_real_stats.png``: image statistics of synthetic and real photos;
@@ -13,6 +15,7 @@ Run: ``python scripts/synthetic_docs.py [--realdata ../shared/realdata]``. Write
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
@@ -50,6 +53,17 @@ def tile(img: np.ndarray, w: int, h: int) -> np.ndarray:
     return np.asarray(Image.fromarray(img).resize((w, h), Image.Resampling.BILINEAR))
 
 
+def contact_sheet(config: SynthConfig, count: int, path: Path) -> None:
+    """``count`` samples of seed 2026, four pairs (RGB, normals) a row."""
+    pairs = []
+    for i in range(count):
+        s = render_sample(config, 2026, i)
+        normals = np.where(s.mask[..., None], (s.normals * 0.5 + 0.5) * 255, 0).astype(np.uint8)
+        pairs.append(np.concatenate((tile(s.image, 192, 144), tile(normals, 192, 144)), 1))
+    rows = [np.concatenate(pairs[i : i + 4], 1) for i in range(0, count, 4)]
+    Image.fromarray(np.concatenate(rows, 0)).save(path, quality=82)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--realdata", default=str(ROOT.parent / "shared" / "realdata"))
@@ -58,16 +72,8 @@ def main() -> None:
     img_dir = ROOT / "docs" / "img"
     img_dir.mkdir(parents=True, exist_ok=True)
 
-    samples = [render_sample(config, 2026, i) for i in range(24)]
-    pairs = [
-        np.concatenate(
-            (tile(s.image, 192, 144), tile(((s.normals * 0.5 + 0.5) * 255).astype(np.uint8), 192, 144)), 1
-        )
-        for s in samples
-    ]
-    rows = [np.concatenate(pairs[i : i + 4], 1) for i in range(0, 24, 4)]
-    sheet = np.concatenate(rows, 0)
-    Image.fromarray(sheet).save(img_dir / "synthetic_contact_sheet.jpg", quality=82)
+    contact_sheet(config, 24, img_dir / "synthetic_contact_sheet.jpg")
+    contact_sheet(replace(config, scene="streets"), 12, img_dir / "synthetic_streets.jpg")
 
     # camera distributions
     bank = texture_bank()

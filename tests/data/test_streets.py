@@ -70,6 +70,7 @@ def test_street_datasets_are_written_under_their_own_name_and_resume(tmp_path):
     assert report.written == [0, 1]
     header, entries = read_manifest(tmp_path)
     assert header["name"] == "uprightnet-synthetic-streets" and len(entries) == 2
+    assert not any(e.indoor for e in entries)  # evaluation reports streets as outdoor
     assert json.loads((tmp_path / "synth.json").read_text())["config"]["scene"] == "streets"
     again = write_dataset(tmp_path, STREETS, 2, seed=4)
     assert again.skipped == [0, 1]

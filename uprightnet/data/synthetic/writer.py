@@ -84,7 +84,7 @@ def write_sample(out: Path, config: SynthConfig, seed: int, index: int) -> Entry
         up=sample.up,
         pitch_deg=pitch,
         roll_deg=roll,
-        indoor=True,
+        indoor=config.scene == "rooms",
         normals=normals_rel,
         depth=depth_rel,
         params={"seed": seed, "index": index, **sample.params},
