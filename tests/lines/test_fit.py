@@ -141,6 +141,21 @@ def test_the_far_search_keeps_verticals_that_explain_as_much_as_a_slanted_family
     assert angle(fit.up.numpy(), up) < 0.3 and fit.strong and fit.reason == ""
 
 
+def test_the_far_search_keeps_a_frame_of_vanishing_points_over_a_slanted_family():
+    # looking down at a tiled pavement (two horizontal families, two short verticals) beside 15
+    # parallel edges of a family 25 deg from the prior: the first fit's vanishing points pin the
+    # up vector; the slanted family explains more as verticals, not more as a whole frame
+    up, slant = up_deg(-35.0, 5.0), up_deg(-35.0, 40.0)
+    ground, _ = manhattan_segments(up, K, n_vertical=2, n_horizontal=60, noise_px=0.3, seed=62)
+    other, _ = manhattan_segments(slant, K, n_vertical=15, n_horizontal=0, noise_px=0.3, seed=72)
+    segs, prior = np.concatenate([ground, other]), up_deg(-31.0, 10.0)
+    fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
+    assert angle(fit.up.numpy(), up) < 1.0 and len(fit.vanishing) == 2
+    assert "from the network's up vector" not in fit.reason
+    counting_verticals, _ = fit_up(segs, K, SIZE, prior, 10.0, LineConfig(far_frame_ratio=None))
+    assert angle(counting_verticals.up.numpy(), up) > 20.0  # what comparing verticals alone says
+
+
 def test_a_sloping_family_is_not_taken_for_a_horizontal_vanishing_point():
     # a camera near level (its verticals nearly parallel pin the pitch poorly) under a ceiling
     # that slopes 6 deg as it recedes (an attic's planks): its vanishing point is off the horizon

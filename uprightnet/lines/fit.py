@@ -27,8 +27,10 @@ Method (per image; every solve is :func:`uprightnet.geometry.solve_unit_norm_lst
     6. **Far search** (a prior badly off: the network fooled by an unusual scene): hypotheses from
        pairs of all segments between ``gate_deg`` and ``far_from_prior_deg`` from the prior; where
        the best explains ``far_support_ratio`` times the segment length the fit of steps 1-5 does,
-       steps 1-5 are made again around it, and that fit, if strong and still explaining that much
-       more, is the answer (its ``reason`` says how far it is from the prior).
+       steps 1-5 are made again around it, and that fit, if strong, still explaining that much
+       more, and explaining more with its whole frame (up and horizontal vanishing directions,
+       ``far_frame_ratio``) than the first fit's frame, is the answer (its ``reason`` says how
+       far it is from the prior).
 
 An image with fewer than ``min_vertical`` vertical inliers and no horizontal vanishing point keeps
 the prior (flagged weak), and so does one whose lines disagree with the prior by more than
@@ -93,6 +95,14 @@ class LineConfig:
     far_support_ratio: float = 2.0
     """The far fit must explain this many times the segment length the first fit does (1.5, 2
     and 3 gave the same answers on the held-out crops)."""
+    far_frame_ratio: float | None = 1.0
+    """And the far fit's whole frame (its up vector and horizontal vanishing directions) must
+    explain more than this times the segment length the first fit's frame does: a first fit
+    whose vanishing points explain a tiled pavement seen from above is kept over a far family
+    that explains more only as verticals. On our synthetic streets (60 at 640x480, seed 23) the
+    hybrid's mean went 3.82 -> 1.51 (three pavement views 45-55 deg off mended); the held-out
+    crops, our rooms and the dev sets did not change; 1.0, 1.2 and 1.5 gave the same answers.
+    ``None``: the vertical segments alone decide."""
     far_hypotheses: int = 400
     """RANSAC pairs drawn for the far search (from all segments, hence more than ``hypotheses``)."""
     cauchy_scale: float = 2.5
@@ -511,7 +521,7 @@ def _far_search(
 ) -> LineFit:
     """Step 6 of the module's method: the fit made again around the best hypothesis between
     ``gate_deg`` and ``far_from_prior_deg`` from the prior ``u0`` where that explains far more of
-    the segments."""
+    the segments, as verticals and as a whole frame."""
 
     assert config.far_from_prior_deg is not None  # fit_up calls this only with a far search
     stds = _stds(seg, K, u0, config)  # once: every support below is scored at the prior
@@ -531,6 +541,17 @@ def _far_search(
     again, _ = fit_up(seg, K, size, far, prior_sigma_deg, replace(config, far_from_prior_deg=None))
     if not again.strong or explained(again.up) <= config.far_support_ratio * first:
         return fit
+    if config.far_frame_ratio is not None:
+
+        def frame(f: LineFit) -> float:  # segments explained by the up vector or a vanishing direction
+            inlier = torch.zeros(len(seg), dtype=torch.bool)
+            for d in (f.up, *f.vanishing):
+                z = (normals @ d) / _stds(seg, K, d, config)
+                inlier |= z.abs() < config.inlier_sigmas
+            return float((lengths * inlier).sum())
+
+        if frame(again) <= config.far_frame_ratio * frame(fit):
+            return fit
     angle = math.degrees(float(angular_error(again.up, u0)))
     again.reason = f"lines {angle:.0f} deg from the network's up vector"
     return again

@@ -17,6 +17,7 @@ seed, as a room is (:mod:`uprightnet.data.synthetic.rooms`). World frame z up, m
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -365,7 +366,7 @@ def _add_sky(rng: np.random.Generator, mb: MeshBuilder, bank: TextureBank) -> tu
 def sample_street_camera(
     rng: np.random.Generator,
     street: Street,
-    intersect,
+    intersect: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
     surfaces: np.ndarray,
     cfg: CameraConfig,
     width: int,
