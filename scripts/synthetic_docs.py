@@ -29,7 +29,7 @@ from uprightnet.data.manifest import load_arrays, pitch_roll_deg, read_manifest
 from uprightnet.data.synthetic.config import SynthConfig
 from uprightnet.data.synthetic.render import RayScene
 from uprightnet.data.synthetic.rooms import generate_room
-from uprightnet.data.synthetic.sample import render_sample, sample_camera
+from uprightnet.data.synthetic.sample import Sample, render_sample, sample_camera
 from uprightnet.data.synthetic.textures import texture_bank
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,15 +53,17 @@ def tile(img: np.ndarray, w: int, h: int) -> np.ndarray:
     return np.asarray(Image.fromarray(img).resize((w, h), Image.Resampling.BILINEAR))
 
 
-def contact_sheet(config: SynthConfig, count: int, path: Path) -> None:
-    """``count`` samples of seed 2026, four pairs (RGB, normals) a row."""
-    pairs = []
+def contact_sheet(config: SynthConfig, count: int, path: Path) -> list[Sample]:
+    """``count`` samples of seed 2026, four pairs (RGB, normals) a row; returns the samples."""
+    pairs, samples = [], []
     for i in range(count):
         s = render_sample(config, 2026, i)
+        samples.append(s)
         normals = np.where(s.mask[..., None], (s.normals * 0.5 + 0.5) * 255, 0).astype(np.uint8)
         pairs.append(np.concatenate((tile(s.image, 192, 144), tile(normals, 192, 144)), 1))
     rows = [np.concatenate(pairs[i : i + 4], 1) for i in range(0, count, 4)]
     Image.fromarray(np.concatenate(rows, 0)).save(path, quality=82)
+    return samples
 
 
 def main() -> None:
@@ -72,7 +74,7 @@ def main() -> None:
     img_dir = ROOT / "docs" / "img"
     img_dir.mkdir(parents=True, exist_ok=True)
 
-    contact_sheet(config, 24, img_dir / "synthetic_contact_sheet.jpg")
+    samples = contact_sheet(config, 24, img_dir / "synthetic_contact_sheet.jpg")
     contact_sheet(replace(config, scene="streets"), 12, img_dir / "synthetic_streets.jpg")
 
     # camera distributions
