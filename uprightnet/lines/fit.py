@@ -176,6 +176,13 @@ def _stds(segments: Tensor, K: Tensor, u: Tensor, config: LineConfig) -> Tensor:
     return torch.sqrt(s * s + floor * floor)
 
 
+def _normalised_residuals(
+    normals: Tensor, segments: Tensor, K: Tensor, d: Tensor, config: LineConfig
+) -> Tensor:
+    """``(N,)`` each segment's residual ``m . d`` in units of its standard deviation at ``d``."""
+    return segment_residuals(normals, d) / _stds(segments, K, d, config)
+
+
 @dataclass
 class _Irls:
     u: Tensor
@@ -351,8 +358,9 @@ def _horizontal_vps(
     e1, e2 = _horizontal_basis(u)
     for theta in (theta0, theta0 + math.pi / 2):
         d0 = torch.cos(theta) * e1 + torch.sin(theta) * e2
-        s = _stds(segments[idx], K, d0, config)
-        near = (segment_residuals(normals[idx], d0) / s).abs() < 2 * config.inlier_sigmas
+        near = (
+            _normalised_residuals(normals[idx], segments[idx], K, d0, config).abs() < 2 * config.inlier_sigmas
+        )
         members = idx[near]
         if len(members) < config.min_horizontal:
             continue
@@ -546,8 +554,7 @@ def _far_search(
         def frame(f: LineFit) -> float:  # segments explained by the up vector or a vanishing direction
             inlier = torch.zeros(len(seg), dtype=torch.bool)
             for d in (f.up, *f.vanishing):
-                z = (normals @ d) / _stds(seg, K, d, config)
-                inlier |= z.abs() < config.inlier_sigmas
+                inlier |= _normalised_residuals(normals, seg, K, d, config).abs() < config.inlier_sigmas
             return float((lengths * inlier).sum())
 
         if frame(again) <= config.far_frame_ratio * frame(fit):
@@ -577,7 +584,7 @@ def manhattan_cost(
     normals = segment_normals(segments, K)
     costs = []
     for a in axes:
-        z = segment_residuals(normals, a) / _stds(segments, K, a, config)
+        z = _normalised_residuals(normals, segments, K, a, config)
         costs.append(
             torch.log1p((z.clamp(-config.inlier_sigmas, config.inlier_sigmas) / config.cauchy_scale) ** 2)
         )

@@ -86,6 +86,14 @@ class RayScene:
         res = self.embree.run(origins.astype(np.float32), dirs.astype(np.float32), output=1)
         return res["primID"].astype(np.int64), res["tfar"].astype(np.float64)
 
+    def probe(self, camera: Camera, n: int = 5) -> tuple[np.ndarray, np.ndarray]:
+        """Triangle index (-1 on a miss) and distance along an ``n x n`` grid of the camera's view
+        rays (10-90% of the width and height): ``(n * n,)`` each, for judging a view."""
+        w, h = camera.width, camera.height
+        px = np.stack(np.meshgrid(np.linspace(0.1, 0.9, n) * w, np.linspace(0.1, 0.9, n) * h), -1)
+        rays = camera.rays(px.reshape(-1, 2))
+        return self.intersect(np.broadcast_to(camera.position, rays.shape), rays)
+
     def occluded(self, origins: np.ndarray, dirs: np.ndarray, dists: np.ndarray) -> np.ndarray:
         """Whether something lies on each ray before ``dists``."""
         hit = self.embree.run(
@@ -117,13 +125,14 @@ class PathTracer:
         # ground truth and denoiser guides from the pixel-centre rays
         dirs = camera.pixel_rays()
         tri, dist = scene.intersect(origin, dirs)
-        hit = (tri >= 0) & (mesh.surface[np.maximum(tri, 0)] != Surface.SKY)  # the sky has no ground truth
+        kind = np.where(tri >= 0, mesh.surface[np.maximum(tri, 0)], Surface.NONE)
+        hit = (tri >= 0) & (kind != Surface.SKY)  # the sky has no ground truth
         normals_w = self._facing_normals(scene, tri, dirs)
         points = origin + dirs * dist[:, None]
         albedo, emission = self._shade_params(scene, tri, points)
         normals_c = normals_w @ camera.R_wc  # world -> camera
         depth = (dirs @ camera.R_wc)[:, 2] * dist
-        surface = np.where(tri >= 0, mesh.surface[np.maximum(tri, 0)], 0).astype(np.uint8)
+        surface = kind.astype(np.uint8)
 
         acc = np.zeros((n_px, 3))
         for _ in range(self.spp):

@@ -75,9 +75,7 @@ def sample_camera(
             height,
         )
         # distance along a coarse grid of view rays: the view should not be blocked
-        px = np.stack(np.meshgrid(np.linspace(0.1, 0.9, 5) * width, np.linspace(0.1, 0.9, 5) * height), -1)
-        probe = camera.rays(px.reshape(-1, 2))
-        tri, dist = scene.intersect(np.broadcast_to(camera.position, probe.shape), probe)
+        tri, dist = scene.probe(camera)
         things = int((scene.mesh.surface[np.maximum(tri, 0)] == Surface.OBJECT).sum())
         score = float(np.median(dist)) if things >= 4 or not strict else 0.0  # something in view
         params = {
@@ -104,22 +102,17 @@ def render_sample(config: SynthConfig, seed: int, index: int) -> Sample:
     if config.scene == "streets":
         street = generate_street(rng_scene, bank)
         mesh, scene_params = street.mesh, street.params
-        rays = RayScene(mesh)
+    else:
+        room = generate_room(rng_scene, bank)
+        mesh, scene_params = room.mesh, room.params
+    rays = RayScene(mesh)
+    if config.scene == "streets":
         camera, cam_params = sample_street_camera(
-            rng_camera,
-            street.street,
-            rays.intersect,
-            mesh.surface,
-            config.camera,
-            config.width,
-            config.height,
+            rng_camera, street.street, rays, config.camera, config.width, config.height
         )
     else:
-        scene = generate_room(rng_scene, bank)
-        mesh, scene_params = scene.mesh, scene.params
-        rays = RayScene(mesh)
         camera, cam_params = sample_camera(
-            rng_camera, scene.room, rays, config.camera, config.width, config.height
+            rng_camera, room.room, rays, config.camera, config.width, config.height
         )
     t1 = time.perf_counter()
     tracer = PathTracer(bank, spp=config.spp, bounces=config.bounces, denoise=config.denoise)

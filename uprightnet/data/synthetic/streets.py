@@ -17,7 +17,6 @@ seed, as a room is (:mod:`uprightnet.data.synthetic.rooms`). World frame z up, m
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,6 +24,7 @@ import numpy as np
 from uprightnet.data.synthetic.camera import Camera, camera_rotation, intrinsics
 from uprightnet.data.synthetic.config import CameraConfig
 from uprightnet.data.synthetic.mesh import Material, MeshBuilder, Surface, TriangleMesh
+from uprightnet.data.synthetic.render import RayScene
 from uprightnet.data.synthetic.textures import TextureBank
 
 SKY_HALF_SIZE = 600.0
@@ -366,18 +366,16 @@ def _add_sky(rng: np.random.Generator, mb: MeshBuilder, bank: TextureBank) -> tu
 def sample_street_camera(
     rng: np.random.Generator,
     street: Street,
-    intersect: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
-    surfaces: np.ndarray,
+    scene: RayScene,
     cfg: CameraConfig,
     width: int,
     height: int,
 ) -> tuple[Camera, dict[str, float]]:
     """A camera on a sidewalk or the road, looking along the street or at its buildings.
 
-    ``intersect(origins, dirs) -> (triangle, distance)`` casts rays; ``surfaces``: the triangles'
-    :class:`Surface` classes. The view must show buildings, and what it sees must lie farther
-    than :data:`MIN_VIEW_DISTANCE_M` (median over a coarse grid of rays, the sky left out): not a
-    wall in front of the lens, nor only the pavement at the camera's feet.
+    The view, probed by ``scene`` (:meth:`RayScene.probe`), must show buildings, and what it sees
+    must lie farther than :data:`MIN_VIEW_DISTANCE_M` (median over the probe's rays, the sky left
+    out): not a wall in front of the lens, nor only the pavement at the camera's feet.
     """
     pitch = math.radians(cfg.pitch_deg.sample(rng))
     roll = math.radians(cfg.roll_deg.sample(rng))
@@ -403,10 +401,8 @@ def sample_street_camera(
             width,
             height,
         )
-        px = np.stack(np.meshgrid(np.linspace(0.1, 0.9, 5) * width, np.linspace(0.1, 0.9, 5) * height), -1)
-        probe = camera.rays(px.reshape(-1, 2))
-        tri, dist = intersect(np.broadcast_to(camera.position, probe.shape), probe)
-        kind = np.where(tri >= 0, surfaces[np.maximum(tri, 0)], Surface.SKY)
+        tri, dist = scene.probe(camera)
+        kind = np.where(tri >= 0, scene.mesh.surface[np.maximum(tri, 0)], Surface.SKY)
         built = int(np.isin(kind, (Surface.WALL, Surface.WINDOW)).sum())
         solid = dist[kind != Surface.SKY]
         score = float(np.median(solid)) if built >= 3 and len(solid) else 0.0  # buildings in view
