@@ -224,7 +224,7 @@ def test_config_rejects_bad_values():
 
 
 def model_that_says(tmp_path, turned: int, strength: float = 20.0):
-    """The shipped network with an orientation head that always answers ``turned``."""
+    """The shipped UprightNet with an orientation head that always answers ``turned``."""
     import dataclasses
 
     from uprightnet.config import to_dict
@@ -232,7 +232,7 @@ def model_that_says(tmp_path, turned: int, strength: float = 20.0):
     from uprightnet.registry import load_model
     from uprightnet.training.checkpoint import save_checkpoint
 
-    base = load_model()
+    base = load_model("real-lite0-turns")
     config = dataclasses.replace(base.config, orientation_head=True)
     model = UprightNet(config)
     model.load_state_dict(base.state_dict(), strict=False)
@@ -462,3 +462,28 @@ def test_the_decoded_photo_comes_with_the_maps(estimator):
     with_maps = estimator.estimate(img, return_maps=True)
     assert with_maps.pixels is not None and np.array_equal(with_maps.pixels, img)
     assert estimator.estimate(img).pixels is None
+
+
+def test_the_maps_come_from_the_maps_model_and_never_change_the_estimate():
+    """The default network (a regression) has no maps: ``return_maps`` gives the UprightNet's
+    (``maps_model``), for the photo as the estimate saw it, and the same up vector as without."""
+    from uprightnet.inference import prepare_image
+    from uprightnet.models.uprightnet import solve_from_maps
+    from uprightnet.registry import load_model
+
+    img = draw_room(up_deg(6.0, -3.0), intrinsics(520.0, 640, 480))
+    net = Estimator(method="network", detect_turns=False)
+    plain, mapped = net.estimate(img), net.estimate(img, return_maps=True)
+    assert plain.maps is None and np.allclose(plain.up, mapped.up, atol=1e-12)
+    maps = mapped.maps
+    assert maps is not None and maps["frames"].shape == (9, 192, 256)
+    x = torch.from_numpy(prepare_image(img, 256 * 192).copy()).permute(2, 0, 1)[None].float() / 255
+    with torch.no_grad():
+        up_maps = load_model("real-lite0-turns")(x).up[0].double().numpy()
+    up_solved = solve_from_maps(*(torch.from_numpy(maps[k])[None] for k in ("frames", "layout", "weights")))
+    assert math.degrees(math.acos(min(1.0, float(up_solved[0].double().numpy() @ up_maps)))) < 1.0
+    none = Estimator(method="network", detect_turns=False, maps_model=None).estimate(img, return_maps=True)
+    assert none.maps is None and np.allclose(none.up, plain.up, atol=1e-12)
+    with pytest.raises(ValueError, match="no per-pixel maps"):
+        wrong = Estimator(method="network", detect_turns=False, maps_model="real-lite0-reg")
+        wrong.estimate(img, return_maps=True)

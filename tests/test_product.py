@@ -119,7 +119,9 @@ def test_straighten_bad_output_is_one_line(tmp_path, capsys):
     assert len(err) == 3 and all(line.startswith("uprightnet straighten: error:") for line in err)
 
 
-def test_export_onnx_matches_torch(tmp_path, capsys):
+@pytest.mark.parametrize("checkpoint", [None, "real-lite0-turns"])
+def test_export_onnx_matches_torch(tmp_path, capsys, checkpoint):
+    """The default network (a regression: ``up`` itself) and an UprightNet (maps, solved outside)."""
     ort = pytest.importorskip("onnxruntime")
     pytest.importorskip("onnx")
     import torch
@@ -129,18 +131,32 @@ def test_export_onnx_matches_torch(tmp_path, capsys):
     from uprightnet.registry import load_model
 
     path = tmp_path / "net.onnx"
-    assert main(["export", "--onnx", str(path)]) == 0
+    args = ["export", "--onnx", str(path)] + (["--checkpoint", checkpoint] if checkpoint else [])
+    assert main(args) == 0
     session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-    model = load_model()
+    names = [o.name for o in session.get_outputs()]
+    assert names == (["up"] if checkpoint is None else ["frames", "layout", "weights"])
+    model = load_model(checkpoint)
     photo = np.asarray(Image.open(example_path()).convert("RGB"))
     for area in (256 * 192, 320 * 224):
         x = torch.from_numpy(prepare_image(photo, area).copy()).permute(2, 0, 1)[None].float() / 255
-        maps = session.run(None, {"image": x.numpy()})
-        up_onnx = solve_from_maps(*(torch.from_numpy(m) for m in maps))
+        outs = session.run(None, {"image": x.numpy()})
+        if checkpoint is None:
+            up_onnx = torch.nn.functional.normalize(torch.from_numpy(outs[0]), dim=-1)
+        else:
+            up_onnx = solve_from_maps(*(torch.from_numpy(m) for m in outs))
         with torch.no_grad():
             up_torch = model(x).up
         angle = math.degrees(math.acos(min(1.0, float((up_onnx * up_torch).sum()))))
         assert angle < 0.01
+
+
+def test_export_refuses_a_classifier_in_one_line(tmp_path, capsys):
+    pytest.importorskip("onnx")
+    assert main(["export", "--onnx", str(tmp_path / "c.onnx"), "--checkpoint", "orientation-lite0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "ONNX export covers" in err[0]
+    assert not (tmp_path / "c.onnx").exists()
 
 
 def test_predict_fuzz_folder_never_tracebacks(tmp_path, capsys):

@@ -73,13 +73,17 @@ def test_every_shipped_model_loads_and_all_fit_the_package_budget():
         assert load_model(name).training is False
 
 
-def test_the_shipped_second_network_is_a_regression_and_the_estimators_default():
+def test_the_default_network_is_a_regression_and_the_maps_come_from_an_uprightnet():
     from uprightnet.inference import EstimatorConfig
     from uprightnet.models.baselines import BaselineNet
-    from uprightnet.registry import DEFAULT_SECOND_MODEL
+    from uprightnet.models.uprightnet import UprightNet
+    from uprightnet.registry import DEFAULT_MAPS_MODEL
 
-    assert EstimatorConfig().second_model == DEFAULT_SECOND_MODEL
-    model = load_model(DEFAULT_SECOND_MODEL)
+    config = EstimatorConfig()
+    assert config.model is None and config.second_model is None
+    assert config.maps_model == DEFAULT_MAPS_MODEL
+    assert isinstance(load_model(DEFAULT_MAPS_MODEL), UprightNet)
+    model = load_model()
     assert isinstance(model, BaselineNet) and model.config.head == "regression"
     with torch.no_grad():
         up = model(torch.rand(2, 3, 192, 256)).up
@@ -98,12 +102,12 @@ def test_the_shipped_quarter_turn_classifier_is_the_estimators_default():
         assert model.turn_logits(torch.rand(2, 3, 192, 192)).shape == (2, 4)
 
 
-def test_old_names_keep_working_and_the_default_tells_turned_photos():
-    from uprightnet.registry import ALIASES
+def test_old_names_keep_working_and_the_maps_model_tells_turned_photos():
+    from uprightnet.registry import ALIASES, DEFAULT_MAPS_MODEL
 
     for old, new in ALIASES.items():
         assert resolve(old) == resolve(new)
-    model = load_model()
+    model = load_model(DEFAULT_MAPS_MODEL)
     assert model.config.orientation_head and model.orientation is not None
     with torch.no_grad():
         pred = model(torch.rand(1, 3, 192, 256))
@@ -117,7 +121,7 @@ def test_the_shipped_model_loads_without_torchvision():
 
     code = (
         "import sys, uprightnet\n"
-        "uprightnet.load_model('real-lite0-turns')\n"
+        "uprightnet.load_model(); uprightnet.load_model('real-lite0-turns')\n"
         "print('torchvision' in sys.modules)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -1,9 +1,10 @@
-"""ONNX export of the network (its per-pixel maps); the solver stays in torch / numpy.
+"""ONNX export of an up-vector network; UprightNet's solver stays in torch / numpy.
 
 The exported graph takes ``image`` ``(B, 3, H, W)`` float32 RGB in [0, 1] (batch, height and width
-dynamic; multiples of 32 avoid rounding) and returns ``frames`` ``(B, 9, H, W)``, ``layout``
-``(B, 3, H, W)`` and ``weights`` ``(B, 3, H, W)``, exactly :meth:`UprightNet.maps`; the up vector
-is :func:`uprightnet.models.solve_from_maps` of them, in float32 or better, as in torch.
+dynamic; multiples of 32 avoid rounding). An UprightNet's returns ``frames`` ``(B, 9, H, W)``,
+``layout`` ``(B, 3, H, W)`` and ``weights`` ``(B, 3, H, W)``, exactly :meth:`UprightNet.maps`;
+the up vector is :func:`uprightnet.models.solve_from_maps` of them, in float32 or better, as in
+torch. The pitch and roll regression (the default network) returns ``up`` ``(B, 3)`` itself.
 """
 
 from __future__ import annotations
@@ -20,6 +21,15 @@ __all__ = ["export_onnx"]
 log = logging.getLogger(__name__)
 
 
+class _Up(nn.Module):
+    def __init__(self, model: nn.Module) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, image: Tensor) -> Tensor:
+        return self.model(image).up  # type: ignore[no-any-return]
+
+
 class _Maps(nn.Module):
     def __init__(self, model: nn.Module) -> None:
         super().__init__()
@@ -32,23 +42,32 @@ class _Maps(nn.Module):
 def export_onnx(
     model: nn.Module, path: str | Path, size: tuple[int, int] = (256, 192), opset: int = 17
 ) -> Path:
-    """Write ``model``'s maps as an ONNX file (atomically) and return its path.
+    """Write ``model`` as an ONNX file (atomically) and return its path: an UprightNet's maps, or
+    a regression network's up vector.
 
     Args:
-        model: an :class:`~uprightnet.models.UprightNet` (exported in eval mode, float32).
+        model: an :class:`~uprightnet.models.UprightNet` or a ``head=regression``
+            :class:`~uprightnet.models.baselines.BaselineNet` (exported in eval mode, float32).
         path: the ``.onnx`` file.
         size: ``(width, height)`` of the example input used for tracing.
         opset: the ONNX opset.
     """
     from uprightnet.io import atomic_write
 
-    if not hasattr(model, "maps"):
-        raise ValueError("ONNX export covers UprightNet networks (per-pixel maps), not the baselines")
-    if getattr(model, "takes_intrinsics", False):
-        raise ValueError("ONNX export of a camera-aware network (model.ray_input) is not supported yet")
-    wrapper = _Maps(model).eval().float()
+    head = getattr(getattr(model, "config", None), "head", None)
+    if hasattr(model, "maps"):
+        if getattr(model, "takes_intrinsics", False):
+            raise ValueError("ONNX export of a camera-aware network (model.ray_input) is not supported yet")
+        wrapper: nn.Module = _Maps(model)
+        outputs = ["frames", "layout", "weights"]
+    elif head == "regression":
+        wrapper, outputs = _Up(model), ["up"]
+    else:
+        raise ValueError(f"ONNX export covers UprightNet and the regression network, not a {head!r} network")
+    wrapper = wrapper.eval().float()
     example = torch.rand(1, 3, size[1], size[0])
     dims = {0: "batch", 2: "height", 3: "width"}
+    axes = {"image": dims, **{k: ({0: "batch"} if k == "up" else dims) for k in outputs}}
 
     def write(tmp: Path) -> None:
         with warnings.catch_warnings(), torch.no_grad():
@@ -58,8 +77,8 @@ def export_onnx(
                 (example,),
                 str(tmp),
                 input_names=["image"],
-                output_names=["frames", "layout", "weights"],
-                dynamic_axes={"image": dims, "frames": dims, "layout": dims, "weights": dims},
+                output_names=outputs,
+                dynamic_axes=axes,
                 opset_version=opset,
                 dynamo=False,
             )

@@ -3,9 +3,10 @@
 The Python API (:func:`estimate`, :class:`Estimator`), the CLI and ``evaluate`` all run
 :meth:`Estimator.estimate`. Methods:
 
-- ``network``: no lines: UprightNet (the solver over the network's per-pixel maps), by default on
-  the photo and its mirror image and with a second network's answer averaged in
-  (:attr:`EstimatorConfig.mirror`, :attr:`EstimatorConfig.second_model`);
+- ``network``: no lines: the up-vector network (:attr:`EstimatorConfig.model`; by default the
+  pitch and roll regression ``real-lite0-reg``, or an UprightNet, whose solver works over its
+  per-pixel maps), by default on the photo and its mirror image, with an optional second
+  network's answer averaged in (:attr:`EstimatorConfig.mirror`, :attr:`EstimatorConfig.second_model`);
 - ``lines``: line segments and vanishing points, no network (the classical baseline), with a weak
   level-camera prior so that an image without lines still gets a finite (flagged) answer;
 - ``hybrid`` (default): the line fit of :mod:`uprightnet.lines.fit` with the network's up vector as
@@ -19,9 +20,9 @@ field of view (:attr:`EstimatorConfig.default_hfov_deg`). ``Estimate.focal_sourc
 ``given``, ``exif``, ``estimated`` or ``default``.
 
 A photo taken sideways or upside down (without EXIF to say so) is told by the quarter-turn
-classifier (:attr:`EstimatorConfig.orientation_model`) and the network's own orientation head
-together, times a prior over the turns (:func:`combine_turn_probabilities`): when one turn is
-sure enough, the estimate is made on the photo turned upright and reported in the photo's own
+classifier (:attr:`EstimatorConfig.orientation_model`) and the network's own orientation head (when
+it has one) together, times a prior over the turns (:func:`combine_turn_probabilities`): when one
+turn is sure enough, the estimate is made on the photo turned upright and reported in the photo's own
 frame (``Estimate.turned``); where the orientation reported is less likely than
 :attr:`EstimatorConfig.turn_doubt`, ``Estimate.orientation_doubt`` says so.
 
@@ -56,7 +57,7 @@ from uprightnet.geometry import (
 from uprightnet.lines.fit import LineConfig, fit_up
 from uprightnet.lines.focal import FocalSearch, estimate_focal, intrinsics
 from uprightnet.methods import METHODS, MIRRORS, Method, Mirror
-from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, DEFAULT_SECOND_MODEL
+from uprightnet.registry import DEFAULT_MAPS_MODEL, DEFAULT_ORIENTATION_MODEL
 
 __all__ = [
     "METHODS",
@@ -82,7 +83,8 @@ class EstimatorConfig:
     method: Method = "hybrid"
     """``network``, ``lines`` or ``hybrid``."""
     model: str | None = None
-    """Registry name or checkpoint path of the network (``None``: the shipped default)."""
+    """Registry name or checkpoint path of the up-vector network (``None``: the shipped default,
+    :data:`uprightnet.registry.DEFAULT_MODEL`)."""
     device: str = "cpu"
     network_area: int = 256 * 192
     """The network sees the photo resized to about this many pixels (sides multiples of 32)."""
@@ -96,11 +98,16 @@ class EstimatorConfig:
     leave the estimate weak, where the network's answer is what the estimate rests on (the line
     fit is then made again with that prior), so that a photo with good lines pays nothing;
     ``never``."""
-    second_model: str | None = DEFAULT_SECOND_MODEL
+    second_model: str | None = None
     """A second up-vector network (registry name or checkpoint), asked wherever the mirror image
     is (``mirror``), about the photo and its mirror image: the up vector is then the mean
-    direction of the two networks' answers, each the mean of its two looks (two networks err
-    differently; its maps and orientation head, if any, are not used); ``None``: one network."""
+    direction of the two networks' answers, each the mean of its two looks (its maps and
+    orientation head, if any, are not used); ``None`` (the default): one network."""
+    maps_model: str | None = DEFAULT_MAPS_MODEL
+    """Where ``model`` has no per-pixel maps (a regression network), the UprightNet (registry
+    name or checkpoint) whose maps are returned on request (``return_maps``, ``predict --viz``),
+    from one look at the photo as the estimate saw it; they never change the estimate.
+    ``None``: no maps from such a model."""
     prior_sigma_deg: float = 10.0
     """Standard deviation given to the network's up vector as the hybrid's prior."""
     level_prior_sigma_deg: float = 45.0
@@ -413,6 +420,7 @@ class Estimator:
         self._model: torch.nn.Module | None = None
         self._orientation_model: torch.nn.Module | None = None
         self._second_model: torch.nn.Module | None = None
+        self._maps_model: torch.nn.Module | None = None
 
     def _load(self, name: str | None) -> torch.nn.Module:
         from uprightnet.registry import load_model
@@ -455,6 +463,16 @@ class Estimator:
         if self._second_model is None and self.config.second_model is not None:
             self._second_model = self._load_up_network(self.config.second_model, "second_model")
         return self._second_model
+
+    @property
+    def maps_model(self) -> torch.nn.Module | None:
+        """The UprightNet of :attr:`EstimatorConfig.maps_model` (loaded on first use), or ``None``."""
+        if self._maps_model is None and self.config.maps_model is not None:
+            model = self._load_up_network(self.config.maps_model, "maps_model")
+            if not hasattr(model, "maps"):
+                raise ValueError(f"maps_model {self.config.maps_model!r} has no per-pixel maps")
+            self._maps_model = model
+        return self._maps_model
 
     @property
     def orientation_model(self) -> torch.nn.Module | None:
@@ -519,8 +537,9 @@ class Estimator:
         looks: tuple[bool, ...] = (False,),
         network: torch.nn.Module | None = None,
     ) -> tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None]:
-        """The network's up vector, its maps (on request; UprightNet only) and its quarter-turn
-        probabilities ``(4,)`` (``None`` without an orientation head). ``K``: the photo's
+        """The network's up vector, its maps (on request: the network's own, an UprightNet's, else
+        those of :attr:`maps_model` for the first network) and its quarter-turn probabilities
+        ``(4,)`` (``None`` without an orientation head). ``K``: the photo's
         intrinsics, for a baseline that needs them (else it uses its own or the default FoV).
         ``looks``: one batch of the photo as it is (``False``) or mirrored (``True``); the up
         vector is the mean of their answers, each mirrored back; maps and turns come from the first.
@@ -531,11 +550,11 @@ class Estimator:
         times["resize"] = times.get("resize", 0.0) + time.perf_counter() - t
         model = network if network is not None else self.model  # loaded on first use, outside the timings
         t = time.perf_counter()
-        x = self._input(small)
+        x0 = self._input(small)
         K_in = self._input_intrinsics(rgb.shape[:2], K) if getattr(model, "takes_intrinsics", False) else None
         K_t = None if K_in is None else torch.from_numpy(K_in)[None]
         _, M, _ = mirror(torch.eye(3, dtype=torch.float64), small.shape[1])
-        x = torch.cat([x.flip(3) if m else x for m in looks]).contiguous(memory_format=torch.channels_last)
+        x = torch.cat([x0.flip(3) if m else x0 for m in looks]).contiguous(memory_format=torch.channels_last)
         kwargs = {}
         if K_t is not None:
             K_m = mirror(K_t, small.shape[1])[0]
@@ -547,11 +566,29 @@ class Estimator:
         out = None
         if maps and hasattr(pred, "frames"):
             out = {k: getattr(pred, k)[0].float().cpu().numpy() for k in ("frames", "layout", "weights")}
+        elif maps and network is None and self.maps_model is not None:
+            out = self._maps_of(self.maps_model, x0, rgb.shape[:2], K)
         turns = None
         if pred.orientation is not None:
             turns = torch.softmax(pred.orientation[0].double(), 0).cpu().numpy()
         times["network"] = times.get("network", 0.0) + time.perf_counter() - t
         return up, out, turns
+
+    def _maps_of(
+        self, model: torch.nn.Module, x: torch.Tensor, size: tuple[int, int], K: np.ndarray | None
+    ) -> dict[str, np.ndarray]:
+        """An UprightNet's ``frames`` ``(9, h, w)``, ``layout`` and ``weights`` ``(3, h, w)`` for
+        the network input ``x`` ``(1, 3, h, w)`` of an ``size = (H, W)`` photo."""
+        kwargs = {}
+        if getattr(model, "takes_intrinsics", False):
+            K_in = self._input_intrinsics(size, K)
+            kwargs = {"K": torch.from_numpy(K_in)[None].float().to(x.device)}
+        with self._inference():
+            frames, layout, weights = model.maps(x, **kwargs)  # type: ignore[operator]
+        return {
+            k: v[0].float().cpu().numpy()
+            for k, v in (("frames", frames), ("layout", layout), ("weights", weights))
+        }
 
     def _mirrored_mean(
         self, rgb: np.ndarray, up: np.ndarray, K: np.ndarray | None, times: dict[str, float]

@@ -27,10 +27,13 @@ MODELS = {
 ALIASES = {"real-lite0": "real-lite0-turns"}
 """Old names that keep working: ``real-lite0`` is now its own run continued (the package holds one
 EfficientNet-Lite0 model, to stay within its 25 MB)."""
-DEFAULT_MODEL = "real-lite0-turns"
-DEFAULT_SECOND_MODEL = "real-lite0-reg"
-"""The second up-vector network, asked with the first wherever the mirror image is (a pitch and
-roll regression on the same encoder; int8 weights)."""
+DEFAULT_MODEL = "real-lite0-reg"
+"""The default up-vector network: a pitch and roll regression on EfficientNet-Lite0 (int8
+weights), the estimator's prior and the ``network`` method's answer (more accurate on held-out
+photos than the UprightNet below, and faster)."""
+DEFAULT_MAPS_MODEL = "real-lite0-turns"
+"""The UprightNet whose per-pixel maps (surface frames, layout, weights) the estimator returns on
+request, since the default up-vector network has none."""
 DEFAULT_ORIENTATION_MODEL = "orientation-lite0"
 """The quarter-turn classifier the estimator asks whether a photo is sideways (int8 weights)."""
 

@@ -1,8 +1,10 @@
 """``uprightnet export --onnx OUT.onnx``: the network as ONNX (the solver stays outside).
 
-The graph maps ``image`` ``(B, 3, H, W)`` RGB in [0, 1] to the per-pixel ``frames``, ``layout``
-and ``weights``; solve for the up vector with ``uprightnet.models.solve_from_maps``. Needs the
-``onnx`` package (``pip install onnx``); run it with ``onnxruntime``.
+The graph maps ``image`` ``(B, 3, H, W)`` RGB in [0, 1] to the up vector ``up`` ``(B, 3)`` for
+the default network (a pitch and roll regression), or for an UprightNet (``--checkpoint
+real-lite0-turns``) to the per-pixel ``frames``, ``layout`` and ``weights``; solve for its up
+vector with ``uprightnet.models.solve_from_maps``. Needs the ``onnx`` package (``pip install
+onnx``); run it with ``onnxruntime``.
 """
 
 from __future__ import annotations
@@ -41,9 +43,10 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(str(error).splitlines()[0]) from None
     try:
         export_onnx(model, out, size)
+    except ValueError as error:
+        raise CliError(str(error)) from None
     except OSError as error:
         raise CliError(f"cannot write {out}: {error.strerror or error}") from None
-    print(
-        f"wrote {out} ({out.stat().st_size / 2**20:.1f} MiB): image (B, 3, H, W) -> frames, layout, weights"
-    )
+    outputs = "frames, layout, weights" if hasattr(model, "maps") else "up (B, 3)"
+    print(f"wrote {out} ({out.stat().st_size / 2**20:.1f} MiB): image (B, 3, H, W) -> {outputs}")
     return 0

@@ -17,6 +17,7 @@ import torch
 from torch.utils.data import Dataset
 
 from uprightnet.data.manifest import Entry, load_arrays, read_manifest
+from uprightnet.data.photometric import photometric_jitter
 from uprightnet.data.transforms import crop_intrinsics, crop_resize, mirror_sample, random_fov_crop
 
 
@@ -86,7 +87,9 @@ def sample_to_tensors(arrays: dict[str, Any]) -> dict[str, Any]:
 
 class TrainView(Dataset):
     """Tensors of an array source at ``size = (W, H)``, with an optional random FoV crop and, with
-    probability ``mirror``, mirrored left to right (:func:`~uprightnet.data.transforms.mirror_sample`)."""
+    probability ``mirror``, mirrored left to right (:func:`~uprightnet.data.transforms.mirror_sample`)
+    and, with probability ``photometric``, its colours and sharpness jittered
+    (:func:`~uprightnet.data.photometric.photometric_jitter`)."""
 
     def __init__(
         self,
@@ -96,9 +99,10 @@ class TrainView(Dataset):
         seed: int = 0,
         centered: bool = True,
         mirror: float = 0.0,
+        photometric: float = 0.0,
     ) -> None:
         self.source, self.size, self.fov_crop, self.seed = source, size, fov_crop, seed
-        self.centered, self.mirror = centered, mirror
+        self.centered, self.mirror, self.photometric = centered, mirror, photometric
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -129,6 +133,10 @@ class TrainView(Dataset):
             and np.random.default_rng([self.seed, self.epoch, index, 1]).random() < self.mirror
         ):
             arrays, K, up = mirror_sample(arrays, K, up)
+        if self.photometric > 0:
+            rng = np.random.default_rng([self.seed, self.epoch, index, 2])
+            if rng.random() < self.photometric:
+                arrays = {**arrays, "image": photometric_jitter(np.asarray(arrays["image"]), rng)}
         out = sample_to_tensors({**arrays, "K": K, "up": up})
         out["index"] = index
         return out

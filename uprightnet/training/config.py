@@ -32,6 +32,10 @@ class DataConfig:
     mirror: float = 0.0
     """The probability that a training sample is mirrored left to right (its normals, ``K`` and up
     vector with it): twice the scenes from the same panoramas and rooms. Validation never is."""
+    photometric: float = 0.0
+    """The probability that a training sample's colours, tone, sharpness, noise and JPEG
+    compression are jittered (:func:`uprightnet.data.photometric.photometric_jitter`; no pixel
+    moves, the truth stays exact). Validation never is."""
     workers: int = 2
     val_limit: int = 200
     """Validate on at most this many samples."""
@@ -46,6 +50,8 @@ class DataConfig:
         _at_least(self, ("workers",), 0)
         if not 0 <= self.mirror <= 1:
             raise ValueError(f"data.mirror must be a probability in [0, 1], got {self.mirror!r}")
+        if not 0 <= self.photometric <= 1:
+            raise ValueError(f"data.photometric must be a probability in [0, 1], got {self.photometric!r}")
         if self.fov_crop is not None:
             lo, hi = self.fov_crop
             if not (0 < lo <= hi < 180):

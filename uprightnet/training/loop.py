@@ -164,6 +164,7 @@ class Trainer:
             config.seed,
             config.data.fov_crop_centered,
             config.data.mirror,
+            config.data.photometric,
         )
         self.val_set = None
         if config.data.val is not None:
