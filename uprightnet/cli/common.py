@@ -76,7 +76,7 @@ def add_look_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="NAME",
         help="a second network asked wherever the mirror image is, the two answers averaged "
-        "(model name or checkpoint; 'none': one network; default: the shipped setting)",
+        "(model name or checkpoint; 'none', the default: one network)",
     )
 
 

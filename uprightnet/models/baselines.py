@@ -74,7 +74,11 @@ class BaselineNet(nn.Module):
     """Image ``(B, 3, H, W)`` RGB in [0, 1] (and optional ``K`` ``(B, 3, 3)`` of it) ->
     :class:`BaselinePrediction`."""
 
-    takes_intrinsics = True
+    @property
+    def takes_intrinsics(self) -> bool:
+        """The horizon heads read their answer through ``K``; the regression's pitch and roll do not
+        (so an unknown focal length is then estimated with its answer as the line fit's prior)."""
+        return self.config.head != "regression"
 
     @property
     def predicts_fov(self) -> bool:
