@@ -145,7 +145,7 @@ class EstimatorConfig:
     """How often a photo without EXIF orientation comes turned by 0, 1, 2, 3 quarter-turns: the
     quarter-turn answers are multiplied by it (their classifiers learnt from balanced turns), so an
     upside-down answer needs far stronger evidence than a sideways one."""
-    classifier_turn_weight: float = 1.5
+    classifier_turn_weight: float = 2.0
     """The weight of the classifier's answer in the turn decision (see ``head_turn_weight``)."""
     head_turn_weight: float = 0.5
     """With a classifier: the weights of its answer and of the network's own orientation head

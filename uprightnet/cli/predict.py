@@ -12,7 +12,8 @@ Directories are walked for images (jpg, png, tif, bmp, webp, gif). Intrinsics: `
 segments, else a default field of view; each answer says which (``focal_source``). A file that
 cannot be read is reported (``{"image", "error"}`` with ``--json``) and the run goes on; the exit
 code is then 1. ``--viz DIR`` writes ``NAME.overlay.jpg`` (the horizon, the vertical segments) and
-``NAME.maps.png`` (normals, layout and weights).
+``NAME.maps.png`` (UprightNet's normals, layout and weights: the network's own, or, for the default
+regression network, those of ``EstimatorConfig.maps_model``).
 """
 
 from __future__ import annotations
