@@ -105,3 +105,16 @@ def tiny_train_config(out, model=None, **optim):
         checkpoint_every=1,
         progress=False,
     )
+
+
+class ConstantSource:
+    """An array source of ``length`` copies of one sample (for ``TrainView`` tests)."""
+
+    def __init__(self, sample: dict, length: int) -> None:
+        self.sample, self.length = sample, length
+
+    def __len__(self) -> int:
+        return self.length
+
+    def __getitem__(self, index: int) -> dict:
+        return self.sample

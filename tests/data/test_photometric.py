@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from tests.helpers import ConstantSource
 from uprightnet.data.photometric import Photometric, photometric_jitter
 
 ALL = Photometric(p_colour=1.0, p_blur=1.0, p_noise=1.0, p_jpeg=1.0)
@@ -53,17 +54,11 @@ def test_train_view_jitters_at_its_rate_and_keeps_the_truth():
         "up": np.array([0.3, -0.9539392, 0.0]),
     }
 
-    class Source:
-        def __len__(self):
-            return 100
-
-        def __getitem__(self, index):
-            return sample
-
-    plain = TrainView(Source(), (64, 48), None, seed=0)
-    never = TrainView(Source(), (64, 48), None, seed=0, photometric=0.0)
-    always = TrainView(Source(), (64, 48), None, seed=0, photometric=1.0)
-    half = TrainView(Source(), (64, 48), None, seed=0, photometric=0.5)
+    source = ConstantSource(sample, 100)
+    plain = TrainView(source, (64, 48), None, seed=0)
+    never = TrainView(source, (64, 48), None, seed=0, photometric=0.0)
+    always = TrainView(source, (64, 48), None, seed=0, photometric=1.0)
+    half = TrainView(source, (64, 48), None, seed=0, photometric=0.5)
     ref = plain[0]["image"]
     assert all(np.array_equal(never[i]["image"], ref) for i in range(10))
     jittered = [not np.array_equal(half[i]["image"], ref) for i in range(len(half))]

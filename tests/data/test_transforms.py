@@ -110,6 +110,7 @@ def test_a_mirrored_sample_keeps_its_geometry_exact():
 
 
 def test_train_view_mirrors_at_its_rate_and_only_when_asked():
+    from tests.helpers import ConstantSource
     from uprightnet.data.datasets import TrainView
     from uprightnet.training.config import DataConfig
 
@@ -120,15 +121,8 @@ def test_train_view_mirrors_at_its_rate_and_only_when_asked():
         "up": np.array([0.3, -0.9539392, 0.0]),
     }
 
-    class Source:
-        def __len__(self):
-            return 200
-
-        def __getitem__(self, index):
-            return sample
-
     def mirrored(rate):
-        view = TrainView(Source(), (48, 32), None, seed=0, mirror=rate)
+        view = TrainView(ConstantSource(sample, 200), (48, 32), None, seed=0, mirror=rate)
         return [bool(view[i]["up"][0] < 0) for i in range(len(view))]
 
     assert not any(mirrored(0.0)) and all(mirrored(1.0))

@@ -3,16 +3,19 @@
 None of it moves a pixel, so the ground truth (up vector, normals, ``K``) stays exact. It widens
 what the network sees of its few real scenes (100 training panoramas): real photos differ from
 each other and from our renders in white balance, exposure, sharpness, noise and compression far
-more than in geometry. The operations are torchvision's; the parameters come from a numpy
-generator, so a sample's jitter depends only on the seed it is given (as the crops do).
+more than in geometry. The operations are torchvision's (Pillow's for the JPEG compression); the
+parameters come from a numpy generator, so a sample's jitter depends only on the seed it is given
+(as the crops do).
 """
 
 from __future__ import annotations
 
+import io
 from dataclasses import dataclass
 
 import numpy as np
 import torch
+from PIL import Image
 
 __all__ = ["Photometric", "photometric_jitter"]
 
@@ -66,6 +69,10 @@ def photometric_jitter(
         noise = torch.from_numpy(rng.standard_normal(x.shape).astype(np.float32))
         y = x.float() / 255 + float(rng.uniform(*p.noise_sigma)) * noise
         x = (y.clamp(0, 1) * 255).round().to(torch.uint8)
-    if u[3] < p.p_jpeg:
-        x = F.jpeg(x, int(rng.integers(p.jpeg_quality[0], p.jpeg_quality[1] + 1)))
-    return x.permute(1, 2, 0).numpy()
+    out = x.permute(1, 2, 0).numpy()
+    if u[3] < p.p_jpeg:  # Pillow's encoder (torchvision's image coding is deprecated)
+        buffer = io.BytesIO()
+        quality = int(rng.integers(p.jpeg_quality[0], p.jpeg_quality[1] + 1))
+        Image.fromarray(np.ascontiguousarray(out)).save(buffer, format="JPEG", quality=quality)
+        out = np.asarray(Image.open(buffer).convert("RGB"))
+    return out
