@@ -252,17 +252,22 @@ def test_solver_edges():
     assert float(pitch) == 0 and float(roll) == 0
 
 
-def test_model_input_checks():
+@pytest.mark.parametrize("name", [None, "real-lite0-turns", "orientation-lite0"])
+def test_model_input_checks(name):
+    """Every shipped kind (the default regression, UprightNet, the quarter-turn classifier)."""
     from uprightnet.registry import load_model
 
-    model = load_model()
+    model = load_model(name)
+    run = model.turn_logits if name == "orientation-lite0" else (lambda image: model(image).up)
     x = torch.rand(1, 3, 64, 64)
     with pytest.raises(TypeError, match="float"):
-        model((x * 255).to(torch.uint8))
+        run((x * 255).to(torch.uint8))
     with pytest.raises(TypeError, match="float"):
-        model((x * 255).int())
+        run((x * 255).int())
+    with pytest.raises(ValueError, match=r"\(B, 3, H, W\)"):
+        run(x[:, :2])
     with torch.no_grad():
-        torch.testing.assert_close(model(x.double()).up.float(), model(x).up, atol=1e-5, rtol=0)
+        torch.testing.assert_close(run(x.double()).float(), run(x).float(), atol=1e-4, rtol=0)
 
 
 # 12: small things

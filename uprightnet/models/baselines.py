@@ -25,7 +25,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from uprightnet.geometry import horizon_parameters, pitch_roll_from_up, up_from_horizon, up_from_pitch_roll
-from uprightnet.models.uprightnet import ENCODER_CHANNELS, ModelConfig, make_encoder
+from uprightnet.models.uprightnet import ENCODER_CHANNELS, ModelConfig, check_image, make_encoder
 
 __all__ = ["BINS", "RANGES", "BaselineNet", "BaselinePrediction", "baseline_losses"]
 
@@ -102,10 +102,7 @@ class BaselineNet(nn.Module):
         self.register_buffer("std", torch.tensor(std).view(1, 3, 1, 1), persistent=False)
 
     def forward(self, image: Tensor, K: Tensor | None = None) -> BaselinePrediction:
-        if not isinstance(image, Tensor) or image.ndim != 4 or image.shape[1] != 3:
-            raise ValueError("image must be a (B, 3, H, W) tensor")
-        if not image.is_floating_point():
-            raise TypeError(f"image must be a float tensor of RGB in [0, 1], got {image.dtype}")
+        image = check_image(image, self.mean.dtype)
         h, w = image.shape[-2:]
         feat = self.encoder((image - self.mean) / self.std)[-1].float().mean((2, 3))
         out = {k: head(feat).float() for k, head in self.heads.items()}

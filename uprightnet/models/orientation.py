@@ -26,6 +26,7 @@ from uprightnet.models.uprightnet import (
     ORIENTATION_GRID,
     ModelConfig,
     centre_square,
+    check_image,
     grid_pool,
     make_encoder,
 )
@@ -61,10 +62,7 @@ class OrientationNet(nn.Module):
 
     def turn_logits(self, image: Tensor) -> Tensor:
         """Square crops ``(B, 3, S, S)`` -> ``(B, 4)`` logits of the quarter-turn."""
-        if not isinstance(image, Tensor) or image.ndim != 4 or image.shape[1] != 3:
-            raise ValueError("image must be a (B, 3, H, W) tensor")
-        if not image.is_floating_point():
-            raise TypeError(f"image must be a float tensor of RGB in [0, 1], got {image.dtype}")
+        image = check_image(image, self.mean.dtype)
         features = grid_pool(self.encoder((image - self.mean) / self.std)[-1])
         return self.orientation(self.dropout(features)).float()
 

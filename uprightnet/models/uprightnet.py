@@ -297,18 +297,7 @@ class UprightNet(nn.Module):
         self._register_load_state_dict_pre_hook(_rename_legacy_keys)
 
     def _check(self, image: Tensor) -> Tensor:
-        if not isinstance(image, Tensor):
-            raise TypeError(f"image must be a torch.Tensor, got {type(image).__name__}")
-        if image.ndim != 4 or image.shape[1] != 3:
-            raise ValueError(f"image must be (B, 3, H, W), got {tuple(image.shape)}")
-        if not image.is_floating_point():
-            raise TypeError(
-                f"image must be a float tensor of RGB in [0, 1], got {image.dtype} "
-                "(for 0..255 integers use image.float() / 255)"
-            )
-        if image.dtype != self.mean.dtype and not torch.is_autocast_enabled(image.device.type):
-            image = image.to(self.mean.dtype)  # e.g. a float64 input for a float32 model
-        return image
+        return check_image(image, self.mean.dtype)
 
     @property
     def takes_intrinsics(self) -> bool:
@@ -363,6 +352,23 @@ class UprightNet(nn.Module):
         if self.orientation is not None:  # trained on squares: it sees the centre square
             orientation = self.orientation(grid_pool(centre_square(deepest))).float()
         return Prediction(frames, layout, weights, up, orientation)
+
+
+def check_image(image: Tensor, dtype: torch.dtype) -> Tensor:
+    """A network's ``(B, 3, H, W)`` float RGB input in [0, 1], checked (a one-line error for
+    anything else) and cast to the network's ``dtype`` outside autocast (e.g. float64 in)."""
+    if not isinstance(image, Tensor):
+        raise TypeError(f"image must be a torch.Tensor, got {type(image).__name__}")
+    if image.ndim != 4 or image.shape[1] != 3:
+        raise ValueError(f"image must be (B, 3, H, W), got {tuple(image.shape)}")
+    if not image.is_floating_point():
+        raise TypeError(
+            f"image must be a float tensor of RGB in [0, 1], got {image.dtype} "
+            "(for 0..255 integers use image.float() / 255)"
+        )
+    if image.dtype != dtype and not torch.is_autocast_enabled(image.device.type):
+        image = image.to(dtype)  # e.g. a float64 input for a float32 model
+    return image
 
 
 def centre_square(x: Tensor) -> Tensor:
