@@ -544,21 +544,15 @@ class Estimator:
         ``looks``: one batch of the photo as it is (``False``) or mirrored (``True``); the up
         vector is the mean of their answers, each mirrored back; maps and turns come from the first.
         ``network``: which network (default :attr:`model`)."""
-        device = torch.device(self.config.device)
         t = time.perf_counter()
         small = prepare_image(rgb, self.config.network_area)
         times["resize"] = times.get("resize", 0.0) + time.perf_counter() - t
         model = network if network is not None else self.model  # loaded on first use, outside the timings
         t = time.perf_counter()
         x0 = self._input(small)
-        K_in = self._input_intrinsics(rgb.shape[:2], K) if getattr(model, "takes_intrinsics", False) else None
-        K_t = None if K_in is None else torch.from_numpy(K_in)[None]
         _, M, _ = mirror(torch.eye(3, dtype=torch.float64), small.shape[1])
         x = torch.cat([x0.flip(3) if m else x0 for m in looks]).contiguous(memory_format=torch.channels_last)
-        kwargs = {}
-        if K_t is not None:
-            K_m = mirror(K_t, small.shape[1])[0]
-            kwargs = {"K": torch.cat([K_m if m else K_t for m in looks]).float().to(device)}
+        kwargs = self._intrinsics_input(model, rgb.shape[:2], K, looks, small.shape[1])
         with self._inference():
             pred = model(x, **kwargs)
         ups = torch.nn.functional.normalize(pred.up.double().cpu(), dim=-1)
@@ -579,16 +573,31 @@ class Estimator:
     ) -> dict[str, np.ndarray]:
         """An UprightNet's ``frames`` ``(9, h, w)``, ``layout`` and ``weights`` ``(3, h, w)`` for
         the network input ``x`` ``(1, 3, h, w)`` of an ``size = (H, W)`` photo."""
-        kwargs = {}
-        if getattr(model, "takes_intrinsics", False):
-            K_in = self._input_intrinsics(size, K)
-            kwargs = {"K": torch.from_numpy(K_in)[None].float().to(x.device)}
+        kwargs = self._intrinsics_input(model, size, K, (False,), x.shape[-1])
         with self._inference():
             frames, layout, weights = model.maps(x, **kwargs)  # type: ignore[operator]
         return {
             k: v[0].float().cpu().numpy()
             for k, v in (("frames", frames), ("layout", layout), ("weights", weights))
         }
+
+    def _intrinsics_input(
+        self,
+        model: torch.nn.Module,
+        size: tuple[int, int],
+        K: np.ndarray | None,
+        looks: tuple[bool, ...],
+        width: int,
+    ) -> dict[str, torch.Tensor]:
+        """``{"K": (len(looks), 3, 3)}``, the network input's intrinsics (``width`` pixels wide) for
+        each look of a ``size = (H, W)`` photo, mirrored for a mirrored look, for a model that takes
+        them; ``{}`` for one that does not (or keeps an unknown ``K`` unknown)."""
+        K_in = self._input_intrinsics(size, K) if getattr(model, "takes_intrinsics", False) else None
+        if K_in is None:
+            return {}
+        K_t = torch.from_numpy(K_in)[None]
+        K_m = mirror(K_t, width)[0]
+        return {"K": torch.cat([K_m if m else K_t for m in looks]).float().to(self.config.device)}
 
     def _mirrored_mean(
         self, rgb: np.ndarray, up: np.ndarray, K: np.ndarray | None, times: dict[str, float]
