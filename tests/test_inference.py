@@ -297,10 +297,11 @@ def test_the_quarter_turn_classifier_decides_when_there_is_one(monkeypatch):
         "classifier_turn_weight": 1.0,
         "head_turn_weight": 0.0,
         "turn_prior": (1, 1, 1, 1),
+        "turn_threshold": 0.98,
     }
     est = Estimator(EstimatorConfig(**alone)).estimate(photo)
     assert est.turned == 1 and asked == [photo.shape] and abs(est.roll_deg + 90 - 5.0) < 3.0
-    sure = Estimator(EstimatorConfig(**alone, turn_threshold=0.995))
+    sure = Estimator(EstimatorConfig(**{**alone, "turn_threshold": 0.995}))
     assert sure.estimate(photo).turned == 0
 
 
@@ -321,6 +322,7 @@ def test_the_classifier_and_the_network_head_decide_together(monkeypatch, tmp_pa
             classifier_turn_weight=1.0,
             head_turn_weight=weight,
             turn_prior=(1, 1, 1, 1),
+            turn_threshold=0.98,
         )
         return Estimator(config).estimate(photo, K=K).turned
 
@@ -345,7 +347,9 @@ def test_the_turn_prior_asks_more_evidence_for_rarer_turns(monkeypatch, says, tu
         Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None, centre=None: np.array(says)
     )
     # the default prior, the classifier's answer as it is
-    config = EstimatorConfig(orientation_model="any", classifier_turn_weight=1.0, head_turn_weight=0.0)
+    config = EstimatorConfig(
+        orientation_model="any", classifier_turn_weight=1.0, head_turn_weight=0.0, turn_threshold=0.98
+    )
     assert Estimator(config).estimate(photo, K=K).turned == turned
 
 
@@ -370,7 +374,11 @@ def test_the_classifier_looks_at_more_only_when_in_doubt(monkeypatch, centre, mo
 
     monkeypatch.setattr(Estimator, "turn_probabilities", says)
     config = EstimatorConfig(
-        orientation_model="any", classifier_turn_weight=1.0, head_turn_weight=0.0, turn_prior=(1, 1, 1, 1)
+        orientation_model="any",
+        classifier_turn_weight=1.0,
+        head_turn_weight=0.0,
+        turn_prior=(1, 1, 1, 1),
+        turn_threshold=0.98,
     )
     assert Estimator(config).estimate(photo, K=K).turned == turned
     assert asked == looks
@@ -394,7 +402,11 @@ def test_an_orientation_in_doubt_is_reported_with_its_odds(monkeypatch, says, tu
         Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None, centre=None: np.array(says)
     )
     config = EstimatorConfig(
-        orientation_model="any", classifier_turn_weight=1.0, head_turn_weight=0.0, turn_prior=(1, 1, 1, 1)
+        orientation_model="any",
+        classifier_turn_weight=1.0,
+        head_turn_weight=0.0,
+        turn_prior=(1, 1, 1, 1),
+        turn_threshold=0.98,
     )
     est = Estimator(config).estimate(photo, K=K)
     assert est.turned == turned and est.orientation_doubt == doubt

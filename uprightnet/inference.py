@@ -135,8 +135,11 @@ class EstimatorConfig:
     """The classifier looks at the centre square first, and at all ``orientation_views`` only when
     that decision gives an upright photo less than this probability (on held-out and dev photos,
     the same decisions as looking at all of them always, at a third of the cost for most photos)."""
-    turn_threshold: float = 0.98
-    """The probability of one non-zero quarter-turn needed to turn the photo."""
+    turn_threshold: float = 0.998
+    """The probability of one non-zero quarter-turn needed to turn the photo (with
+    ``classifier_turn_weight``, set on held-out crops, our rooms and our streets: the setting among
+    weights 1.5-3 and thresholds 0.98-0.998 that finds the most turned crops where neither it nor a
+    step either way turns an upright photo of the three)."""
     turn_doubt: float = 0.5
     """An estimate whose orientation as reported (upright, or the turn found) has a probability
     below this is marked ``Estimate.orientation_doubt``: the photo may be turned by a quarter-turn
@@ -145,7 +148,7 @@ class EstimatorConfig:
     """How often a photo without EXIF orientation comes turned by 0, 1, 2, 3 quarter-turns: the
     quarter-turn answers are multiplied by it (their classifiers learnt from balanced turns), so an
     upside-down answer needs far stronger evidence than a sideways one."""
-    classifier_turn_weight: float = 2.0
+    classifier_turn_weight: float = 2.25
     """The weight of the classifier's answer in the turn decision (see ``head_turn_weight``)."""
     head_turn_weight: float = 0.5
     """With a classifier: the weights of its answer and of the network's own orientation head
