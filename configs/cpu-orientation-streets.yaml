@@ -4,7 +4,8 @@
 # (init). Data: data/synth_train (342 rooms, seed 1), data/synth_rooms2 (`uprightnet synth --out
 # data/synth_rooms2 --count 1600 --seed 31 --size 256x192 --workers 2`), data/synth_streets
 # (`uprightnet synth --out data/synth_streets --scene streets --count 700 --seed 21 --size 256x192
-# --workers 2`). About 1 s a step on a 2-core CPU (315 steps an epoch).
+# --workers 2`). About 1 s a step on a 2-core CPU (315 steps an epoch). Measured (docs/results.md,
+# "More rooms"): far better on our synthetic photos, surer where wrong on real ones; not shipped.
 model:
   encoder: efficientnet-lite0
   pretrained: false  # every weight comes from init
