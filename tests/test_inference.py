@@ -18,6 +18,16 @@ from uprightnet.inference import (
 )
 from uprightnet.lines.focal import intrinsics
 
+# the turn decision from a (monkeypatched) classifier's answer as it is: weight 1, no network head,
+# no prior, the threshold these tests exercise (the defaults are set on held-out photos)
+CLASSIFIER_ALONE = {
+    "orientation_model": "any",
+    "classifier_turn_weight": 1.0,
+    "head_turn_weight": 0.0,
+    "turn_prior": (1, 1, 1, 1),
+    "turn_threshold": 0.98,
+}
+
 
 def draw_room(up, K, size=(640, 480), seed=0):
     """A synthetic photo: dark Manhattan segments drawn on a light background."""
@@ -291,14 +301,7 @@ def test_the_quarter_turn_classifier_decides_when_there_is_one(monkeypatch):
 
     monkeypatch.setattr(Estimator, "turn_probabilities", says_one_turn)
     # the classifier alone (head weight 0): the shipped network's own head has no say
-    alone = {
-        "orientation_model": "any-classifier",
-        "orientation_views": 1,
-        "classifier_turn_weight": 1.0,
-        "head_turn_weight": 0.0,
-        "turn_prior": (1, 1, 1, 1),
-        "turn_threshold": 0.98,
-    }
+    alone = {**CLASSIFIER_ALONE, "orientation_views": 1}
     est = Estimator(EstimatorConfig(**alone)).estimate(photo)
     assert est.turned == 1 and asked == [photo.shape] and abs(est.roll_deg + 90 - 5.0) < 3.0
     sure = Estimator(EstimatorConfig(**{**alone, "turn_threshold": 0.995}))
@@ -316,14 +319,7 @@ def test_the_classifier_and_the_network_head_decide_together(monkeypatch, tmp_pa
 
     def turned(head_says: int, weight: float, strength: float = 3.0) -> int:
         model = str(model_that_says(tmp_path, head_says, strength))
-        config = EstimatorConfig(
-            model=model,
-            orientation_model="any",
-            classifier_turn_weight=1.0,
-            head_turn_weight=weight,
-            turn_prior=(1, 1, 1, 1),
-            turn_threshold=0.98,
-        )
+        config = EstimatorConfig(**{**CLASSIFIER_ALONE, "model": model, "head_turn_weight": weight})
         return Estimator(config).estimate(photo, K=K).turned
 
     assert turned(1, 0.0) == 0  # the classifier alone is not sure enough (0.9 < 0.98)
@@ -347,9 +343,7 @@ def test_the_turn_prior_asks_more_evidence_for_rarer_turns(monkeypatch, says, tu
         Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None, centre=None: np.array(says)
     )
     # the default prior, the classifier's answer as it is
-    config = EstimatorConfig(
-        orientation_model="any", classifier_turn_weight=1.0, head_turn_weight=0.0, turn_threshold=0.98
-    )
+    config = EstimatorConfig(**{**CLASSIFIER_ALONE, "turn_prior": EstimatorConfig.turn_prior})
     assert Estimator(config).estimate(photo, K=K).turned == turned
 
 
@@ -373,13 +367,7 @@ def test_the_classifier_looks_at_more_only_when_in_doubt(monkeypatch, centre, mo
         return np.array(centre if views == 1 else more)
 
     monkeypatch.setattr(Estimator, "turn_probabilities", says)
-    config = EstimatorConfig(
-        orientation_model="any",
-        classifier_turn_weight=1.0,
-        head_turn_weight=0.0,
-        turn_prior=(1, 1, 1, 1),
-        turn_threshold=0.98,
-    )
+    config = EstimatorConfig(**CLASSIFIER_ALONE)
     assert Estimator(config).estimate(photo, K=K).turned == turned
     assert asked == looks
     asked.clear()
@@ -401,13 +389,7 @@ def test_an_orientation_in_doubt_is_reported_with_its_odds(monkeypatch, says, tu
     monkeypatch.setattr(
         Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None, centre=None: np.array(says)
     )
-    config = EstimatorConfig(
-        orientation_model="any",
-        classifier_turn_weight=1.0,
-        head_turn_weight=0.0,
-        turn_prior=(1, 1, 1, 1),
-        turn_threshold=0.98,
-    )
+    config = EstimatorConfig(**CLASSIFIER_ALONE)
     est = Estimator(config).estimate(photo, K=K)
     assert est.turned == turned and est.orientation_doubt == doubt
     assert est.turn_probabilities is not None

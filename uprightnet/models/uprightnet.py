@@ -296,16 +296,13 @@ class UprightNet(nn.Module):
         self.register_buffer("columns", torch.tensor(used).view(1, 3, 1, 1), persistent=False)
         self._register_load_state_dict_pre_hook(_rename_legacy_keys)
 
-    def _check(self, image: Tensor) -> Tensor:
-        return check_image(image, self.mean.dtype)
-
     @property
     def takes_intrinsics(self) -> bool:
         """A camera-aware network (``model.ray_input``) needs ``K`` of its input."""
         return self.config.ray_input
 
     def _run(self, image: Tensor, K: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        image = self._check(image)
+        image = check_image(image, self.mean.dtype)
         size = (image.shape[-2], image.shape[-1])
         rays = None
         if self.config.ray_input:
@@ -340,7 +337,7 @@ class UprightNet(nn.Module):
         orientation head is trained on, see :func:`uprightnet.training.turns.turned_squares`)."""
         if self.orientation is None:
             raise ValueError("this model has no orientation head (model.orientation_head=true)")
-        image = self._check(image)
+        image = check_image(image, self.mean.dtype)
         return self.orientation(grid_pool(self.encoder((image - self.mean) / self.std)[-1])).float()
 
     def forward(self, image: Tensor, mask: Tensor | None = None, K: Tensor | None = None) -> Prediction:
