@@ -54,7 +54,7 @@ def main() -> None:
             if entry.K is None or entry.up is None:
                 continue
             rgb = load_image(resolve_image_path(folder, entry)).rgb
-            segments = detect_segments(rgb, scale=estimator.lsd_scale)
+            segments = detect_segments(rgb, scale=estimator.lsd_scale, strips=estimator.lsd_strips)
             up = np.asarray(entry.up, dtype=np.float64)
             photos.append(
                 (segments, np.asarray(entry.K, dtype=np.float64), rgb.shape[1::-1], up / np.linalg.norm(up))

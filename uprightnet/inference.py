@@ -118,6 +118,10 @@ class EstimatorConfig:
     """Estimate an unknown focal length from the segments (``lines`` and ``hybrid``)."""
     lsd_scale: float = 0.8
     """LSD's internal scale."""
+    lsd_strips: int = 2
+    """LSD searches this many side-by-side strips of the photo, one thread each, and joins the
+    pieces of a segment that crosses a cut (:func:`uprightnet.lines.detect.detect_segments`):
+    half the time of the lines stage on two cores, the same estimates within noise."""
     max_pixels: int | None = DEFAULT_MAX_PIXELS
     """Image files larger than this are refused (a decompression bomb?); ``None``: no limit."""
     detect_turns: bool = True
@@ -755,7 +759,7 @@ class Estimator:
             from uprightnet.lines.detect import detect_segments
 
             t = time.perf_counter()
-            segments = detect_segments(rgb, scale=self.config.lsd_scale)
+            segments = detect_segments(rgb, scale=self.config.lsd_scale, strips=self.config.lsd_strips)
             times["lines"] = time.perf_counter() - t
         return _Prepared(rgb, loaded, segments, times)
 
