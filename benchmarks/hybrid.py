@@ -1,7 +1,7 @@
 """Speed of one estimate on a 640x480 photo, split by stage: decode, resize, network, lines, solver.
 
 Run: ``python -m benchmarks.hybrid [--image PHOTO] [--method hybrid] [--repeats 20] [--no-k]
-[--mirror always|weak|never] [--checkpoint NAME] [--second-model NAME]``.
+[--mirror always|weak|never] [--checkpoint NAME] [--second-model NAME] [--lsd-strips N]``.
 Without ``--image`` it uses the first photo of ``../shared/realdata/yud_train`` (640x480) when that
 folder exists, else a synthetic room rendered on the spot. Prints the median milliseconds of each
 stage (from :attr:`uprightnet.inference.Estimate.timings`, so the stages are exactly those of the
@@ -51,18 +51,26 @@ def main() -> None:
     parser.add_argument("--mirror", choices=MIRRORS, default=EstimatorConfig.mirror)
     parser.add_argument("--checkpoint", default=None, help="the network (default: the shipped one)")
     parser.add_argument("--second-model", default=None, help="a second network (default: none)")
+    parser.add_argument(
+        "--lsd-strips", type=int, default=EstimatorConfig.lsd_strips, help="LSD's strips, one thread each"
+    )
     args = parser.parse_args()
     given_k = "no K" if args.no_k else "with K"
     second = f" + {args.second_model}" if args.second_model else ""
     nets = f"network {args.checkpoint or 'default'}{second}"
-    print(header(f"one estimate, method {args.method}, {given_k}, mirror {args.mirror}, {nets}"))
+    strips = f"LSD in {args.lsd_strips} strip{'s' * (args.lsd_strips > 1)}"
+    print(header(f"one estimate, method {args.method}, {given_k}, mirror {args.mirror}, {nets}, {strips}"))
     with tempfile.TemporaryDirectory() as tmp:
         if args.image:
             image, K = Path(args.image), None
         else:
             image, K = default_image(Path(tmp))
         config = EstimatorConfig(
-            method=args.method, mirror=args.mirror, model=args.checkpoint, second_model=args.second_model
+            method=args.method,
+            mirror=args.mirror,
+            model=args.checkpoint,
+            second_model=args.second_model,
+            lsd_strips=args.lsd_strips,
         )
         estimator = Estimator(config)
         given = None if args.no_k or K is None else np.asarray(K)

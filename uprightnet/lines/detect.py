@@ -9,6 +9,7 @@ pieces of a segment that crosses a cut joined again.
 from __future__ import annotations
 
 import itertools
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -32,6 +33,16 @@ def _to_gray(image: np.ndarray) -> np.ndarray:
     if image.ndim == 3:
         image = cv2.cvtColor(np.ascontiguousarray(image[..., :3]), cv2.COLOR_RGB2GRAY)
     return np.ascontiguousarray(image)
+
+
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+
+
+def _pool(threads: int) -> ThreadPoolExecutor:
+    """A pool of ``threads`` threads, made on first use and kept (a thread's first LSD is slower)."""
+    if threads not in _POOLS:
+        _POOLS[threads] = ThreadPoolExecutor(threads, thread_name_prefix="lsd")
+    return _POOLS[threads]
 
 
 def _lsd(gray: np.ndarray, scale: float, x0: int = 0) -> np.ndarray:
@@ -120,11 +131,8 @@ def detect_segments(
     if len(cuts) == 2:
         segments = _lsd(gray, scale)
     else:
-        from concurrent.futures import ThreadPoolExecutor
-
         parts = [(np.ascontiguousarray(gray[:, a:b]), scale, a) for a, b in itertools.pairwise(cuts)]
-        with ThreadPoolExecutor(len(parts)) as pool:
-            pieces = list(pool.map(lambda p: _lsd(*p), parts))
+        pieces = list(_pool(len(parts)).map(lambda p: _lsd(*p), parts))
         segments = pieces[0]
         for cut, right in zip(cuts[1:-1], pieces[1:], strict=True):
             segments = _join_at_cut(segments, right, float(cut))
