@@ -138,6 +138,26 @@ def test_the_network_sees_the_photo_and_its_mirror_image():
     np.testing.assert_allclose(a.up, mean, atol=2e-3)  # bf16: one batch of two against two of one
 
 
+def test_a_principal_point_off_centre_turns_the_networks_answer():
+    """The network never sees ``K``: for the same pixels, a principal point ``d`` px below the
+    centre turns its answer by ``atan(d / f)`` about the camera's x axis, less pitched up (the ray
+    through the image centre, which it answers for, points that much up); with
+    ``recentre=False`` the answer is the same."""
+    img = draw_room(up_deg(6.0, 9.0), intrinsics(300.0, 320, 240), size=(320, 240), seed=4)
+    centred = intrinsics(300.0, 320, 240)
+    shifted = centred.copy()
+    shifted[1, 2] += 12.0
+    on = Estimator(EstimatorConfig(method="network", detect_turns=False, mirror="never"))
+    off = Estimator(EstimatorConfig(method="network", detect_turns=False, mirror="never", recentre=False))
+    a, b = on.estimate(img, K=centred), on.estimate(img, K=shifted)
+    turn = math.degrees(math.acos(np.clip(a.up @ b.up, -1.0, 1.0)))
+    about_x = math.degrees(math.atan(12.0 / 300.0)) * math.sqrt(1 - a.up[0] ** 2)
+    assert turn == pytest.approx(about_x, abs=0.02)
+    assert a.pitch_deg - b.pitch_deg == pytest.approx(turn, abs=0.1)
+    np.testing.assert_allclose(off.estimate(img, K=shifted).up, off.estimate(img, K=centred).up, atol=1e-9)
+    np.testing.assert_allclose(off.estimate(img, K=centred).up, a.up, atol=1e-9)
+
+
 def test_the_hybrid_asks_about_the_mirror_image_only_where_its_lines_are_weak():
     """``mirror="weak"``: a photo without lines gets the network's two-look answer (that of the
     network method), a photo with good lines the one-look prior, and ``always`` two looks there."""

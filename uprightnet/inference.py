@@ -48,6 +48,7 @@ from PIL import Image
 
 from uprightnet.data.images import DEFAULT_MAX_PIXELS, ImageError, LoadedImage, load_image, to_rgb8
 from uprightnet.geometry import (
+    centring_rotation,
     horizon_line,
     mirror,
     pitch_roll_from_up,
@@ -116,6 +117,11 @@ class EstimatorConfig:
     """Horizontal field of view assumed when nothing gives the focal length."""
     estimate_focal: bool = True
     """Estimate an unknown focal length from the segments (``lines`` and ``hybrid``)."""
+    recentre: bool = True
+    """Where ``K`` is known and the network does not take it, put the network's answer through
+    :func:`uprightnet.geometry.centring_rotation`: such a network learnt from images centred on
+    their principal point, so it answers for the ray through the image centre (YUD's principal
+    point is 11 px below its centre: 0.93 deg of pitch)."""
     lsd_scale: float = 0.8
     """LSD's internal scale."""
     lsd_strips: int = 2
@@ -564,6 +570,10 @@ class Estimator:
             pred = model(x, **kwargs)
         ups = torch.nn.functional.normalize(pred.up.double().cpu(), dim=-1)
         up = _mean_direction(np.stack([(M @ u if m else u).numpy() for u, m in zip(ups, looks, strict=True)]))
+        if K is not None and self.config.recentre and not getattr(model, "takes_intrinsics", False):
+            K_in = input_intrinsics(K, rgb.shape[1], rgb.shape[0], self.config.network_area)
+            R = centring_rotation(torch.from_numpy(K_in), small.shape[1], small.shape[0])
+            up = R.numpy() @ up
         out = None
         if maps and hasattr(pred, "frames"):
             out = {k: getattr(pred, k)[0].float().cpu().numpy() for k in ("frames", "layout", "weights")}

@@ -192,3 +192,23 @@ def test_horizon_parameters_worked_example_and_round_trip():
     Ks = K.expand(200, 3, 3)
     back = up_from_horizon(Ks, *horizon_parameters(Ks, ups, 640, 480), 640, 480)
     torch.testing.assert_close(back, ups)
+
+
+def test_centring_rotation_worked_example_and_properties():
+    from uprightnet.geometry import centring_rotation
+
+    torch.testing.assert_close(centring_rotation(K, 640, 480), torch.eye(3, dtype=torch.float64))
+    # the principal point 10.95 px below and 12.95 px left of the centre (YUD's camera)
+    K_off = torch.tensor([[674.9, 0.0, 306.55], [0.0, 674.9, 250.45], [0.0, 0.0, 1.0]], dtype=torch.float64)
+    R = centring_rotation(K_off, 640, 480)
+    torch.testing.assert_close(R @ R.T, torch.eye(3, dtype=torch.float64))
+    assert torch.linalg.det(R).item() == pytest.approx(1.0)
+    ray = torch.linalg.solve(K_off, torch.tensor([319.5, 239.5, 1.0], dtype=torch.float64))
+    torch.testing.assert_close(R[:, 2], ray / torch.linalg.vector_norm(ray))  # the centred camera's axis
+    level = torch.tensor([0.0, -1.0, 0.0], dtype=torch.float64)
+    pitch, roll = pitch_roll_from_up(R.T @ level)  # a level camera, seen from the centred one
+    assert math.degrees(pitch) == pytest.approx(math.degrees(math.atan(10.95 / 674.9)), abs=2e-3)
+    assert abs(math.degrees(roll)) < 0.02
+    batch = centring_rotation(torch.stack([K, K_off]), 640, 480)
+    torch.testing.assert_close(batch[1], R)
+    torch.testing.assert_close(batch[0], torch.eye(3, dtype=torch.float64))

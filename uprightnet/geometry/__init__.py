@@ -11,6 +11,7 @@ from uprightnet.geometry.angles import (
     wrap_angle,
 )
 from uprightnet.geometry.camera import (
+    centring_rotation,
     horizon_line,
     horizon_parameters,
     leveling_rotation,
@@ -39,6 +40,7 @@ from uprightnet.geometry.uncertainty import pitch_roll_std, up_covariance
 
 __all__ = [
     "angular_error",
+    "centring_rotation",
     "frame_columns",
     "frame_map_to_frames",
     "frames_to_frame_map",

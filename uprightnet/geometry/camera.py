@@ -21,6 +21,7 @@ from uprightnet.geometry.checks import check_last_dim, check_matrix
 from uprightnet.geometry.vectors import normalize
 
 __all__ = [
+    "centring_rotation",
     "horizon_line",
     "horizon_parameters",
     "leveling_rotation",
@@ -116,6 +117,40 @@ def leveling_rotation(up: Tensor, remove_pitch: bool = True) -> Tensor:
         -2,
     )
     return unpitch @ unroll
+
+
+def centring_rotation(K: Tensor, width: int, height: int) -> Tensor:
+    """Rotation ``R`` from the frame of a camera looking through the image centre to ``K``'s frame.
+
+    A network that never sees ``K`` learns from images whose principal point is their centre, so
+    its answer is the up vector of a camera whose optical axis is the ray through the image centre
+    ``c = ((width - 1) / 2, (height - 1) / 2)``: ``R`` is the smallest rotation that takes that
+    camera's axis ``(0, 0, 1)`` to the ray ``K^-1 (c, 1)``, and ``R u`` puts its answer ``u`` in the
+    frame of ``K`` (to first order in the principal point's offset over the focal length). The
+    identity when the principal point is the centre. Example: ``fy = 675``, the principal point
+    10.95 px below the centre: that ray points ``atan(10.95 / 675) = 0.93`` deg up, so a level
+    camera's up vector reads as pitched up 0.93 deg in the centred camera, and ``R`` takes it back.
+
+    Args:
+        K: ``(..., 3, 3)`` intrinsics.
+        width: image width, pixels.
+        height: image height, pixels.
+
+    Returns:
+        ``(..., 3, 3)`` rotation matrices.
+    """
+    check_matrix(K, 3, 3, "K")
+    centre = torch.tensor([(width - 1) / 2, (height - 1) / 2, 1.0], dtype=K.dtype, device=K.device)
+    ray = normalize(torch.linalg.solve(K, centre.expand(K.shape[:-1])))
+    z = torch.zeros_like(ray)
+    z[..., 2] = 1.0
+    axis = torch.linalg.cross(z, ray)  # sin(angle) times the unit axis
+    cos = ray[..., 2]
+    a = torch.zeros(*ray.shape, 3, dtype=K.dtype, device=K.device)  # the cross-product matrix [axis]x
+    a[..., 0, 1], a[..., 0, 2], a[..., 1, 2] = -axis[..., 2], axis[..., 1], -axis[..., 0]
+    a = a - a.transpose(-1, -2)
+    eye = torch.eye(3, dtype=K.dtype, device=K.device)
+    return eye + a + (a @ a) / (1 + cos).clamp_min(1e-12)[..., None, None]  # Rodrigues
 
 
 def straighten_homography(K: Tensor, up: Tensor, remove_pitch: bool = False) -> Tensor:
