@@ -4,7 +4,8 @@
 # rooms beside the 1942 and the streets, and 4800 panorama crops an epoch so that real photos stay
 # about half of each epoch. Data as configs/cpu-real-reg-rooms.yaml, plus
 # uprightnet synth --out data/synth_rooms3 --count 2000 --seed 41 --size 256x192 --workers 2
-# (about 15 minutes here). About 0.9 s a step on a 2-core CPU (1180 steps an epoch).
+# (about 20 minutes here). About 0.7-0.8 s a step on a 2-core CPU (1180 steps an epoch, 64 minutes
+# for the 4 epochs).
 model:
   encoder: efficientnet-lite0
   decoder_width: 16

@@ -124,10 +124,12 @@ class EstimatorConfig:
     point is 11 px below its centre: 0.93 deg of pitch)."""
     lsd_scale: float = 0.8
     """LSD's internal scale."""
-    lsd_strips: int = 2
+    lsd_strips: int = 1
     """LSD searches this many side-by-side strips of the photo, one thread each, and joins the
-    pieces of a segment that crosses a cut (:func:`uprightnet.lines.detect.detect_segments`):
-    half the time of the lines stage on two cores, the same estimates within noise."""
+    pieces of a segment that crosses a cut (:func:`uprightnet.lines.detect.detect_segments`).
+    Two: about 60% of the lines stage's time on two cores, the same estimates within noise with
+    ``K``, but worse without it on held-out panorama crops (the focal search: median 1.25 ->
+    1.48 deg), so one by default."""
     max_pixels: int | None = DEFAULT_MAX_PIXELS
     """Image files larger than this are refused (a decompression bomb?); ``None``: no limit."""
     detect_turns: bool = True
