@@ -555,7 +555,9 @@ class Estimator:
         """The network's up vector, its maps (on request: the network's own, an UprightNet's, else
         those of :attr:`maps_model` for the first network) and its quarter-turn probabilities
         ``(4,)`` (``None`` without an orientation head). ``K``: the photo's
-        intrinsics, for a baseline that needs them (else it uses its own or the default FoV).
+        intrinsics, for a baseline that needs them (else it uses its own or the default FoV), and
+        to put the answer of a network that does not take them into their frame
+        (:attr:`EstimatorConfig.recentre`).
         ``looks``: one batch of the photo as it is (``False``) or mirrored (``True``); the up
         vector is the mean of their answers, each mirrored back; maps and turns come from the first.
         ``network``: which network (default :attr:`model`)."""
