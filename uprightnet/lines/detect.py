@@ -64,14 +64,14 @@ def _join_at_cut(left: np.ndarray, right: np.ndarray, cut: float, tol: float = 1
     for segs, side in ((left, 1.0), (right, -1.0)):
         xs = segs[:, [0, 2]]
         # the end nearer the cut, and the far one
-        near = np.argmax(side * xs, axis=1) if len(segs) else np.zeros(0, int)
+        near = np.argmax(side * xs, axis=1)  # (also for no segments: empty)
         rows = np.arange(len(segs))
         p_near = np.stack([segs[rows, 2 * near], segs[rows, 2 * near + 1]], 1)
         p_far = np.stack([segs[rows, 2 - 2 * near], segs[rows, 3 - 2 * near]], 1)
         ends.append((p_near, p_far))
     (ln, lf), (rn, rf) = ends
-    at_l = np.flatnonzero(np.abs(ln[:, 0] - (cut - 0.5)) <= tol + 1) if len(left) else np.zeros(0, int)
-    at_r = np.flatnonzero(np.abs(rn[:, 0] - (cut - 0.5)) <= tol + 1) if len(right) else np.zeros(0, int)
+    at_l = np.flatnonzero(np.abs(ln[:, 0] - (cut - 0.5)) <= tol + 1)
+    at_r = np.flatnonzero(np.abs(rn[:, 0] - (cut - 0.5)) <= tol + 1)
     if len(at_l) == 0 or len(at_r) == 0:
         return np.concatenate([left, right])
 
@@ -117,7 +117,8 @@ def detect_segments(
         max_segments: keep at most this many, the longest.
         scale: LSD's internal Gaussian down-scaling (0.8 is LSD's default).
         strips: cut the image into this many side-by-side strips, each searched in its own
-            thread (OpenCV releases the GIL): a segment crossing a cut comes back in pieces.
+            thread (OpenCV releases the GIL); the pieces of a segment crossing a cut are joined
+            again (:func:`_join_at_cut`).
 
     Returns:
         ``(N, 4)`` float64 end points, longest first; ``(0, 4)`` where none is found or the image
