@@ -89,6 +89,10 @@ class EstimatorConfig:
     device: str = "cpu"
     network_area: int = 256 * 192
     """The network sees the photo resized to about this many pixels (sides multiples of 32)."""
+    network_aspect: float | None = 4 / 3
+    """The network sees at most this wide or tall a centred window of the photo (width over
+    height): 4:3, the shape every network here learnt from, so that a portrait or a 16:9 photo
+    gives it its 4:3 middle (a centred crop keeps the up vector); ``None``: the whole photo."""
     bf16: bool = True
     """bfloat16 autocast for the network on the CPU (the solver always runs in float32 or better)."""
     mirror: Mirror = "weak"
@@ -199,6 +203,10 @@ class EstimatorConfig:
             raise ValueError(f"turn_doubt must be in [0, 1], got {self.turn_doubt!r}")
         if not 0 < self.default_hfov_deg < 180:
             raise ValueError(f"default_hfov_deg must be in (0, 180), got {self.default_hfov_deg}")
+        if self.network_aspect is not None and not (
+            math.isfinite(self.network_aspect) and self.network_aspect > 0
+        ):
+            raise ValueError(f"network_aspect must be a positive number or None, got {self.network_aspect!r}")
 
 
 @dataclass
@@ -321,35 +329,49 @@ class Estimate:
         }
 
 
-def _input_geometry(h: int, w: int, area: int, multiple: int) -> tuple[int, int, int, int, int, int]:
+def _input_geometry(
+    h: int, w: int, area: int, multiple: int, aspect: float | None = None
+) -> tuple[int, int, int, int, int, int]:
     """How :func:`prepare_image` maps a ``w x h`` photo: resized to ``nw x nh``, then the
     ``cw x ch`` window at ``(x0, y0)`` cut. Returns ``(nw, nh, x0, y0, cw, ch)``."""
-    s = math.sqrt(area / (w * h))
-    cw = max(multiple, round(w * s / multiple) * multiple)
-    ch = max(multiple, round(h * s / multiple) * multiple)
-    cover = max(cw / w, ch / h)
+    vw, vh = float(w), float(h)  # the part of the photo the window shows
+    if aspect is not None:
+        vw, vh = min(vw, h * aspect), min(vh, w / aspect)
+    s = math.sqrt(area / (vw * vh))
+    cw = max(multiple, round(vw * s / multiple) * multiple)
+    ch = max(multiple, round(vh * s / multiple) * multiple)
+    cover = max(cw / vw, ch / vh)
     nw, nh = max(cw, round(w * cover)), max(ch, round(h * cover))
     return nw, nh, (nw - cw) // 2, (nh - ch) // 2, cw, ch
 
 
-def prepare_image(image: np.ndarray, area: int = 256 * 192, multiple: int = 32) -> np.ndarray:
+def prepare_image(
+    image: np.ndarray, area: int = 256 * 192, multiple: int = 32, aspect: float | None = None
+) -> np.ndarray:
     """Resize isotropically and centre-crop to about ``area`` pixels with sides multiples of ``multiple``.
 
     The output size is the multiple-of-32 size nearest to the image scaled to ``area``; the image is
-    scaled to cover it and the overhang cropped. Neither step rotates the camera, so the up vector of
-    the result is the original's (its intrinsics are :func:`input_intrinsics`).
+    scaled to cover it and the overhang cropped. With ``aspect`` (width over height), the centred
+    window of the photo cut is at most that wide or tall (a portrait photo gives the landscape
+    middle of it). Neither step rotates the camera, so the up vector of the result is the
+    original's (its intrinsics are :func:`input_intrinsics`).
     """
     h, w = image.shape[:2]
-    nw, nh, x0, y0, cw, ch = _input_geometry(h, w, area, multiple)
+    nw, nh, x0, y0, cw, ch = _input_geometry(h, w, area, multiple, aspect)
     resized = np.asarray(Image.fromarray(image).resize((nw, nh), Image.Resampling.BILINEAR))
     return resized[y0 : y0 + ch, x0 : x0 + cw]
 
 
 def input_intrinsics(
-    K: np.ndarray, width: int, height: int, area: int = 256 * 192, multiple: int = 32
+    K: np.ndarray,
+    width: int,
+    height: int,
+    area: int = 256 * 192,
+    multiple: int = 32,
+    aspect: float | None = None,
 ) -> np.ndarray:
     """``(3, 3)`` intrinsics of :func:`prepare_image`'s output for a photo with intrinsics ``K``."""
-    nw, nh, x0, y0, _, _ = _input_geometry(height, width, area, multiple)
+    nw, nh, x0, y0, _, _ = _input_geometry(height, width, area, multiple, aspect)
     sx, sy = nw / width, nh / height  # pixel centres: x' = sx (x + 0.5) - 0.5 - x0
     T = np.array([[sx, 0, 0.5 * sx - 0.5 - x0], [0, sy, 0.5 * sy - 0.5 - y0], [0, 0, 1.0]])
     return T @ np.asarray(K, dtype=np.float64)
@@ -562,7 +584,7 @@ class Estimator:
         vector is the mean of their answers, each mirrored back; maps and turns come from the first.
         ``network``: which network (default :attr:`model`)."""
         t = time.perf_counter()
-        small = prepare_image(rgb, self.config.network_area)
+        small = prepare_image(rgb, self.config.network_area, aspect=self.config.network_aspect)
         times["resize"] = times.get("resize", 0.0) + time.perf_counter() - t
         model = network if network is not None else self.model  # loaded on first use, outside the timings
         t = time.perf_counter()
@@ -575,7 +597,9 @@ class Estimator:
         ups = torch.nn.functional.normalize(pred.up.double().cpu(), dim=-1)
         up = _mean_direction(np.stack([(M @ u if m else u).numpy() for u, m in zip(ups, looks, strict=True)]))
         if K is not None and self.config.recentre and not getattr(model, "takes_intrinsics", False):
-            K_in = input_intrinsics(K, rgb.shape[1], rgb.shape[0], self.config.network_area)
+            K_in = input_intrinsics(
+                K, rgb.shape[1], rgb.shape[0], self.config.network_area, aspect=self.config.network_aspect
+            )
             R = centring_rotation(torch.from_numpy(K_in), small.shape[1], small.shape[0])
             up = R.numpy() @ up
         out = None
@@ -668,7 +692,7 @@ class Estimator:
             if getattr(self.model, "predicts_fov", False):
                 return None
             K = intrinsics((w / 2) / math.tan(math.radians(self.config.default_hfov_deg) / 2), w, h)
-        return input_intrinsics(K, w, h, self.config.network_area)
+        return input_intrinsics(K, w, h, self.config.network_area, aspect=self.config.network_aspect)
 
     def _intrinsics(
         self,

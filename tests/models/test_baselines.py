@@ -71,17 +71,20 @@ def test_baselines_train_with_the_same_machinery(tmp_path, head):
             assert np.isfinite(est.up).all() and est.maps is None
 
 
-def test_input_intrinsics_follow_prepare_image():
-    """A 3D point drawn as a dot in the photo is where input_intrinsics projects it in the network's input."""
-    w, h = 400, 300
+@pytest.mark.parametrize(("w", "h", "aspect"), [(400, 300, None), (300, 400, 4 / 3), (640, 360, 4 / 3)])
+def test_input_intrinsics_follow_prepare_image(w, h, aspect):
+    """A 3D point drawn as a dot in the photo is where input_intrinsics projects it in the network's
+    input (the whole photo, or its centred window of at most ``aspect``)."""
     K = intrinsics(330.0, w, h)
-    X = np.array([0.3, -0.2, 2.0])
+    X = np.array([0.15, -0.1, 2.0])
     p = K @ X
     x, y = p[:2] / p[2]
     photo = np.zeros((h, w, 3), np.uint8)
     photo[round(y) - 3 : round(y) + 4, round(x) - 3 : round(x) + 4] = 255
-    small = prepare_image(photo, 256 * 192)
-    Ks = input_intrinsics(np.eye(3) @ K, w, h, 256 * 192)
+    small = prepare_image(photo, 256 * 192, aspect=aspect)
+    if aspect is not None:  # the centred window of that aspect, as near as sides of 32 allow
+        assert small.shape[:2] == (192, 256)
+    Ks = input_intrinsics(np.eye(3) @ K, w, h, 256 * 192, aspect=aspect)
     q = Ks @ X
     mass = small[..., 0].astype(float)
     ys, xs = np.mgrid[: small.shape[0], : small.shape[1]]
@@ -106,3 +109,50 @@ def test_a_representation_gives_the_unused_columns_no_weight(representation):
         assert bool((pred.weights[:, c] == 0).all()) == (name not in representation)
     with pytest.raises(ValueError, match="subset"):
         ModelConfig(representation="nn")
+
+
+def _with_deepest(model, deepest):
+    """``model`` whose encoder returns ``deepest`` as its last map, whatever the image."""
+    model.encoder.forward = lambda x, *a, **k: [deepest]  # type: ignore[method-assign]
+    return model
+
+
+def test_the_spatial_head_starts_as_the_pooled_one_and_sees_where_things_are():
+    torch.manual_seed(0)
+    model = build_model(ModelConfig(head="regression", norm="group", spatial_head=4)).eval()
+    image = torch.rand(2, 3, 96, 128)
+    with torch.no_grad():
+        deepest = model.encoder((image - model.mean) / model.std)[-1]
+        pooled = model.heads["angles"](deepest.mean((2, 3)))
+        out = model(image).outputs["angles"]
+    torch.testing.assert_close(out, pooled)  # zero at the start: the pooled head alone
+    # the same features in another place: the pooled head cannot tell, the spatial one can
+    top, bottom = torch.zeros(1, 512, 6, 8), torch.zeros(1, 512, 6, 8)
+    top[..., 0, 3], bottom[..., 5, 3] = 1.0, 1.0
+    torch.nn.init.normal_(model.spatial["angles"].weight)
+    with torch.no_grad():
+        a = _with_deepest(model, top)(image[:1]).outputs["angles"]
+        b = _with_deepest(model, bottom)(image[:1]).outputs["angles"]
+        torch.testing.assert_close(
+            model.heads["angles"](top.mean((2, 3))), model.heads["angles"](bottom.mean((2, 3)))
+        )
+    assert float((a - b).abs().max()) > 1e-3
+
+
+@pytest.mark.parametrize("size", [(96, 128), (128, 96), (64, 160)])
+def test_the_spatial_head_takes_any_input_size(size):
+    torch.manual_seed(0)
+    model = build_model(ModelConfig(head="regression", norm="group", spatial_head=4)).eval()
+    torch.nn.init.normal_(model.spatial["angles"].weight, std=0.01)
+    with torch.no_grad():
+        up = model(torch.rand(2, 3, *size)).up
+    assert up.shape == (2, 3) and torch.isfinite(up).all()
+
+
+def test_the_spatial_head_is_for_the_baseline_heads():
+    for head in ("uprightnet", "orientation"):
+        with pytest.raises(ValueError, match="spatial_head"):
+            ModelConfig(head=head, spatial_head=8)
+    with pytest.raises(ValueError, match="spatial_head"):
+        ModelConfig(head="regression", spatial_head=-1)
+    assert ModelConfig(head="deephorizon", spatial_head=8).spatial_head == 8

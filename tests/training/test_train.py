@@ -11,6 +11,7 @@ import torch.multiprocessing as mp
 from tests.helpers import tiny_train_config
 from uprightnet.cli.train import load_train_config
 from uprightnet.config import ConfigError, apply_overrides, from_dict, to_dict
+from uprightnet.models import ModelConfig
 from uprightnet.training.config import TrainConfig
 from uprightnet.training.loop import EpochBatches, Trainer
 from uprightnet.training.turns import turned_squares
@@ -180,7 +181,7 @@ def test_init_starts_from_a_checkpoint_and_adds_a_new_head(tmp_path):
     source.fit()
     config = replace(turns_config(tmp_path / "dst", max_steps=1), init=str(tmp_path / "src" / "last.pt"))
     started = Trainer(config)
-    started._init_from(config.init)
+    started.init_from(config.init)
     for key, value in params(source).items():
         torch.testing.assert_close(params(started)[key], value, rtol=0, atol=0, msg=key)
     assert "orientation.weight" in params(started)
@@ -222,3 +223,19 @@ def test_every_ablation_variant_is_a_valid_config_of_its_own():
         assert key not in seen, f"{name} repeats another variant"
         seen.add(key)
     assert repr(to_dict(from_dict(TrainConfig, base))) in seen  # "uprightnet" is the base itself
+
+
+def test_init_adds_a_spatial_head_that_starts_at_zero(tmp_path):
+    head = ModelConfig(decoder_width=8, norm="group", head="regression")
+    source = Trainer(tiny_train_config(tmp_path / "src", head, max_steps=1))
+    source.fit()
+    spatial = replace(head, spatial_head=4)
+    config = replace(
+        tiny_train_config(tmp_path / "dst", spatial, max_steps=1), init=str(tmp_path / "src" / "last.pt")
+    )
+    started = Trainer(config)
+    started.init_from(config.init)
+    assert float(started.model.spatial["angles"].weight.detach().abs().sum()) == 0.0
+    image = torch.rand(2, 3, 32, 64)
+    with torch.no_grad():
+        torch.testing.assert_close(started.model.eval()(image).up, source.model.eval()(image).up)

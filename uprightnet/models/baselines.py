@@ -1,6 +1,8 @@
 """The paper's learned baselines (its Tables 1 and 2), on the same encoders as UprightNet.
 
-The encoder's deepest feature map is averaged to one vector, then linear heads predict:
+The encoder's deepest feature map is averaged to one vector (and, with ``ModelConfig.spatial_head``,
+also reduced and resampled onto a grid of :data:`SPATIAL_GRID` cells, so that the heads know where
+things are in the image), then linear heads predict:
 
 - ``regression``: pitch and roll (radians), trained with an L1 loss;
 - ``deephorizon`` (Workman et al., BMVC 2016): the horizon's slope and offset, each classified into
@@ -27,7 +29,7 @@ from torch import Tensor, nn
 from uprightnet.geometry import horizon_parameters, pitch_roll_from_up, up_from_horizon, up_from_pitch_roll
 from uprightnet.models.uprightnet import ENCODER_CHANNELS, ModelConfig, check_image, make_encoder
 
-__all__ = ["BINS", "RANGES", "BaselineNet", "BaselinePrediction", "baseline_losses"]
+__all__ = ["BINS", "RANGES", "SPATIAL_GRID", "BaselineNet", "BaselinePrediction", "baseline_losses"]
 
 BINS = 100
 """Bins per classified parameter."""
@@ -37,6 +39,11 @@ RANGES = {
     "vfov": (math.radians(15.0), math.radians(110.0)),
 }
 """The interval each classified parameter's bins cover (values outside go to the end bins)."""
+SPATIAL_GRID = (6, 8)
+"""Rows and columns of the grid the spatial head sees: the stride-32 map of a 256 x 192 input
+itself; another input's map is resampled onto it (bilinearly, which ONNX exports for any size)."""
+SPATIAL_DROPOUT = 0.3
+"""Dropout on the spatial head's grid features while training."""
 DEFAULT_HFOV_DEG = 60.0
 """The horizontal field of view a horizon baseline without its own assumes when ``K`` is unknown."""
 
@@ -96,6 +103,17 @@ class BaselineNet(nn.Module):
             config.head, {"slope": BINS, "offset": BINS, "vfov": BINS}
         )
         self.heads = nn.ModuleDict({k: nn.Linear(channels, n) for k, n in names.items()})
+        self.spatial: nn.ModuleDict | None = None
+        if config.spatial_head:
+            cells = config.spatial_head * SPATIAL_GRID[0] * SPATIAL_GRID[1]
+            self.reduce = nn.Sequential(
+                nn.Conv2d(channels, config.spatial_head, 1), nn.ReLU(), nn.Dropout(SPATIAL_DROPOUT)
+            )
+            layers = {k: nn.Linear(cells, n) for k, n in names.items()}
+            for layer in layers.values():  # starts as the pooled heads alone
+                nn.init.zeros_(layer.weight)
+                nn.init.zeros_(layer.bias)
+            self.spatial = nn.ModuleDict(layers)
         self.mean: Tensor
         self.std: Tensor
         self.register_buffer("mean", torch.tensor(mean).view(1, 3, 1, 1), persistent=False)
@@ -104,9 +122,25 @@ class BaselineNet(nn.Module):
     def forward(self, image: Tensor, K: Tensor | None = None) -> BaselinePrediction:
         image = check_image(image, self.mean.dtype)
         h, w = image.shape[-2:]
-        feat = self.encoder((image - self.mean) / self.std)[-1].float().mean((2, 3))
+        return self.from_features(self.features(image), (w, h), K)
+
+    def features(self, image: Tensor) -> Tensor:
+        """The encoder's deepest map ``(B, C, H/32, W/32)`` (float32) of a checked ``image``."""
+        return self.encoder((image - self.mean) / self.std)[-1].float()  # type: ignore[no-any-return]
+
+    def from_features(
+        self, deepest: Tensor, size: tuple[int, int], K: Tensor | None = None
+    ) -> BaselinePrediction:
+        """The heads on the deepest map (:meth:`features`) of an input of ``size = (W, H)``."""
+        w, h = size
+        deepest = deepest.float()
+        feat = deepest.mean((2, 3))
         out = {k: head(feat).float() for k, head in self.heads.items()}
-        with torch.autocast(image.device.type, enabled=False):
+        if self.spatial is not None:
+            grid = F.interpolate(self.reduce(deepest), SPATIAL_GRID, mode="bilinear", align_corners=False)
+            grid = grid.flatten(1)
+            out = {k: v + self.spatial[k](grid).float() for k, v in out.items()}
+        with torch.autocast(deepest.device.type, enabled=False):
             if "angles" in out:
                 up = up_from_pitch_roll(out["angles"][:, 0], out["angles"][:, 1])
                 return BaselinePrediction(up, out)

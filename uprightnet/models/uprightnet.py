@@ -78,6 +78,13 @@ class ModelConfig:
     """A linear classifier of the image's quarter-turn (0, 90, 180 or 270 deg counter-clockwise,
     as ``numpy.rot90``) on the encoder's deepest features (the centre square) averaged over a
     2x2 grid: it tells a photo taken sideways. Trained with ``loss.turns``."""
+    spatial_head: int = 0
+    """For the baseline heads (``regression``, ``deephorizon``, ``holdgeoffroy``): besides the
+    deepest features averaged to one vector (the paper's baselines, ``0``), the same features
+    reduced by a 1x1 convolution to this many channels, through a ReLU, on a grid of
+    :data:`~uprightnet.models.baselines.SPATIAL_GRID` cells and flattened, enter each linear head
+    (a second linear layer, zero at the start, added to the first), so that where things are in
+    the image counts and not only what is there."""
 
     @property
     def classifier(self) -> bool:
@@ -96,6 +103,11 @@ class ModelConfig:
             raise ValueError(
                 "model.orientation_head and model.ray_input are for model.head=uprightnet "
                 "(model.head=orientation is a quarter-turn classifier of its own)"
+            )
+        if self.spatial_head < 0 or (self.spatial_head and self.head in ("uprightnet", "orientation")):
+            raise ValueError(
+                f"model.spatial_head must be 0 or, for a baseline head, positive; got {self.spatial_head} "
+                f"for model.head={self.head}"
             )
         if self.orientation_head and self.ray_input:
             raise ValueError("the orientation head does not take the ray input yet: use one of them")

@@ -325,8 +325,9 @@ class Trainer:
                 self.step,
             )
 
-    def _init_from(self, name: str) -> None:
-        """Weights from a checkpoint or registry model; keys it lacks must be new heads."""
+    def init_from(self, name: str) -> None:
+        """Weights from a checkpoint or registry model; keys it lacks must be new heads (an orientation
+        or a spatial head: they start as built)."""
         from uprightnet.registry import dequantize, resolve
 
         path = resolve(name)
@@ -336,14 +337,14 @@ class Trainer:
         except RuntimeError as error:  # shapes that differ
             first = str(error).strip().splitlines()[-1].strip()
             raise ValueError(f"{path}: its weights do not fit this model ({first})") from None
-        if result.unexpected_keys or any(not k.startswith("orientation.") for k in result.missing_keys):
+        new_heads = ("orientation.", "reduce.", "spatial.")  # the orientation and spatial heads
+        if result.unexpected_keys or any(not k.startswith(new_heads) for k in result.missing_keys):
             raise ValueError(
                 f"{path}: its weights do not fit this model (missing {result.missing_keys[:3]}, "
                 f"unexpected {result.unexpected_keys[:3]})"
             )
-        log.info(
-            "started from the weights of %s%s", path, " (new: orientation head)" * bool(result.missing_keys)
-        )
+        new = sorted({k.split(".")[0] for k in result.missing_keys})
+        log.info("started from the weights of %s%s", path, f" (new: {', '.join(new)})" * bool(new))
 
     # ---------------------------------------------------------------- the run
 
@@ -368,7 +369,7 @@ class Trainer:
             )
         else:
             if cfg.init is not None:
-                self._init_from(cfg.init)
+                self.init_from(cfg.init)
             if self.rank == 0:
                 import yaml
 
