@@ -1,11 +1,15 @@
 # real-lite0-reg with a spatial head (model.spatial_head: the deepest features also seen on a 6 x 8
 # grid, so that the head knows where the horizon's cues are, not only what they are). Two stages:
-# 1. python scripts/fit_spatial_head.py: the shipped real-lite0-reg's encoder frozen, its features
-#    of two epochs of this config's training view cached, the spatial head (and the pooled one)
-#    fitted on them (about 12 minutes here), written to runs/real-lite0-reg-spatial-init.pt;
+# 1. python scripts/fit_spatial_head.py configs/cpu-real-reg-spatial.yaml --source PREVIOUS: the
+#    previous release's real-lite0-reg (PREVIOUS: `git show a940cec:uprightnet/weights/uprightnet-real-lite0-reg.pt`)
+#    with its encoder frozen, its features of two epochs of this config's training view cached and
+#    the heads (the pooled one and the spatial one) fitted on them (about 10 minutes here), written
+#    to runs/real-lite0-reg-spatial-init.pt: the shipped weights (docs/results.md, "A spatial head");
 # 2. uprightnet train configs/cpu-real-reg-spatial.yaml: the whole network from there, at a low
 #    rate, on the data of configs/cpu-real-reg-rooms3.yaml (the 3942 rooms, 700 streets and 4800
-#    panorama crops an epoch). About 0.8 s a step on a 2-core CPU (1180 steps an epoch).
+#    panorama crops an epoch). About 0.8 s a step on a 2-core CPU (1180 steps an epoch). Measured
+#    after 3 of its 4 epochs (stage 1 made from the previous run's float32 weights): no better than
+#    stage 1 alone on the held-out crops and streets, so not shipped.
 model:
   encoder: efficientnet-lite0
   decoder_width: 16

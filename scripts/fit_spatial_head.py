@@ -79,7 +79,9 @@ def main() -> None:
     heads = [p for n, p in model.named_parameters() if not n.startswith("encoder.")]
     optimizer = torch.optim.AdamW(heads, lr=args.lr, weight_decay=args.weight_decay)
     per_epoch = len(feats) // args.batch_size
-    schedule = torch.optim.lr_scheduler.OneCycleLR(optimizer, args.lr, total_steps=args.epochs * per_epoch)
+    schedule = torch.optim.lr_scheduler.OneCycleLR(
+        optimizer, args.lr, total_steps=args.epochs * per_epoch, pct_start=0.1
+    )
     for epoch in range(args.epochs):
         model.train()
         model.encoder.eval()  # its batch norm statistics stay the source's

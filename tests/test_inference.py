@@ -251,6 +251,10 @@ def test_config_rejects_bad_values():
     for doubt in (-0.1, 1.5):
         with pytest.raises(ValueError, match="turn_doubt"):
             EstimatorConfig(turn_doubt=doubt)
+    for aspect in (0.0, -1.0, float("inf")):
+        with pytest.raises(ValueError, match="network_aspect"):
+            EstimatorConfig(network_aspect=aspect)
+    assert EstimatorConfig(network_aspect=None).network_aspect is None
 
 
 def model_that_says(tmp_path, turned: int, strength: float = 20.0):
@@ -501,3 +505,22 @@ def test_the_maps_come_from_the_maps_model_and_never_change_the_estimate():
     with pytest.raises(ValueError, match="no per-pixel maps"):
         wrong = Estimator(method="network", detect_turns=False, maps_model="real-lite0-reg")
         wrong.estimate(img, return_maps=True)
+
+
+def test_the_network_sees_the_centred_4_3_window_of_a_portrait_photo(monkeypatch):
+    import uprightnet.inference as inference
+
+    shapes = []
+    real = inference.prepare_image
+
+    def spy(*args, **kwargs):
+        out = real(*args, **kwargs)
+        shapes.append(out.shape[:2])
+        return out
+
+    monkeypatch.setattr(inference, "prepare_image", spy)
+    photo = np.random.default_rng(0).integers(0, 255, (400, 300, 3), dtype=np.uint8)
+    for aspect, shape in ((4 / 3, (192, 256)), (None, (256, 192))):
+        shapes.clear()
+        Estimator(EstimatorConfig(method="network", detect_turns=False, network_aspect=aspect)).estimate(photo)
+        assert shapes and set(shapes) == {shape}
