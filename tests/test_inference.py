@@ -522,5 +522,6 @@ def test_the_network_sees_the_centred_4_3_window_of_a_portrait_photo(monkeypatch
     photo = np.random.default_rng(0).integers(0, 255, (400, 300, 3), dtype=np.uint8)
     for aspect, shape in ((4 / 3, (192, 256)), (None, (256, 192))):
         shapes.clear()
-        Estimator(EstimatorConfig(method="network", detect_turns=False, network_aspect=aspect)).estimate(photo)
+        config = EstimatorConfig(method="network", detect_turns=False, network_aspect=aspect)
+        Estimator(config).estimate(photo)
         assert shapes and set(shapes) == {shape}
