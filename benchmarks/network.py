@@ -2,7 +2,8 @@
 
 Run: ``python -m benchmarks.network [--repeats 20]``. Times one image through the model's maps and
 the solver (``model(x)``), ResNet-18 and EfficientNet-Lite0 with the slim decoders (width 16), and the
-regression network on EfficientNet-Lite0 (the shipped second network), in float32 and in bfloat16
+regression network on EfficientNet-Lite0 without and with its spatial head of 32 channels (the
+shipped default), in float32 and in bfloat16
 autocast, channels-last (what :class:`uprightnet.Estimator` runs). Target (network issue): at most
 40 ms in bf16.
 """
@@ -23,14 +24,21 @@ def main() -> None:
     args = parser.parse_args()
     print(header("network forward, 1 image of 256x192"))
     x = torch.rand(1, 3, 192, 256).contiguous(memory_format=torch.channels_last)
-    print("| encoder | head | params (M) | fp32 ms | bf16 ms |")
-    print("|---|---|---|---|---|")
-    for encoder, head in (
-        ("resnet18", "uprightnet"),
-        ("efficientnet-lite0", "uprightnet"),
-        ("efficientnet-lite0", "regression"),
+    print("| encoder | head | spatial head | params (M) | fp32 ms | bf16 ms |")
+    print("|---|---|---|---|---|---|")
+    for encoder, head, spatial in (
+        ("resnet18", "uprightnet", 0),
+        ("efficientnet-lite0", "uprightnet", 0),
+        ("efficientnet-lite0", "regression", 0),
+        ("efficientnet-lite0", "regression", 32),
     ):
-        config = ModelConfig(encoder=encoder, decoder_width=16, head=head, pretrained=False)  # type: ignore[arg-type]
+        config = ModelConfig(
+            encoder=encoder,  # type: ignore[arg-type]
+            decoder_width=16,
+            head=head,  # type: ignore[arg-type]
+            pretrained=False,
+            spatial_head=spatial,
+        )
         model = build_model(config).eval()
         model = model.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         params = sum(p.numel() for p in model.parameters()) / 1e6
@@ -42,7 +50,7 @@ def main() -> None:
                     model(x)
 
             times.append(1000 * time_call(run, repeats=args.repeats))
-        print(f"| {encoder} | {head} | {params:.1f} | {times[0]:.1f} | {times[1]:.1f} |")
+        print(f"| {encoder} | {head} | {spatial} | {params:.1f} | {times[0]:.1f} | {times[1]:.1f} |")
 
 
 if __name__ == "__main__":
