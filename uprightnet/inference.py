@@ -231,6 +231,8 @@ class Estimate:
     segments: np.ndarray | None = None  # (N, 4) segments the line fit used
     vertical: np.ndarray | None = None  # (N,) bool, the vertical inliers among them
     maps: dict[str, np.ndarray] | None = None  # frames (9, h, w), layout (3, h, w), weights (3, h, w)
+    """The network's per-pixel maps on request, of its input: the photo's centred window of at most
+    :attr:`EstimatorConfig.network_aspect`, resized to about :attr:`EstimatorConfig.network_area`."""
     timings: dict[str, float] = field(default_factory=dict)
     """Seconds per stage: decode, resize, network, orientation, lines, solver."""
     image: str | None = None  # the file, when one was given
