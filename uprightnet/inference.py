@@ -360,8 +360,9 @@ def prepare_image(
     """
     h, w = image.shape[:2]
     nw, nh, x0, y0, cw, ch = _input_geometry(h, w, area, multiple, aspect)
-    resized = np.asarray(Image.fromarray(image).resize((nw, nh), Image.Resampling.BILINEAR))
-    return resized[y0 : y0 + ch, x0 : x0 + cw]
+    sx, sy = nw / w, nh / h  # the window of the photo scaled by (sx, sy): only it is resampled
+    box = (x0 / sx, y0 / sy, (x0 + cw) / sx, (y0 + ch) / sy)
+    return np.asarray(Image.fromarray(image).resize((cw, ch), Image.Resampling.BILINEAR, box=box))
 
 
 def input_intrinsics(

@@ -93,6 +93,23 @@ def test_input_intrinsics_follow_prepare_image(w, h, aspect):
     assert abs(found[1] - (q[1] / q[2] + (round(y) - y) * Ks[1, 1] / K[1, 1])) < 0.3
 
 
+def test_prepare_image_resamples_only_the_window():
+    """A photo far wider than 4:3 gives its centred 4:3 window at 256 x 192, without resampling
+    the whole photo at that scale first (here that would be 3.7 G pixels), the same pixels as
+    resizing the whole photo and cutting the window, within one grey level."""
+    from PIL import Image
+
+    from uprightnet.inference import _input_geometry
+
+    strip = np.random.default_rng(1).integers(0, 255, (10, 1_000_000, 3), dtype=np.uint8)
+    assert prepare_image(strip, 256 * 192, aspect=4 / 3).shape == (192, 256, 3)
+    photo = np.random.default_rng(2).integers(0, 255, (360, 640, 3), dtype=np.uint8)
+    nw, nh, x0, y0, cw, ch = _input_geometry(360, 640, 256 * 192, 32, 4 / 3)
+    whole = np.asarray(Image.fromarray(photo).resize((nw, nh), Image.Resampling.BILINEAR))
+    window = whole[y0 : y0 + ch, x0 : x0 + cw].astype(int)
+    assert np.abs(prepare_image(photo, 256 * 192, aspect=4 / 3).astype(int) - window).max() <= 1
+
+
 def test_orientation_head_is_for_uprightnet_only():
     with pytest.raises(ValueError, match="orientation_head"):
         replace(ModelConfig(head="regression"), orientation_head=True)
