@@ -600,9 +600,7 @@ class Estimator:
         ups = torch.nn.functional.normalize(pred.up.double().cpu(), dim=-1)
         up = _mean_direction(np.stack([(M @ u if m else u).numpy() for u, m in zip(ups, looks, strict=True)]))
         if K is not None and self.config.recentre and not getattr(model, "takes_intrinsics", False):
-            K_in = input_intrinsics(
-                K, rgb.shape[1], rgb.shape[0], self.config.network_area, aspect=self.config.network_aspect
-            )
+            K_in = self._input_intrinsics(rgb.shape[:2], K)
             R = centring_rotation(torch.from_numpy(K_in), small.shape[1], small.shape[0])
             up = R.numpy() @ up
         out = None

@@ -139,7 +139,7 @@ def test_the_spatial_head_starts_as_the_pooled_one_and_sees_where_things_are():
     model = build_model(ModelConfig(head="regression", norm="group", spatial_head=4)).eval()
     image = torch.rand(2, 3, 96, 128)
     with torch.no_grad():
-        deepest = model.encoder((image - model.mean) / model.std)[-1]
+        deepest = model.features(image)
         pooled = model.heads["angles"](deepest.mean((2, 3)))
         out = model(image).outputs["angles"]
     torch.testing.assert_close(out, pooled)  # zero at the start: the pooled head alone
