@@ -25,7 +25,7 @@ from uprightnet.data.images import load_image
 from uprightnet.data.manifest import read_manifest, resolve_image_path
 from uprightnet.inference import Estimator, EstimatorConfig
 from uprightnet.lines.detect import detect_segments
-from uprightnet.lines.focal import estimate_focal
+from uprightnet.lines.focal import FocalSearch, estimate_focal
 
 
 def _log_error(f: float | None, truth: float) -> float:
@@ -40,11 +40,16 @@ def main() -> None:
     parser.add_argument("--lsd-strips", type=int, default=EstimatorConfig.lsd_strips)
     parser.add_argument("--limit", type=int, default=None, help="at most this many photos a set")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--prior-weight", type=float, default=FocalSearch.prior_weight, help="the search's weak prior (0: none)"
+    )
     args = parser.parse_args()
-    config = EstimatorConfig(method="network", detect_turns=False, mirror="never")
+    config = EstimatorConfig(
+        method="network", detect_turns=False, mirror="never", focal=FocalSearch(prior_weight=args.prior_weight)
+    )
     network = Estimator(config)
     print(header(f"the focal search: right and stable? (drop {args.drop}, {args.trials} trials)"))
-    print(f"# LSD in {args.lsd_strips} strip(s); prior: the network's answer without K")
+    print(f"# LSD in {args.lsd_strips} strip(s); prior: the network's answer without K; focal prior weight {args.prior_weight}")
     print("| set | n | found | median log error | 90th pct | within 10% | within 20% | unstable |")
     print("|---|---|---|---|---|---|---|---|")
     rng = np.random.default_rng(args.seed)
@@ -60,7 +65,8 @@ def main() -> None:
             prior = network.estimate(rgb).up
             truth = float(np.asarray(entry.K)[1][1])
             sigma = config.prior_sigma_deg
-            full = estimate_focal(segments, size, prior, sigma, config.lines, config.focal)
+            typical = network.default_focal(*size)
+            full = estimate_focal(segments, size, prior, sigma, config.lines, config.focal, typical)
             errors.append(_log_error(full, truth))
             keep = max(1, round(len(segments) * (1 - args.drop)))
             moved = False
@@ -70,7 +76,7 @@ def main() -> None:
                     if len(segments)
                     else segments
                 )
-                f = estimate_focal(subset, size, prior, sigma, config.lines, config.focal)
+                f = estimate_focal(subset, size, prior, sigma, config.lines, config.focal, typical)
                 if (f is None) != (full is None) or (
                     f is not None and full is not None and abs(math.log(f / full)) > 0.1
                 ):

@@ -17,7 +17,6 @@ per image, and the ratios peer / ours.
 from __future__ import annotations
 
 import argparse
-import math
 import time
 from pathlib import Path
 
@@ -27,16 +26,18 @@ from benchmarks.common import header
 from uprightnet.data.images import load_image
 from uprightnet.data.manifest import read_manifest, resolve_image_path
 from uprightnet.evaluation.metrics import errors_deg
+from uprightnet.lines.focal import focal_from_fov
 from uprightnet.inference import Estimator, EstimatorConfig
 
 
-def peer_up(rgb: np.ndarray, K: np.ndarray | None, hfov_deg: float) -> np.ndarray:
-    """The up vector of lu-vp-detect's vertical vanishing point (its third VP)."""
+def peer_up(rgb: np.ndarray, K: np.ndarray | None, fov_deg: float) -> np.ndarray:
+    """The up vector of lu-vp-detect's vertical vanishing point (its third VP); without ``K``, the
+    focal length of ``fov_deg`` across the long side (as our estimator's default)."""
     from lu_vp_detect import VPDetection
 
     h, w = rgb.shape[:2]
     if K is None:
-        f, pp = (w / 2) / math.tan(math.radians(hfov_deg) / 2), np.array([w / 2, h / 2])
+        f, pp = focal_from_fov(fov_deg, w, h), np.array([w / 2, h / 2])
     else:
         f, pp = float(K[0, 0]), np.array([K[0, 2], K[1, 2]])
     detector = VPDetection(length_thresh=30, principal_point=pp, focal_length=f, seed=0)
@@ -91,7 +92,7 @@ def main() -> None:
         rgb = load_image(path).rgb
         start = time.perf_counter()
         try:
-            theirs.append(peer_up(rgb, K, estimator.config.default_hfov_deg))
+            theirs.append(peer_up(rgb, K, estimator.config.default_fov_deg))
         except (ValueError, IndexError, np.linalg.LinAlgError):  # it fails on images with few lines
             theirs.append(np.array([0.0, -1.0, 0.0]))
             peer_failed += 1

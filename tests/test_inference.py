@@ -230,6 +230,16 @@ def test_lines_method_needs_no_network():
     assert out.pitch_deg == pytest.approx(-8.0, abs=0.5)
 
 
+def test_default_focal_is_the_long_sides():
+    # a photo with no lines: the default focal length, the same for the camera held either way
+    est = Estimator(method="lines", default_fov_deg=50.0)
+    wide = est.estimate(np.full((480, 640, 3), 128, dtype=np.uint8))
+    tall = est.estimate(np.full((640, 480, 3), 128, dtype=np.uint8))
+    assert wide.focal_source == tall.focal_source == "default"
+    assert wide.focal_px == tall.focal_px == pytest.approx(320 / math.tan(math.radians(25.0)))
+    assert est.default_focal(480, 640) == est.default_focal(640, 480) == pytest.approx(wide.focal_px)
+
+
 def test_focal_from_35mm():
     # a 36x24 mm frame at 3600x2400 px: 1 mm = 100 px, so 50 mm -> 5000 px
     assert focal_from_35mm(50.0, 3600, 2400) == pytest.approx(5000.0)
@@ -239,7 +249,7 @@ def test_config_rejects_bad_values():
     with pytest.raises(ValueError):
         EstimatorConfig(method="magic")  # type: ignore[arg-type]
     with pytest.raises(ValueError):
-        EstimatorConfig(default_hfov_deg=0.0)
+        EstimatorConfig(default_fov_deg=0.0)
     for prior in ((1, 1, 1), (1, 0, 1, 1), (1, float("inf"), 1, 1)):
         with pytest.raises(ValueError, match="turn_prior"):
             EstimatorConfig(turn_prior=prior)  # type: ignore[arg-type]

@@ -16,7 +16,8 @@ The Python API (:func:`estimate`, :class:`Estimator`), the CLI and ``evaluate`` 
 Intrinsics, in this order: ``K``; a focal length in pixels or a horizontal field of view (the
 principal point at the image centre); the EXIF 35 mm-equivalent focal length; for ``lines`` and
 ``hybrid`` the focal length estimated from the segments (:mod:`uprightnet.lines.focal`); a default
-field of view (:attr:`EstimatorConfig.default_hfov_deg`). ``Estimate.focal_source`` says which:
+field of view across the photo's long side (:attr:`EstimatorConfig.default_fov_deg`, also the
+centre of the focal search's weak prior). ``Estimate.focal_source`` says which:
 ``given``, ``exif``, ``estimated`` or ``default``.
 
 A photo taken sideways or upside down (without EXIF to say so) is told by the quarter-turn
@@ -56,7 +57,7 @@ from uprightnet.geometry import (
     vertical_vanishing_point,
 )
 from uprightnet.lines.fit import LineConfig, fit_up
-from uprightnet.lines.focal import FocalSearch, estimate_focal, intrinsics
+from uprightnet.lines.focal import FocalSearch, estimate_focal, focal_from_fov, intrinsics
 from uprightnet.methods import METHODS, MIRRORS, Method, Mirror
 from uprightnet.registry import DEFAULT_MAPS_MODEL, DEFAULT_ORIENTATION_MODEL
 
@@ -117,8 +118,10 @@ class EstimatorConfig:
     """Standard deviation given to the network's up vector as the hybrid's prior."""
     level_prior_sigma_deg: float = 45.0
     """``lines``: the weak level-camera prior that keeps an image without lines finite."""
-    default_hfov_deg: float = 60.0
-    """Horizontal field of view assumed when nothing gives the focal length."""
+    default_fov_deg: float = 60.0
+    """Field of view across the photo's long side assumed when nothing gives the focal length (a
+    camera held upright keeps its focal length: a portrait photo gets the same one as a landscape
+    photo of the same size turned); the focal search's weak prior is centred on it too."""
     estimate_focal: bool = True
     """Estimate an unknown focal length from the segments (``lines`` and ``hybrid``)."""
     recentre: bool = True
@@ -180,7 +183,7 @@ class EstimatorConfig:
             raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if self.mirror not in MIRRORS:
             raise ValueError(f"mirror must be one of {', '.join(MIRRORS)}, got {self.mirror!r}")
-        for name in ("prior_sigma_deg", "level_prior_sigma_deg", "default_hfov_deg"):
+        for name in ("prior_sigma_deg", "level_prior_sigma_deg", "default_fov_deg"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
@@ -201,8 +204,8 @@ class EstimatorConfig:
             raise ValueError(f"turn_threshold must be in (0, 1], got {self.turn_threshold!r}")
         if not 0 <= self.turn_doubt <= 1:
             raise ValueError(f"turn_doubt must be in [0, 1], got {self.turn_doubt!r}")
-        if not 0 < self.default_hfov_deg < 180:
-            raise ValueError(f"default_hfov_deg must be in (0, 180), got {self.default_hfov_deg}")
+        if not 0 < self.default_fov_deg < 180:
+            raise ValueError(f"default_fov_deg must be in (0, 180), got {self.default_fov_deg}")
         if self.network_aspect is not None and not (
             math.isfinite(self.network_aspect) and self.network_aspect > 0
         ):
@@ -685,6 +688,10 @@ class Estimator:
         both = mode == "always" or (mode == "weak" and self.config.method == "network")
         return (False, True) if both else (False,)
 
+    def default_focal(self, width: int, height: int) -> float:
+        """The focal length (pixels) assumed where nothing gives it (``default_fov_deg``)."""
+        return focal_from_fov(self.config.default_fov_deg, width, height)
+
     def _input_intrinsics(self, size: tuple[int, int], K: np.ndarray | None) -> np.ndarray | None:
         """``K`` of the network's input for a ``size = (h, w)`` photo; an unknown ``K`` stays
         unknown for a model that predicts its own field of view, else it is the default's."""
@@ -692,7 +699,7 @@ class Estimator:
         if K is None:
             if getattr(self.model, "predicts_fov", False):
                 return None
-            K = intrinsics((w / 2) / math.tan(math.radians(self.config.default_hfov_deg) / 2), w, h)
+            K = intrinsics(self.default_focal(w, h), w, h)
         return input_intrinsics(K, w, h, self.config.network_area, aspect=self.config.network_aspect)
 
     def _intrinsics(
@@ -821,7 +828,13 @@ class Estimator:
             if getattr(model, "takes_intrinsics", False) and not getattr(model, "predicts_fov", False):
                 # a camera-aware network sees K: estimate the focal first, from the segments alone
                 f = estimate_focal(
-                    segments, (w, h), None, config.level_prior_sigma_deg, config.lines, config.focal
+                    segments,
+                    (w, h),
+                    None,
+                    config.level_prior_sigma_deg,
+                    config.lines,
+                    config.focal,
+                    self.default_focal(w, h),
                 )
                 if f is not None and math.isfinite(f) and f > 0:
                     Kp, source = intrinsics(f, w, h), "estimated"
@@ -921,12 +934,13 @@ class Estimator:
         if Kp is None:
             f = None
             if segments is not None and config.estimate_focal:
-                f = estimate_focal(segments, (w, h), prior, prior_sigma, config.lines, config.focal)
+                f = estimate_focal(
+                    segments, (w, h), prior, prior_sigma, config.lines, config.focal, self.default_focal(w, h)
+                )
             if f is not None and math.isfinite(f) and f > 0:
                 Kp, source = intrinsics(f, w, h), "estimated"
             else:
-                Kp = intrinsics((w / 2) / math.tan(math.radians(config.default_hfov_deg) / 2), w, h)
-                source = "default"
+                Kp, source = intrinsics(self.default_focal(w, h), w, h), "default"
         if segments is None:
             assert net_up is not None or config.method == "network"
             if rests_on_network and net_up is not None:

@@ -7,7 +7,7 @@ import torch
 from tests.helpers import manhattan_segments
 from uprightnet.geometry import up_from_pitch_roll
 from uprightnet.lines.fit import LineConfig, fit_up
-from uprightnet.lines.focal import FocalSearch, estimate_focal, intrinsics
+from uprightnet.lines.focal import FocalSearch, estimate_focal, focal_from_fov, intrinsics
 
 K = intrinsics(500.0, 640, 480)
 SIZE = (640, 480)
@@ -208,6 +208,39 @@ def test_focal_from_a_manhattan_scene(focal):
     segs, _ = manhattan_segments(up, Kf, n_vertical=40, n_horizontal=80, noise_px=0.3, seed=11, yaw=0.6)
     f = estimate_focal(segs, SIZE, up_deg(10.0, 2.0), 10.0)
     assert f is not None and abs(f / focal - 1) < 0.06
+
+
+def test_focal_prior_is_weak_and_pulls_towards_the_typical_focal():
+    Kf = intrinsics(500.0, 640, 480)
+    segs, _ = manhattan_segments(up_deg(12.0, 4.0), Kf, n_vertical=40, n_horizontal=80, noise_px=0.3, seed=11, yaw=0.6)
+    short = estimate_focal(segs, SIZE, up_deg(10.0, 2.0), 10.0, typical_focal_px=250.0)
+    long = estimate_focal(segs, SIZE, up_deg(10.0, 2.0), 10.0, typical_focal_px=1000.0)
+    assert short is not None and long is not None
+    assert abs(short / 500 - 1) < 0.06 and abs(long / 500 - 1) < 0.06  # the lines decide
+    assert short < long  # but the prior leans where it is told
+    off = estimate_focal(
+        segs, SIZE, up_deg(10.0, 2.0), 10.0, search=FocalSearch(prior_weight=0.0), typical_focal_px=250.0
+    )
+    assert off == estimate_focal(segs, SIZE, up_deg(10.0, 2.0), 10.0)
+    with pytest.raises(ValueError, match="typical_focal_px"):
+        estimate_focal(segs, SIZE, None, typical_focal_px=-1.0)
+    with pytest.raises(ValueError, match="prior_weight"):
+        FocalSearch(prior_weight=float("nan"))
+    with pytest.raises(ValueError, match="min_fov_deg"):
+        FocalSearch(min_fov_deg=90.0, max_fov_deg=60.0)
+
+
+def test_focal_search_spans_the_long_side_of_a_portrait_photo():
+    # 1050 px on a 480 x 640 portrait photo: 34 deg across its long side (in the range), 26 deg
+    # across its width (below a range taken along the width)
+    size = (480, 640)
+    Kf = intrinsics(1050.0, *size)
+    segs, _ = manhattan_segments(
+        up_deg(20.0, 3.0), Kf, size=size, n_vertical=40, n_horizontal=80, noise_px=0.2, seed=4, yaw=0.6
+    )
+    f = estimate_focal(segs, size, up_deg(18.0, 2.0), 10.0)
+    assert f is not None and abs(f / 1050 - 1) < 0.06
+    assert focal_from_fov(60.0, 480, 640) == focal_from_fov(60.0, 640, 480) == pytest.approx(320 / math.tan(math.pi / 6))
 
 
 def test_focal_candidates_far_from_the_prior_explain_nothing():

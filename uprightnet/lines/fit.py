@@ -320,11 +320,12 @@ def _manhattan_azimuth(normals: Tensor, lengths: Tensor, u: Tensor) -> Tensor | 
     phi = torch.remainder(4 * theta, 2 * math.pi)
     index = (phi / (2 * math.pi) * bins).long().clamp(0, bins - 1)
     hist = torch.zeros(bins, dtype=DTYPE).index_add_(0, index, a)
-    offsets = torch.arange(-36, 37, dtype=DTYPE)
-    kernel = torch.exp(-0.5 * (offsets / 12.0) ** 2)
-    padded = torch.cat((hist[-36:], hist, hist[:36]))
-    density = torch.nn.functional.conv1d(padded.view(1, 1, -1), kernel.view(1, 1, -1)).view(-1)
-    centre = (int(torch.argmax(density)) + 0.5) / bins * 2 * math.pi
+    # (numpy's convolution: torch's conv1d in float64 is a parallel kernel, whose threads wait
+    # on each other for milliseconds when the host is busy)
+    kernel = np.exp(-0.5 * (np.arange(-36, 37) / 12.0) ** 2)
+    h = hist.numpy()
+    density = np.convolve(np.concatenate((h[-36:], h, h[:36])), kernel, "valid")
+    centre = (int(np.argmax(density)) + 0.5) / bins * 2 * math.pi
     return torch.tensor(centre / 4, dtype=DTYPE)
 
 

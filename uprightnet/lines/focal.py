@@ -1,12 +1,16 @@
 """Focal length from line segments: the focal whose Manhattan frame explains the segments best.
 
-For each candidate focal length (horizontal fields of view from ``min_hfov_deg`` to
-``max_hfov_deg``, evenly spaced in log focal) the line fit of :mod:`uprightnet.lines.fit` runs with
-the principal point at the image centre, and :func:`~uprightnet.lines.fit.manhattan_cost` scores
-how well the up vector and the orthogonal horizontal axes explain all segments; only the right
-focal length makes the three vanishing directions orthogonal. The minimum is refined by a parabola
-through its neighbours (in log focal). Where the cost is flat (no horizontal vanishing point, or
-too few segments), the focal length is not identifiable and ``None`` is returned.
+For each candidate focal length (fields of view across the photo's long side from ``min_fov_deg``
+to ``max_fov_deg``, evenly spaced in log focal: a camera held upright has the same candidates as
+held level) the line fit of :mod:`uprightnet.lines.fit` runs with the principal point at the image
+centre, and :func:`~uprightnet.lines.fit.manhattan_cost` scores how well the up vector and the
+orthogonal horizontal axes explain all segments; only the right focal length makes the three
+vanishing directions orthogonal. Where the caller gives a typical focal length (the estimator's
+default), ``prior_weight * log(f / f_typical)^2`` is added to the cost: the cost is often flat and
+jagged across a wide range, and without it a spurious minimum at the range's end wins. The
+minimum is refined by a parabola through its neighbours (in log focal). Where the cost itself is
+flat (no horizontal vanishing point, or too few segments), the focal length is not identifiable
+and ``None`` is returned.
 """
 
 from __future__ import annotations
@@ -18,15 +22,17 @@ import numpy as np
 
 from uprightnet.lines.fit import LineConfig, fit_up, manhattan_cost
 
-__all__ = ["FocalSearch", "estimate_focal", "intrinsics"]
+__all__ = ["FocalSearch", "estimate_focal", "focal_from_fov", "intrinsics"]
 
 
 @dataclass(frozen=True)
 class FocalSearch:
     """Settings of :func:`estimate_focal`."""
 
-    min_hfov_deg: float = 30.0
-    max_hfov_deg: float = 120.0
+    min_fov_deg: float = 30.0
+    """The narrowest candidate: field of view across the photo's long side, degrees."""
+    max_fov_deg: float = 120.0
+    """The widest candidate, likewise."""
     steps: int = 16
     min_contrast: float = 0.03
     """The cost's range over the candidates must exceed this (of the cap) to trust the minimum."""
@@ -34,6 +40,26 @@ class FocalSearch:
     max_from_prior_sigmas: float = 2.0
     """A candidate whose fit lies farther than this many prior sigmas from the prior explains
     nothing (a spurious Manhattan frame at a wrong focal length can otherwise score best)."""
+    prior_weight: float = 0.1
+    """Weight of ``log(f / f_typical)^2`` added to each candidate's cost (the cost is a mean in
+    [0, 1]; at twice the typical focal length 0.1 adds 0.048), where the caller gives
+    ``typical_focal_px``. Set on held-out panorama crops of three shapes (0.05-0.4 tried), our
+    rooms and our streets."""
+
+    def __post_init__(self) -> None:
+        if not 0 < self.min_fov_deg < self.max_fov_deg < 180:
+            raise ValueError(
+                f"need 0 < min_fov_deg < max_fov_deg < 180, got {self.min_fov_deg}, {self.max_fov_deg}"
+            )
+        if self.steps < 3:
+            raise ValueError(f"steps must be at least 3, got {self.steps!r}")
+        if not (math.isfinite(self.prior_weight) and self.prior_weight >= 0):
+            raise ValueError(f"prior_weight must be a number >= 0, got {self.prior_weight!r}")
+
+
+def focal_from_fov(fov_deg: float, width: int, height: int) -> float:
+    """The focal length (pixels) whose field of view across the image's long side is ``fov_deg``."""
+    return (max(width, height) / 2) / math.tan(math.radians(fov_deg) / 2)
 
 
 def intrinsics(focal_px: float, width: int, height: int) -> np.ndarray:
@@ -48,6 +74,7 @@ def estimate_focal(
     prior_sigma_deg: float = 10.0,
     config: LineConfig | None = None,
     search: FocalSearch | None = None,
+    typical_focal_px: float | None = None,
 ) -> float | None:
     """The focal length (pixels) that makes the segments' Manhattan frame most consistent, or ``None``.
 
@@ -57,19 +84,21 @@ def estimate_focal(
         prior: ``(3,)`` prior up vector for the line fit (the network's), or ``None``.
         prior_sigma_deg: its standard deviation.
         config: the line fit's settings.
-        search: the candidates' range.
+        search: the candidates' range and the weight of ``typical_focal_px``.
+        typical_focal_px: the focal length a photo most likely has (the caller's default), the
+            centre of a weak prior in log focal; ``None``: no prior.
     """
     search = search or FocalSearch()
     # each candidate's fit stays near the prior (a far search would only add spurious frames) and
     # keeps every vanishing point: at a wrong focal length they leave the horizon, which is what
     # the cost is to see, not to have checked away
     config = replace(config or LineConfig(), far_from_prior_deg=None, vanishing_check_sigmas=None)
+    if typical_focal_px is not None and not (math.isfinite(typical_focal_px) and typical_focal_px > 0):
+        raise ValueError(f"typical_focal_px must be a positive number, got {typical_focal_px!r}")
     width, height = size
     if len(segments) < search.min_segments or width < 2:
         return None
-    f_lo, f_hi = (
-        (width / 2) / math.tan(math.radians(h) / 2) for h in (search.max_hfov_deg, search.min_hfov_deg)
-    )
+    f_lo, f_hi = (focal_from_fov(h, width, height) for h in (search.max_fov_deg, search.min_fov_deg))
     focals = np.geomspace(f_lo, f_hi, search.steps)
     costs = []
     u0 = None if prior is None else np.asarray(prior, dtype=np.float64) / np.linalg.norm(prior)
@@ -83,6 +112,8 @@ def estimate_focal(
     c = np.array(costs)
     if not np.isfinite(c).all() or c.max() - c.min() < search.min_contrast:
         return None
+    if typical_focal_px is not None:
+        c = c + search.prior_weight * np.log(focals / typical_focal_px) ** 2
     i = int(np.argmin(c))
     log_f = np.log(focals)
     if 0 < i < len(c) - 1:
