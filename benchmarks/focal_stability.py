@@ -41,15 +41,24 @@ def main() -> None:
     parser.add_argument("--limit", type=int, default=None, help="at most this many photos a set")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
-        "--prior-weight", type=float, default=FocalSearch.prior_weight, help="the search's weak prior (0: none)"
+        "--prior-weight",
+        type=float,
+        default=FocalSearch.prior_weight,
+        help="the search's weak prior (0: none)",
     )
     args = parser.parse_args()
     config = EstimatorConfig(
-        method="network", detect_turns=False, mirror="never", focal=FocalSearch(prior_weight=args.prior_weight)
+        method="network",
+        detect_turns=False,
+        mirror="never",
+        focal=FocalSearch(prior_weight=args.prior_weight),
     )
     network = Estimator(config)
     print(header(f"the focal search: right and stable? (drop {args.drop}, {args.trials} trials)"))
-    print(f"# LSD in {args.lsd_strips} strip(s); prior: the network's answer without K; focal prior weight {args.prior_weight}")
+    print(
+        f"# LSD in {args.lsd_strips} strip(s); prior: the network's answer without K; "
+        f"focal prior weight {args.prior_weight}"
+    )
     print("| set | n | found | median log error | 90th pct | within 10% | within 20% | unstable |")
     print("|---|---|---|---|---|---|---|---|")
     rng = np.random.default_rng(args.seed)

@@ -26,8 +26,8 @@ from benchmarks.common import header
 from uprightnet.data.images import load_image
 from uprightnet.data.manifest import read_manifest, resolve_image_path
 from uprightnet.evaluation.metrics import errors_deg
-from uprightnet.lines.focal import focal_from_fov
 from uprightnet.inference import Estimator, EstimatorConfig
+from uprightnet.lines.focal import focal_from_fov
 
 
 def peer_up(rgb: np.ndarray, K: np.ndarray | None, fov_deg: float) -> np.ndarray:

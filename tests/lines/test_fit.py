@@ -212,7 +212,9 @@ def test_focal_from_a_manhattan_scene(focal):
 
 def test_focal_prior_is_weak_and_pulls_towards_the_typical_focal():
     Kf = intrinsics(500.0, 640, 480)
-    segs, _ = manhattan_segments(up_deg(12.0, 4.0), Kf, n_vertical=40, n_horizontal=80, noise_px=0.3, seed=11, yaw=0.6)
+    segs, _ = manhattan_segments(
+        up_deg(12.0, 4.0), Kf, n_vertical=40, n_horizontal=80, noise_px=0.3, seed=11, yaw=0.6
+    )
     short = estimate_focal(segs, SIZE, up_deg(10.0, 2.0), 10.0, typical_focal_px=250.0)
     long = estimate_focal(segs, SIZE, up_deg(10.0, 2.0), 10.0, typical_focal_px=1000.0)
     assert short is not None and long is not None
@@ -240,7 +242,11 @@ def test_focal_search_spans_the_long_side_of_a_portrait_photo():
     )
     f = estimate_focal(segs, size, up_deg(18.0, 2.0), 10.0)
     assert f is not None and abs(f / 1050 - 1) < 0.06
-    assert focal_from_fov(60.0, 480, 640) == focal_from_fov(60.0, 640, 480) == pytest.approx(320 / math.tan(math.pi / 6))
+    assert (
+        focal_from_fov(60.0, 480, 640)
+        == focal_from_fov(60.0, 640, 480)
+        == pytest.approx(320 / math.tan(math.pi / 6))
+    )
 
 
 def test_focal_candidates_far_from_the_prior_explain_nothing():
