@@ -12,7 +12,8 @@ things are in the image), then linear heads predict:
 
 A classified parameter is the softmax-weighted mean of its bin centres. The horizon baselines give
 an up vector through the intrinsics (:func:`uprightnet.geometry.up_from_horizon`): ``K`` when the
-caller knows it, else Hold-Geoffroy's own field of view, else a 60 deg horizontal field of view.
+caller knows it, else Hold-Geoffroy's own field of view, else a 60 deg field of view across the input's long side
+(the estimator's default).
 Parameters are those of the network's input (its pixels and ``K``); the slope and offset are
 defined in :func:`uprightnet.geometry.horizon_parameters`.
 """
@@ -44,8 +45,9 @@ SPATIAL_GRID = (6, 8)
 itself; another input's map is resampled onto it (bilinearly, which ONNX exports for any size)."""
 SPATIAL_DROPOUT = 0.3
 """Dropout on the spatial head's grid features while training."""
-DEFAULT_HFOV_DEG = 60.0
-"""The horizontal field of view a horizon baseline without its own assumes when ``K`` is unknown."""
+DEFAULT_FOV_DEG = 60.0
+"""The field of view across the input's long side that a horizon baseline without its own assumes
+when ``K`` is unknown (the estimator's default)."""
 
 
 def bin_centres(name: str, device: torch.device | None = None) -> Tensor:
@@ -148,8 +150,8 @@ class BaselineNet(nn.Module):
             if K is None:
                 vfov = value.get("vfov")
                 if vfov is None:
-                    half = math.tan(math.radians(DEFAULT_HFOV_DEG) / 2)
-                    vfov = torch.full_like(value["slope"], 2 * math.atan(h / w * half))
+                    half = math.tan(math.radians(DEFAULT_FOV_DEG) / 2)
+                    vfov = torch.full_like(value["slope"], 2 * math.atan(h / max(w, h) * half))
                 K = _intrinsics(vfov, w, h)
             up = up_from_horizon(K.to(value["slope"]).float(), value["slope"], value["offset"], w, h)
         return BaselinePrediction(up, out)
