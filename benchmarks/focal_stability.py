@@ -1,9 +1,10 @@
 """How right, and how stable, the focal search is on photos with a known focal length.
 
 Run: ``python -m benchmarks.focal_stability --sets data/val_crops [--drop 0.1] [--trials 4]
-[--lsd-strips N] [--limit N]``. For each photo of each set: its LSD segments (as the estimator
-finds them) and the network's answer without ``K`` as the prior, then
-:func:`uprightnet.lines.focal.estimate_focal` on all segments and on ``--trials`` random subsets
+[--lsd-strips N] [--limit N] [--prior-weight W]``. For each photo of each set: its LSD segments (as
+the estimator finds them) and the network's answer without ``K`` as the prior, then
+:func:`uprightnet.lines.focal.estimate_focal` (with the estimator's default focal length as its
+typical one, weighted ``--prior-weight``) on all segments and on ``--trials`` random subsets
 that each leave out a ``--drop`` share of them. Prints, per set, the share of photos with a focal
 length found, the median and 90th percentile of ``|log(f / f_true)|`` (0.1 is about 10%), the
 share within 10% and 20%, and the stability: the share of photos where some subset's focal
