@@ -7,8 +7,8 @@ Method (per image; every solve is :func:`uprightnet.geometry.solve_unit_norm_lst
        are made again with the wider ``gate_deg``, whose fit is taken if it is strong and the
        first is weak or ``wide_precision_ratio`` times less precise (or kept the prior).
     2. **Hypotheses** (RANSAC): the up vectors ``m_i x m_j`` of random candidate pairs (and the
-       prior itself) within ``max_from_prior_deg`` of the prior, scored by the length of the
-       candidates they explain.
+       prior itself) within ``max_from_prior_deg`` of the prior (``max_from_level_deg`` of a level
+       camera without one), scored by the length of the candidates they explain.
     3. **IRLS**: minimise ``sum_j c_j (m_j . u)^2 - 2 kappa u0 . u`` with ``c_j = w_j / s_j^2``:
        ``s_j`` the segment's residual standard deviation (end-point noise through
        :func:`~uprightnet.geometry.lines.segment_residual_std`, plus a structural floor) and ``w_j``
@@ -84,8 +84,13 @@ class LineConfig:
     gate_deg: float = 15.0
     """Vertical candidates, second try (where the first keeps the prior, is weak or is less precise
     than ``fine_sigma_deg``): the wide gate."""
-    max_from_prior_deg: float = 30.0
-    """Hypotheses farther than this from the prior are not considered."""
+    max_from_prior_deg: float = 15.0
+    """Hypotheses farther than this from a given prior are not considered: beyond it only the far
+    search (step 6) looks, asking for more support. On the held-out panorama crops of three shapes
+    15 (30 before) took the hybrid's mean with ``K`` from 1.44, 3.21 and 2.67 deg to 1.12, 3.12 and
+    2.53 (a dozen segments converging 20-30 deg from a good prior no longer win alone)."""
+    max_from_level_deg: float = 30.0
+    """The same without a prior (``lines``): hypotheses within this of a level camera."""
     far_from_prior_deg: float | None = 45.0
     """The far search (step 6; only with a prior): hypotheses from pairs of all segments between
     ``gate_deg`` and this from the prior. A horizontal vanishing direction is 90 degrees from up, so
@@ -281,12 +286,17 @@ def _support(normals: Tensor, lengths: Tensor, hyp: Tensor, stds: Tensor, config
 
 
 def _best_hypothesis(
-    normals: Tensor, segments: Tensor, lengths: Tensor, K: Tensor, prior: Tensor, config: LineConfig
+    normals: Tensor,
+    segments: Tensor,
+    lengths: Tensor,
+    K: Tensor,
+    prior: Tensor,
+    max_deg: float,
+    config: LineConfig,
 ) -> Tensor:
-    """The hypothesis (:func:`_hypotheses`: ``config.hypotheses`` pairs within
-    ``config.max_from_prior_deg``, and the prior) that explains the longest total length of
-    segments: ``(3,)``."""
-    hyp = _hypotheses(normals, lengths, prior, config.hypotheses, config.max_from_prior_deg, config.seed)
+    """The hypothesis (:func:`_hypotheses`: ``config.hypotheses`` pairs within ``max_deg`` of
+    ``prior``, and the prior) that explains the longest total length of segments: ``(3,)``."""
+    hyp = _hypotheses(normals, lengths, prior, config.hypotheses, max_deg, config.seed)
     if len(hyp) == 1:
         return hyp[0]
     stds = _stds(segments, K, prior, config)
@@ -450,13 +460,15 @@ def fit_up(
     lengths = torch.linalg.vector_norm(seg[:, 2:] - seg[:, :2], dim=-1)
     dirs = segment_directions(seg)
 
+    reach = config.max_from_level_deg if prior is None else config.max_from_prior_deg
+
     def attempt(gate_deg: float) -> LineFit:
         gate = math.radians(gate_deg)
         cand = _vp_angle(seg, dirs, Kt, u0) < gate
         if int(cand.sum()) < 2:
             if not config.horizontal:
                 return prior_only("no vertical lines")
-        u = _best_hypothesis(normals[cand], seg[cand], lengths[cand], Kt, u0, config)
+        u = _best_hypothesis(normals[cand], seg[cand], lengths[cand], Kt, u0, reach, config)
         extra: Tensor | None = None
         vps = torch.zeros(0, 3, dtype=DTYPE)
         hmasks: list[Tensor] = []
