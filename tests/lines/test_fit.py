@@ -232,21 +232,6 @@ def test_focal_prior_is_weak_and_pulls_towards_the_typical_focal():
         FocalSearch(min_fov_deg=90.0, max_fov_deg=60.0)
 
 
-def test_focal_beyond_the_range_is_not_found_at_its_end():
-    # 170 px on 640 x 480: 124 deg across the long side, wider than the candidates (120): the best
-    # candidate is the range's end, which is no minimum at all
-    Kf = intrinsics(170.0, 640, 480)
-    segs, _ = manhattan_segments(
-        up_deg(12.0, 4.0), Kf, n_vertical=40, n_horizontal=80, noise_px=0.3, seed=11, yaw=0.6
-    )
-    assert estimate_focal(segs, SIZE, up_deg(10.0, 2.0), 10.0) is None
-    assert estimate_focal(segs, SIZE, up_deg(10.0, 2.0), 10.0, typical_focal_px=554.0) is None
-    wider = estimate_focal(
-        segs, SIZE, up_deg(10.0, 2.0), 10.0, search=FocalSearch(min_fov_deg=20, max_fov_deg=140)
-    )
-    assert wider is not None and abs(wider / 170 - 1) < 0.06
-
-
 def test_focal_search_spans_the_long_side_of_a_portrait_photo():
     # 1050 px on a 480 x 640 portrait photo: 34 deg across its long side (in the range), 26 deg
     # across its width (below a range taken along the width)

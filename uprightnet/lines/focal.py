@@ -9,8 +9,8 @@ vanishing directions orthogonal. Where the caller gives a typical focal length (
 default), ``prior_weight * log(f / f_typical)^2`` is added to the cost: the cost is often flat and
 jagged across a wide range, and without it a spurious minimum at the range's end wins. The
 minimum is refined by a parabola through its neighbours (in log focal). Where the cost itself is
-flat (no horizontal vanishing point, or too few segments), or its minimum is at either end of the
-range (not bracketed), the focal length is not identifiable and ``None`` is returned.
+flat (no horizontal vanishing point, or too few segments), the focal length is not identifiable
+and ``None`` is returned.
 """
 
 from __future__ import annotations
@@ -115,15 +115,12 @@ def estimate_focal(
     if typical_focal_px is not None:
         c = c + search.prior_weight * np.log(focals / typical_focal_px) ** 2
     i = int(np.argmin(c))
-    if i in (0, len(c) - 1):
-        # not bracketed: the lines' focal length lies beyond the range, or (mostly) only an end's
-        # fit found a spurious vanishing point (the other candidates explain nothing)
-        return None
     log_f = np.log(focals)
-    y0, y1, y2 = c[i - 1], c[i], c[i + 1]
-    denom = y0 - 2 * y1 + y2
-    if denom > 0:
-        offset = 0.5 * (y0 - y2) / denom  # in steps, within (-1, 1) at a strict minimum
-        step = log_f[i + 1] - log_f[i]
-        return float(math.exp(log_f[i] + float(np.clip(offset, -1, 1)) * step))
+    if 0 < i < len(c) - 1:
+        y0, y1, y2 = c[i - 1], c[i], c[i + 1]
+        denom = y0 - 2 * y1 + y2
+        if denom > 0:
+            offset = 0.5 * (y0 - y2) / denom  # in steps, within (-1, 1) at a strict minimum
+            step = log_f[i + 1] - log_f[i]
+            return float(math.exp(log_f[i] + float(np.clip(offset, -1, 1)) * step))
     return float(focals[i])
