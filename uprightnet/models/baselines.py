@@ -12,8 +12,8 @@ things are in the image), then linear heads predict:
 
 A classified parameter is the softmax-weighted mean of its bin centres. The horizon baselines give
 an up vector through the intrinsics (:func:`uprightnet.geometry.up_from_horizon`): ``K`` when the
-caller knows it, else Hold-Geoffroy's own field of view, else a 60 deg field of view across the input's long side
-(the estimator's default).
+caller knows it, else Hold-Geoffroy's own field of view, else a 60 deg field of view across the
+input's long side (the estimator's default).
 Parameters are those of the network's input (its pixels and ``K``); the slope and offset are
 defined in :func:`uprightnet.geometry.horizon_parameters`.
 """
