@@ -932,15 +932,13 @@ class Estimator:
         looked = times.get("resize", 0.0) + times.get("network", 0.0)  # a second look is not the solver's
         rests_on_network = config.mirror == "weak" and config.method == "hybrid"
         if Kp is None:
-            f = None
+            f, default = None, self.default_focal(w, h)
             if segments is not None and config.estimate_focal:
-                f = estimate_focal(
-                    segments, (w, h), prior, prior_sigma, config.lines, config.focal, self.default_focal(w, h)
-                )
+                f = estimate_focal(segments, (w, h), prior, prior_sigma, config.lines, config.focal, default)
             if f is not None and math.isfinite(f) and f > 0:
                 Kp, source = intrinsics(f, w, h), "estimated"
             else:
-                Kp, source = intrinsics(self.default_focal(w, h), w, h), "default"
+                Kp, source = intrinsics(default, w, h), "default"
         if segments is None:
             assert net_up is not None or config.method == "network"
             if rests_on_network and net_up is not None:
