@@ -460,7 +460,7 @@ def fit_up(
     lengths = torch.linalg.vector_norm(seg[:, 2:] - seg[:, :2], dim=-1)
     dirs = segment_directions(seg)
 
-    reach = config.max_from_level_deg if prior is None else config.max_from_prior_deg
+    hypothesis_deg = config.max_from_level_deg if prior is None else config.max_from_prior_deg
 
     def attempt(gate_deg: float) -> LineFit:
         gate = math.radians(gate_deg)
@@ -468,7 +468,7 @@ def fit_up(
         if int(cand.sum()) < 2:
             if not config.horizontal:
                 return prior_only("no vertical lines")
-        u = _best_hypothesis(normals[cand], seg[cand], lengths[cand], Kt, u0, reach, config)
+        u = _best_hypothesis(normals[cand], seg[cand], lengths[cand], Kt, u0, hypothesis_deg, config)
         extra: Tensor | None = None
         vps = torch.zeros(0, 3, dtype=DTYPE)
         hmasks: list[Tensor] = []
