@@ -349,3 +349,26 @@ def test_all_zero_weights_fallback_has_zero_gradient():
     torch.testing.assert_close(u, torch.tensor(FALLBACK_UP, dtype=F64))
     u.sum().backward()
     assert (frames.grad == 0).all() and (weights.grad == 0).all()
+
+
+def test_the_torch_steps_of_other_devices_match_the_numpy_steps_of_the_cpu():
+    """Off the CPU the forward runs in torch; on it, the same steps run in numpy (faster for 3x3
+    problems). Both, on random, degenerate and empty problems in one batch."""
+    from uprightnet.geometry.solver import _solve_arrays
+
+    gen = torch.Generator().manual_seed(3)
+    A = torch.randn(40, 6, 3, generator=gen, dtype=F64)
+    H = A.transpose(-1, -2) @ A
+    g = torch.randn(40, 3, generator=gen, dtype=F64)
+    for frames, layout, weights in degenerate_cases().values():  # all_zero_weights comes last
+        H_d, g_d = normal_equations(frames, layout, weights)
+        H, g = torch.cat((H, H_d[None])), torch.cat((g, g_d[None]))
+    tiny = torch.finfo(F64).tiny
+    ours = _solve_arrays(torch, H, g, "secular", tiny)
+    with np.errstate(all="ignore"):
+        ref = _solve_arrays(np, H.numpy(), g.numpy(), "secular", tiny)
+    for a, b in zip(ours, ref, strict=True):
+        np.testing.assert_allclose(a.numpy(), np.asarray(b), rtol=1e-12, atol=1e-12)
+    assert bool(ours[-1][-1]) and not bool(ours[-1][:40].any())  # the empty problem is told apart
+    u, _ = solve_unit_norm_lstsq(H, g)  # the public path on the CPU
+    torch.testing.assert_close(u, ours[1], rtol=0, atol=1e-12)

@@ -38,7 +38,10 @@ Performance:
     channel-first layout of the network's maps (frames from ``frame_map_to_frames`` are views of
     it, so no copy is made), about 8-9x the cost of merely reading the inputs on 2 CPU cores for 8
     images of 384x288 (``benchmarks/solver.py``). Contiguous ``(..., N, 3, 3)`` tensors pay one
-    transposing copy first (roughly twice as slow). No per-sample Python loop.
+    transposing copy first (roughly twice as slow). No per-sample Python loop. The 3x3 solve
+    itself runs in numpy on the CPU (the same steps, :func:`_solve_arrays`, written once for
+    both array modules; torch elsewhere): the line fits call it for one problem at a time, dozens
+    of times a photo, where torch's per-operation overhead was the cost (a call 345 -> 101 us).
 
 Convention:
     ``frames[..., i, :, k]`` is column ``k`` (``n``, ``t``, ``b``) of pixel ``i``'s frame; weights
@@ -51,6 +54,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -248,45 +252,61 @@ def _work_dtype(device: torch.device) -> torch.dtype:
     return torch.float32 if device.type == "mps" else torch.float64
 
 
-def _scale(H: Tensor, g: Tensor) -> Tensor:
-    """``tr H + |g|``: a scale of the problem, ``0`` exactly when it has no data."""
-    return H.diagonal(dim1=-2, dim2=-1).sum(-1).abs() + torch.linalg.vector_norm(g, dim=-1)
+def _solve_arrays(xp: Any, H: Any, g: Any, method: str, tiny: float) -> tuple[Any, ...]:
+    """The forward solve in array module ``xp`` (``numpy`` or ``torch``: the same calls in both;
+    ``gander`` only in torch) on ``H`` ``(..., 3, 3)`` and ``g`` ``(..., 3)`` of the work dtype:
+    ``(Hn, u, lam, scale, empty)``, the problem scaled so that ``tr H + |g| = 1`` (``scale``, ``0``
+    exactly where it has no data: ``empty``, given :data:`FALLBACK_UP`), its solution and
+    multiplier (of the scaled problem)."""
+    H = 0.5 * (H + H.swapaxes(-1, -2))
+    scale = abs(H[..., 0, 0] + H[..., 1, 1] + H[..., 2, 2]) + xp.sqrt((g * g).sum(-1))
+    empty = scale <= tiny
+    scale = xp.where(empty, 1.0, scale)
+    Hn = H / scale[..., None, None]
+    gn = g / scale[..., None]
+    u, lam = _gander_solve(Hn, gn) if method == "gander" else _secular_steps(xp, Hn, gn)
+    fallback = xp.zeros_like(u)
+    fallback[..., 0], fallback[..., 1], fallback[..., 2] = FALLBACK_UP
+    u = xp.where(empty[..., None], fallback, u)
+    u = u / xp.sqrt((u * u).sum(-1))[..., None]
+    lam = xp.where(empty, 0.0, lam)
+    return Hn, u, lam, scale, empty
 
 
-def _secular_solve(H: Tensor, g: Tensor) -> tuple[Tensor, Tensor]:
-    """Forward solve on the eigenbasis of ``H`` (already scaled so that ``tr H + |g| = 1``)."""
-    sigma, Q = torch.linalg.eigh(H)  # ascending; (..., 3), (..., 3, 3)
-    gp = (Q.transpose(-1, -2) @ g.unsqueeze(-1)).squeeze(-1)  # g' = Q^T g
+def _secular_steps(xp: Any, H: Any, g: Any) -> tuple[Any, Any]:
+    """The secular equation's solve on the eigenbasis of ``H`` (already scaled so that ``tr H +
+    |g| = 1``) in array module ``xp``."""
+    sigma, Q = xp.linalg.eigh(H)  # ascending; (..., 3), (..., 3, 3)
+    gp = (Q.swapaxes(-1, -2) @ g[..., None])[..., 0]  # g' = Q^T g
     gp2 = gp * gp
-    delta = (sigma - sigma[..., :1]).clamp_min(0)  # gaps to the smallest eigenvalue
-    lo = (gp.abs() - delta).amax(-1).clamp_min(0)
-    hi = torch.maximum(torch.linalg.vector_norm(g, dim=-1), lo)
+    delta = xp.clip(sigma - sigma[..., :1], 0, None)  # gaps to the smallest eigenvalue
+    lo = xp.clip(xp.amax(abs(gp) - delta, -1), 0, None)
+    hi = xp.maximum(xp.sqrt((g * g).sum(-1)), lo)
     mu = lo
     for _ in range(NEWTON_STEPS):  # vectorised; no gradient flows through it (see backward)
-        den = delta + mu.unsqueeze(-1)
+        den = delta + mu[..., None]
         safe = den > 0
-        inv = torch.where(safe, 1 / torch.where(safe, den, 1), 0)
+        inv = xp.where(safe, 1 / xp.where(safe, den, 1), 0)
         terms = gp2 * inv * inv
         phi = terms.sum(-1)
         dphi = -2 * (terms * inv).sum(-1)
         # Newton on h = phi^-1/2 - 1: step = -h / h' with h' = -phi' / (2 phi^3/2)
-        step = (phi.rsqrt() - 1) * 2 * phi * phi.sqrt() / dphi
-        new = torch.where(torch.isfinite(step), mu + step, mu).clamp(min=mu).minimum(hi)
+        root = xp.sqrt(phi)
+        step = (1 / root - 1) * 2 * phi * root / dphi
+        new = xp.minimum(xp.maximum(xp.where(xp.isfinite(step), mu + step, mu), mu), hi)
         moved = new - mu
         mu = new
         if not bool((moved > 1e-15 * mu).any()):  # converged everywhere (one sync per step)
             break
-    den = delta + mu.unsqueeze(-1)
+    den = delta + mu[..., None]
     safe = den > 0
-    coef = torch.where(safe, gp / torch.where(safe, den, 1), 0)  # |coef_k| <= 1 by the bracket
+    coef = xp.where(safe, gp / xp.where(safe, den, 1), 0)  # |coef_k| <= 1 by the bracket
     rest = (coef[..., 1:] ** 2).sum(-1)
-    first = torch.sqrt(torch.maximum(coef[..., 0] ** 2, (1 - rest).clamp_min(0)))
+    first = xp.sqrt(xp.maximum(coef[..., 0] ** 2, xp.clip(1 - rest, 0, None)))
     # tie-break where the sign is free (hard case): prefer the level camera's side (u_y < 0)
-    sign = torch.where(
-        coef[..., 0] != 0, torch.sign(coef[..., 0]), torch.where(Q[..., 1, 0] > 0, -1.0, 1.0)
-    ).to(H.dtype)
-    coef = torch.cat(((sign * first).unsqueeze(-1), coef[..., 1:]), -1)
-    u = (Q @ coef.unsqueeze(-1)).squeeze(-1)
+    sign = xp.where(coef[..., 0] != 0, xp.sign(coef[..., 0]), xp.where(Q[..., 1, 0] > 0, -1.0, 1.0))
+    coef = xp.concatenate(((sign * first)[..., None], coef[..., 1:]), -1)
+    u = (Q @ coef[..., None])[..., 0]
     return u, sigma[..., 0] - mu
 
 
@@ -317,19 +337,16 @@ class _UnitNormLstsq(torch.autograd.Function):
     def forward(ctx: Any, H: Tensor, g: Tensor, method: str) -> tuple[Tensor, Tensor]:
         out_dtype = torch.promote_types(H.dtype, g.dtype)
         work = _work_dtype(H.device)
-        Hw = H.to(work)
-        Hw = 0.5 * (Hw + Hw.transpose(-1, -2))
-        gw = g.to(work)
-        scale = _scale(Hw, gw)
-        empty = scale <= torch.finfo(work).tiny
-        scale = torch.where(empty, 1, scale)
-        Hn = Hw / scale[..., None, None]
-        gn = gw / scale[..., None]
-        u, lam = _gander_solve(Hn, gn) if method == "gander" else _secular_solve(Hn, gn)
-        fallback = torch.tensor(FALLBACK_UP, dtype=work, device=H.device)
-        u = torch.where(empty.unsqueeze(-1), fallback, u)
-        u = u / torch.linalg.vector_norm(u, dim=-1, keepdim=True)
-        lam = torch.where(empty, 0, lam)
+        Hw, gw = H.to(work), g.to(work)
+        tiny = torch.finfo(work).tiny
+        if H.device.type == "cpu" and method == "secular":
+            # the same steps on numpy views: a 3x3 problem is a few dozen operations on 3-vectors,
+            # where torch's per-operation overhead (about 4x numpy's) is the cost
+            with np.errstate(all="ignore"):  # the steps guard their divisions with where()
+                parts = _solve_arrays(np, Hw.detach().numpy(), gw.detach().numpy(), method, tiny)
+            Hn, u, lam, scale, empty = (torch.as_tensor(np.asarray(a)) for a in parts)
+        else:
+            Hn, u, lam, scale, empty = _solve_arrays(torch, Hw, gw, method, tiny)
         ctx.save_for_backward(Hn, u, lam, scale, empty)
         ctx.out_dtype = (H.dtype, g.dtype)
         lam_out = (lam * scale).to(out_dtype)
