@@ -41,8 +41,8 @@ def cached_features(trainer: Trainer, epochs: int, batch_size: int = 32) -> tupl
         )
         start = time.perf_counter()
         for i, batch in enumerate(loader):
-            batch = trainer._to_device(batch)
-            with torch.no_grad(), trainer._autocast():
+            batch = trainer.to_device(batch)
+            with torch.no_grad(), trainer.autocast():
                 feats.append(model.features(batch["image"]).half().cpu())
             ups.append(batch["up"].float().cpu())
             Ks.append(batch["K"].float().cpu())

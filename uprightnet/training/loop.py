@@ -185,12 +185,14 @@ class Trainer:
         epoch = step // self.steps_per_epoch
         return self.config.optim.lr * 0.5 ** (epoch // max(self.config.optim.lr_half_every, 1))
 
-    def _autocast(self) -> Any:
+    def autocast(self) -> Any:
+        """The run's mixed-precision context (``precision``; a no-op in float32)."""
         if self.amp is None:
             return nullcontext()
         return torch.autocast(self.device.type, dtype=self.amp)
 
-    def _to_device(self, batch: dict[str, Any]) -> dict[str, Any]:
+    def to_device(self, batch: dict[str, Any]) -> dict[str, Any]:
+        """A loader's batch on the run's device (images channels-last under mixed precision)."""
         out = {
             k: v.to(self.device, non_blocking=True) if isinstance(v, Tensor) else v for k, v in batch.items()
         }
@@ -208,13 +210,13 @@ class Trainer:
         self.net.train()
         for group in self.optimizer.param_groups:
             group["lr"] = self.lr_at(self.step)
-        batch = self._to_device(batch)
+        batch = self.to_device(batch)
         classifier = self.config.model.classifier  # no up vector: turned squares only
         pred = None
         if classifier:
             losses = {"loss": torch.zeros((), device=self.device)}
         else:
-            with self._autocast():
+            with self.autocast():
                 pred = self._forward(self.net, batch)
             losses = compute_losses(pred, batch, self.config)
         turn_acc = None
@@ -222,7 +224,7 @@ class Trainer:
             # the same graph and one backward: every weight's gradient is accumulated once (DDP-safe)
             images = batch["image"] if classifier else batch["image"][: max(1, batch["image"].shape[0] // 2)]
             squares, turns = turned_squares(images, augment=classifier)
-            with self._autocast():  # the classifier through its (DDP) wrapper: a square is its centre
+            with self.autocast():  # the classifier through its (DDP) wrapper: a square is its centre
                 logits = self.net(squares).orientation if classifier else self.model.turn_logits(squares)  # type: ignore[operator]
             turns = turns.to(logits.device)
             losses["turn"] = torch.nn.functional.cross_entropy(logits.float(), turns)
@@ -259,16 +261,16 @@ class Trainer:
         errors, hits = [], []
         classifier = self.config.model.classifier
         for i, batch in enumerate(loader):
-            batch = self._to_device(batch)
+            batch = self.to_device(batch)
             if not classifier:
-                with self._autocast():
+                with self.autocast():
                     pred = self._forward(self.model, batch)
                 errors.append(torch.rad2deg(angular_error(pred.up.float(), batch["up"].float())).cpu())
             if getattr(self.model, "orientation", None) is not None:
                 # the head's accuracy on every turn of centred squares: the same ones each time
                 b = batch["image"].shape[0]
                 squares, turns = turned_squares(batch["image"], (torch.arange(b) + i) % 4)
-                with self._autocast():
+                with self.autocast():
                     logits = self.model.turn_logits(squares)  # type: ignore[operator]
                 hits.append((logits.argmax(1).cpu() == turns).float())
         metrics: dict[str, float] = {}
