@@ -132,6 +132,21 @@ def test_a_prior_badly_off_gives_way_to_lines_that_explain_far_more():
     assert angle(near.up.numpy(), up) > 10.0  # what the gated fit alone says
 
 
+def test_hypotheses_stay_near_the_prior_where_a_family_further_off_outvotes_the_verticals():
+    # 40 true verticals, and 60 parallel edges of a family 20 deg off in pitch (a photo studio's
+    # converging backdrop): more than the verticals, less than the far search's twice. RANSAC
+    # hypotheses within 15 deg of the prior never start from that family; within 30 they do
+    up, slant = up_deg(-5.0, 3.0), up_deg(15.0, 3.0)
+    true, _ = manhattan_segments(up, K, n_vertical=40, n_horizontal=30, noise_px=0.3, seed=10)
+    other, _ = manhattan_segments(slant, K, n_vertical=60, n_horizontal=0, noise_px=0.3, seed=20)
+    segs, prior = np.concatenate([true, other]), up_deg(-3.0, 2.0)
+    fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
+    assert LineConfig().max_from_prior_deg == 15.0
+    assert angle(fit.up.numpy(), up) < 1.0 and fit.strong
+    wider, _ = fit_up(segs, K, SIZE, prior, 10.0, LineConfig(max_from_prior_deg=30.0))
+    assert angle(wider.up.numpy(), slant) < 1.0  # what the wider range does
+
+
 def test_the_far_search_keeps_verticals_that_explain_as_much_as_a_slanted_family():
     # 20 true verticals, and 15 parallel edges of a family 35 deg off (a staircase's rails)
     up, slant = up_deg(5.0, -5.0), up_deg(5.0, 30.0)
