@@ -6,9 +6,9 @@ photo (by default the 640x480 photo of ``benchmarks.hybrid``: the first of
 spot), with the network's answer as the prior exactly as the hybrid has it, prints the median
 milliseconds of one :func:`~uprightnet.lines.fit.fit_up` (the photo's ``K``, or the default focal
 length for ``--image``) and of one :func:`~uprightnet.lines.focal.estimate_focal` (16 line fits),
-and how many times each calls the solver. Both are the solver stage of the hybrid without the
-network's second looks, so this isolates it from the network and LSD, whose time on this shared
-host varies more than the fit's.
+how many times each calls the solver, and the time of one such call (a 3x3 problem). The first
+two are the solver stage of the hybrid without the network's second looks, apart from the network
+and LSD, whose time on this shared host varies more than the fit's.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ import uprightnet.lines.fit as fit_module
 from benchmarks.common import header, time_call
 from benchmarks.hybrid import default_image
 from uprightnet.data.images import load_image
+from uprightnet.geometry import solve_unit_norm_lstsq
 from uprightnet.inference import Estimator, EstimatorConfig
 from uprightnet.lines.detect import detect_segments
 from uprightnet.lines.fit import fit_up
@@ -83,6 +84,10 @@ def main() -> None:
     print("| what | ms (median) | solver calls |")
     print("|---|---|---|")
     print(f"| fit_up with K | {time_call(one_fit, args.repeats) * 1e3:.1f} | {counts[0]} |")
+    A = torch.randn(40, 3, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+    H, g = A.T @ A, A.T @ torch.ones(40, dtype=torch.float64)
+    one = time_call(lambda: solve_unit_norm_lstsq(H, g), args.repeats * 50)
+    print(f"| one solver call (3x3) | {one * 1e3:.3f} | 1 |")
     repeats = max(args.repeats // 8, 2)
     print(f"| estimate_focal (16 fits) | {time_call(search, repeats) * 1e3:.1f} | {counts[1]} |")
 

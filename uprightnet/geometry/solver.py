@@ -41,7 +41,8 @@ Performance:
     transposing copy first (roughly twice as slow). No per-sample Python loop. The 3x3 solve
     itself runs in numpy on the CPU (the same steps, :func:`_solve_arrays`, written once for
     both array modules; torch elsewhere): the line fits call it for one problem at a time, dozens
-    of times a photo, where torch's per-operation overhead was the cost (a call 345 -> 101 us).
+    of times a photo, where torch's per-operation overhead was the cost (a call 0.46 -> 0.16 ms,
+    `benchmarks/fit_speed.py`).
 
 Convention:
     ``frames[..., i, :, k]`` is column ``k`` (``n``, ``t``, ``b``) of pixel ``i``'s frame; weights
