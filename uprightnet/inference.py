@@ -49,7 +49,9 @@ from PIL import Image
 
 from uprightnet.data.images import DEFAULT_MAX_PIXELS, ImageError, LoadedImage, load_image, to_rgb8
 from uprightnet.geometry import (
+    DEFAULT_FOV_DEG,
     centring_rotation,
+    focal_for_fov,
     horizon_line,
     mirror,
     pitch_roll_from_up,
@@ -118,7 +120,7 @@ class EstimatorConfig:
     """Standard deviation given to the network's up vector as the hybrid's prior."""
     level_prior_sigma_deg: float = 45.0
     """``lines``: the weak level-camera prior that keeps an image without lines finite."""
-    default_fov_deg: float = 60.0
+    default_fov_deg: float = DEFAULT_FOV_DEG
     """Field of view across the photo's long side assumed when nothing gives the focal length (a
     camera held upright keeps its focal length: a portrait photo gets the same one as a landscape
     photo of the same size turned); the focal search's weak prior is centred on it too."""
@@ -727,7 +729,7 @@ class Estimator:
             fov = _check_focal(fov_deg, "fov_deg")
             if fov >= 180:
                 raise ValueError(f"fov_deg must be below 180, got {fov_deg!r}")
-            return intrinsics((w / 2) / math.tan(math.radians(fov) / 2), w, h), "given"
+            return intrinsics(float(focal_for_fov(math.radians(fov), w)), w, h), "given"
         if focal_35mm is not None:
             return intrinsics(focal_from_35mm(focal_35mm, w, h), w, h), "exif"
         return None, "unknown"

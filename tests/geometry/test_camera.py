@@ -12,7 +12,16 @@ from uprightnet import (
     up_from_pitch_roll,
     vertical_vanishing_point,
 )
-from uprightnet.geometry import horizon_parameters, mirror, pitch_roll_from_up, quarter_turn, up_from_horizon
+from uprightnet.geometry import (
+    centred_intrinsics,
+    focal_for_fov,
+    fov_for_focal,
+    horizon_parameters,
+    mirror,
+    pitch_roll_from_up,
+    quarter_turn,
+    up_from_horizon,
+)
 
 K = torch.tensor([[500.0, 0.0, 319.5], [0.0, 500.0, 239.5], [0.0, 0.0, 1.0]], dtype=torch.float64)
 
@@ -212,3 +221,25 @@ def test_centring_rotation_worked_example_and_properties():
     batch = centring_rotation(torch.stack([K, K_off]), 640, 480)
     torch.testing.assert_close(batch[1], R)
     torch.testing.assert_close(batch[0], torch.eye(3, dtype=torch.float64))
+
+
+def test_centred_intrinsics_and_the_field_of_view_round_trip() -> None:
+    # 640 px across 90 deg: f = 320; the principal point at the centre of the pixel grid
+    f = focal_for_fov(math.pi / 2, 640)
+    assert f.dtype == torch.float64 and f.item() == pytest.approx(320.0, rel=1e-12)
+    torch.testing.assert_close(
+        centred_intrinsics(f, 640, 480),
+        K * torch.tensor([[0.64, 1, 1], [1, 0.64, 1], [1, 1, 1]], dtype=torch.float64),
+    )
+    # batched: any leading shape, the dtype kept, and the field of view recovered
+    fov = torch.linspace(0.2, 2.8, 12, dtype=torch.float32).reshape(3, 4)
+    focal = focal_for_fov(fov, 480)
+    Ks = centred_intrinsics(focal, 640, 480)
+    assert Ks.shape == (3, 4, 3, 3) and Ks.dtype == torch.float32
+    torch.testing.assert_close(fov_for_focal(Ks[..., 1, 1], 480), fov)
+    # the ray through the middle of the top edge (y = -0.5) makes half the field of view with the axis
+    top = torch.linalg.solve(
+        Ks.double(), torch.tensor([319.5, -0.5, 1.0], dtype=torch.float64).expand(3, 4, 3)
+    )
+    torch.testing.assert_close(2 * torch.atan2(-top[..., 1], top[..., 2]), fov.double(), atol=1e-6, rtol=0)
+    assert fov_for_focal(320.0, 640).item() == pytest.approx(math.pi / 2, rel=1e-12)

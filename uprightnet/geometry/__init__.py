@@ -11,7 +11,11 @@ from uprightnet.geometry.angles import (
     wrap_angle,
 )
 from uprightnet.geometry.camera import (
+    DEFAULT_FOV_DEG,
+    centred_intrinsics,
     centring_rotation,
+    focal_for_fov,
+    fov_for_focal,
     horizon_line,
     horizon_parameters,
     leveling_rotation,
@@ -39,8 +43,12 @@ from uprightnet.geometry.solver import (
 from uprightnet.geometry.uncertainty import pitch_roll_std, up_covariance
 
 __all__ = [
+    "DEFAULT_FOV_DEG",
     "angular_error",
+    "centred_intrinsics",
     "centring_rotation",
+    "focal_for_fov",
+    "fov_for_focal",
     "frame_columns",
     "frame_map_to_frames",
     "frames_to_frame_map",

@@ -14,6 +14,8 @@ Worked example:
 
 from __future__ import annotations
 
+import math
+
 import torch
 from torch import Tensor
 
@@ -21,7 +23,11 @@ from uprightnet.geometry.checks import check_last_dim, check_matrix
 from uprightnet.geometry.vectors import normalize
 
 __all__ = [
+    "DEFAULT_FOV_DEG",
+    "centred_intrinsics",
     "centring_rotation",
+    "focal_for_fov",
+    "fov_for_focal",
     "horizon_line",
     "horizon_parameters",
     "leveling_rotation",
@@ -32,6 +38,36 @@ __all__ = [
     "up_from_horizon",
     "vertical_vanishing_point",
 ]
+
+DEFAULT_FOV_DEG = 60.0
+"""The field of view (degrees, across the image's long side) assumed where nothing gives one."""
+
+
+def focal_for_fov(fov: Tensor | float, extent: float) -> Tensor:
+    """The focal length (pixels) at which ``extent`` pixels span the field of view ``fov``
+    (radians), any shape: ``(extent / 2) / tan(fov / 2)``. 640 px across 90 deg: 320 px."""
+    if not isinstance(fov, Tensor):  # a number: float64, libm's tangent
+        return torch.tensor((extent / 2) / math.tan(fov / 2), dtype=torch.float64)
+    return (extent / 2) / torch.tan(fov / 2)
+
+
+def fov_for_focal(focal: Tensor | float, extent: float) -> Tensor:
+    """The field of view (radians) that ``extent`` pixels span at ``focal`` pixels, any shape:
+    the inverse of :func:`focal_for_fov`."""
+    if not isinstance(focal, Tensor):
+        return torch.tensor(2 * math.atan((extent / 2) / focal), dtype=torch.float64)
+    return 2 * torch.atan((extent / 2) / focal)
+
+
+def centred_intrinsics(focal: Tensor | float, width: int, height: int) -> Tensor:
+    """``K`` ``(..., 3, 3)`` of square pixels with focal lengths ``focal`` (pixels, any shape
+    ``(...)``) and the principal point at the centre of a ``width x height`` image,
+    ``((width - 1) / 2, (height - 1) / 2)`` (this module's pixel-centre convention)."""
+    f = torch.as_tensor(focal, dtype=torch.float64) if not isinstance(focal, Tensor) else focal
+    K = torch.zeros(*f.shape, 3, 3, dtype=f.dtype, device=f.device)
+    K[..., 0, 0], K[..., 1, 1] = f, f
+    K[..., 0, 2], K[..., 1, 2], K[..., 2, 2] = (width - 1) / 2, (height - 1) / 2, 1.0
+    return K
 
 
 def horizon_line(K: Tensor, up: Tensor) -> Tensor:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from uprightnet.geometry.camera import centred_intrinsics, focal_for_fov
 from uprightnet.lines.fit import LineConfig, fit_up, manhattan_cost
 
 __all__ = ["FocalSearch", "estimate_focal", "focal_from_fov", "intrinsics"]
@@ -59,12 +60,12 @@ class FocalSearch:
 
 def focal_from_fov(fov_deg: float, width: int, height: int) -> float:
     """The focal length (pixels) whose field of view across the image's long side is ``fov_deg``."""
-    return (max(width, height) / 2) / math.tan(math.radians(fov_deg) / 2)
+    return float(focal_for_fov(math.radians(fov_deg), max(width, height)))
 
 
 def intrinsics(focal_px: float, width: int, height: int) -> np.ndarray:
     """``K`` with square pixels and the principal point at the image centre (pixel-centre convention)."""
-    return np.array([[focal_px, 0.0, (width - 1) / 2], [0.0, focal_px, (height - 1) / 2], [0.0, 0.0, 1.0]])
+    return centred_intrinsics(float(focal_px), width, height).numpy()
 
 
 def estimate_focal(

@@ -27,7 +27,16 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from uprightnet.geometry import horizon_parameters, pitch_roll_from_up, up_from_horizon, up_from_pitch_roll
+from uprightnet.geometry import (
+    DEFAULT_FOV_DEG,
+    centred_intrinsics,
+    focal_for_fov,
+    fov_for_focal,
+    horizon_parameters,
+    pitch_roll_from_up,
+    up_from_horizon,
+    up_from_pitch_roll,
+)
 from uprightnet.models.uprightnet import ENCODER_CHANNELS, ModelConfig, check_image, make_encoder
 
 __all__ = ["BINS", "RANGES", "SPATIAL_GRID", "BaselineNet", "BaselinePrediction", "baseline_losses"]
@@ -45,9 +54,6 @@ SPATIAL_GRID = (6, 8)
 itself; another input's map is resampled onto it (bilinearly, which ONNX exports for any size)."""
 SPATIAL_DROPOUT = 0.3
 """Dropout on the spatial head's grid features while training."""
-DEFAULT_FOV_DEG = 60.0
-"""The field of view across the input's long side that a horizon baseline without its own assumes
-when ``K`` is unknown (the estimator's default)."""
 
 
 def bin_centres(name: str, device: torch.device | None = None) -> Tensor:
@@ -69,14 +75,6 @@ class BaselinePrediction:
     """``angles`` ``(B, 2)`` (pitch, roll) for regression; ``slope``, ``offset`` (and ``vfov``)
     logits ``(B, BINS)`` for the horizon baselines."""
     orientation: Tensor | None = None  # no quarter-turn head
-
-
-def _intrinsics(vfov: Tensor, width: int, height: int) -> Tensor:
-    f = (height / 2) / torch.tan(vfov / 2)
-    K = torch.zeros(*vfov.shape, 3, 3, dtype=vfov.dtype, device=vfov.device)
-    K[..., 0, 0], K[..., 1, 1] = f, f
-    K[..., 0, 2], K[..., 1, 2], K[..., 2, 2] = (width - 1) / 2, (height - 1) / 2, 1.0
-    return K
 
 
 class BaselineNet(nn.Module):
@@ -149,10 +147,11 @@ class BaselineNet(nn.Module):
             value = {k: torch.softmax(v, 1) @ bin_centres(k, v.device) for k, v in out.items()}
             if K is None:
                 vfov = value.get("vfov")
-                if vfov is None:
-                    half = math.tan(math.radians(DEFAULT_FOV_DEG) / 2)
-                    vfov = torch.full_like(value["slope"], 2 * math.atan(h / max(w, h) * half))
-                K = _intrinsics(vfov, w, h)
+                if vfov is None:  # the default field of view across the long side
+                    f = focal_for_fov(math.radians(DEFAULT_FOV_DEG), max(w, h)).to(value["slope"])
+                    K = centred_intrinsics(f.expand_as(value["slope"]), w, h)
+                else:
+                    K = centred_intrinsics(focal_for_fov(vfov, h), w, h)
             up = up_from_horizon(K.to(value["slope"]).float(), value["slope"], value["offset"], w, h)
         return BaselinePrediction(up, out)
 
@@ -169,6 +168,6 @@ def baseline_losses(
         loss = F.l1_loss(out["angles"], torch.stack((pitch, roll), 1))
         return {"loss": loss, "l1": loss}
     slope, offset = horizon_parameters(K.float(), up.float(), w, h)
-    targets = {"slope": slope, "offset": offset, "vfov": 2 * torch.atan((h / 2) / K[:, 1, 1].float())}
+    targets = {"slope": slope, "offset": offset, "vfov": fov_for_focal(K[:, 1, 1].float(), h)}
     terms = {k: F.cross_entropy(v, bin_index(k, targets[k])) for k, v in out.items()}
     return {"loss": sum(terms.values(), torch.zeros((), device=up.device)), **terms}

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from uprightnet.geometry import leveling_rotation, up_from_pitch_roll
+from uprightnet.geometry import centred_intrinsics, focal_for_fov, leveling_rotation, up_from_pitch_roll
 
 
 @dataclass(frozen=True)
@@ -63,8 +63,7 @@ class Camera:
 
 def intrinsics(width: int, height: int, vfov: float) -> np.ndarray:
     """``K`` with square pixels and a centred principal point for a vertical FoV (radians)."""
-    f = (height / 2) / np.tan(vfov / 2)
-    return np.array([[f, 0, (width - 1) / 2], [0, f, (height - 1) / 2], [0, 0, 1.0]])
+    return centred_intrinsics(focal_for_fov(float(vfov), height), width, height).numpy()
 
 
 def camera_rotation(yaw: float, pitch: float, roll: float) -> np.ndarray:
