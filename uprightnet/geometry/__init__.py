@@ -1,4 +1,5 @@
-"""Pure, batched geometry of camera orientation: no networks, no configuration.
+"""Pure, batched geometry of camera orientation: no networks, no configuration (one stated
+convention, :data:`DEFAULT_FOV_DEG`, the field of view assumed where nothing gives one).
 
 Every function takes tensors of any leading batch shape and keeps their dtype and device.
 """
