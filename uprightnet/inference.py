@@ -694,6 +694,19 @@ class Estimator:
         """The focal length (pixels) assumed where nothing gives it (``default_fov_deg``)."""
         return focal_from_fov(self.config.default_fov_deg, width, height)
 
+    def _estimated_intrinsics(
+        self, segments: np.ndarray, size: tuple[int, int], prior: np.ndarray | None, prior_sigma_deg: float
+    ) -> np.ndarray | None:
+        """``(3, 3)`` centred ``K`` at the focal length the ``(N, 4)`` segments of a ``size = (w, h)``
+        photo give (:func:`~uprightnet.lines.focal.estimate_focal`, with an up-vector ``prior`` of
+        ``prior_sigma_deg`` or none), or ``None`` where they give none."""
+        w, h = size
+        config = self.config
+        f = estimate_focal(
+            segments, size, prior, prior_sigma_deg, config.lines, config.focal, self.default_focal(w, h)
+        )
+        return intrinsics(f, w, h) if f is not None and math.isfinite(f) and f > 0 else None
+
     def _input_intrinsics(self, size: tuple[int, int], K: np.ndarray | None) -> np.ndarray | None:
         """``K`` of the network's input for a ``size = (h, w)`` photo; an unknown ``K`` stays
         unknown for a model that predicts its own field of view, else it is the default's."""
@@ -829,17 +842,8 @@ class Estimator:
             model = self.model
             if getattr(model, "takes_intrinsics", False) and not getattr(model, "predicts_fov", False):
                 # a camera-aware network sees K: estimate the focal first, from the segments alone
-                f = estimate_focal(
-                    segments,
-                    (w, h),
-                    None,
-                    config.level_prior_sigma_deg,
-                    config.lines,
-                    config.focal,
-                    self.default_focal(w, h),
-                )
-                if f is not None and math.isfinite(f) and f > 0:
-                    Kp, source = intrinsics(f, w, h), "estimated"
+                Kp = self._estimated_intrinsics(segments, (w, h), None, config.level_prior_sigma_deg)
+                source = "estimated" if Kp is not None else source
         turned = 0
         probs: np.ndarray | None = None  # the turn decision's (4,) probabilities
         if config.method != "lines" or return_maps:
@@ -934,13 +938,12 @@ class Estimator:
         looked = times.get("resize", 0.0) + times.get("network", 0.0)  # a second look is not the solver's
         rests_on_network = config.mirror == "weak" and config.method == "hybrid"
         if Kp is None:
-            f, default = None, self.default_focal(w, h)
             if segments is not None and config.estimate_focal:
-                f = estimate_focal(segments, (w, h), prior, prior_sigma, config.lines, config.focal, default)
-            if f is not None and math.isfinite(f) and f > 0:
-                Kp, source = intrinsics(f, w, h), "estimated"
+                Kp = self._estimated_intrinsics(segments, (w, h), prior, prior_sigma)
+            if Kp is not None:
+                source = "estimated"
             else:
-                Kp, source = intrinsics(default, w, h), "default"
+                Kp, source = intrinsics(self.default_focal(w, h), w, h), "default"
         if segments is None:
             assert net_up is not None or config.method == "network"
             if rests_on_network and net_up is not None:
