@@ -3,8 +3,9 @@
 # and unseen, docs/results.md "Seven tries not kept") with 3000 rooms more: data/synth_rooms5
 # (`uprightnet synth --out data/synth_rooms5 --count 3000 --seed 61 --size 256x192 --workers 2`,
 # about 22 minutes here). 9942 rooms, 700 streets, 4800 panorama crops an epoch (1931 steps of 8),
-# at a lower rate than the last run, halved every 2 epochs. About 0.7 s a step on a 2-core CPU,
-# 6 epochs in about 2.3 hours; resumes from its last.pt after any interruption.
+# at a lower rate than the last run, halved every epoch. About 0.7-0.9 s a step on a 2-core CPU,
+# 3 epochs in about 80 minutes (planned as 6 halved every 2; cut to 3 after 450 steps so that it
+# ends within one session); resumes from its last.pt after any interruption.
 model:
   encoder: efficientnet-lite0
   decoder_width: 16
@@ -25,8 +26,8 @@ data:
 optim:
   lr: 5.0e-5
   batch_size: 8
-  epochs: 6
-  lr_half_every: 2
+  epochs: 3
+  lr_half_every: 1
 init: runs/real-lite0-reg-rooms4/best.pt
 precision: auto
 checkpoint_every: 100
