@@ -18,6 +18,7 @@ from benchmarks.common import header
 from uprightnet.data.manifest import read_manifest_raw
 from uprightnet.data.panorama import crop_panorama, crop_rotation
 from uprightnet.evaluation.metrics import errors_deg
+from uprightnet.geometry import centred_intrinsics, focal_for_fov
 from uprightnet.inference import Estimator, EstimatorConfig
 
 FOVS = (50.0, 70.0, 90.0)
@@ -51,8 +52,7 @@ def main() -> None:
             truth = R.T @ (up_pano / np.linalg.norm(up_pano))
             angles = []
             for fov in FOVS:
-                f = 320 / math.tan(math.radians(fov) / 2)
-                K = np.array([[f, 0, 319.5], [0, f, 239.5], [0, 0, 1]])
+                K = centred_intrinsics(focal_for_fov(math.radians(fov), 640), 640, 480).numpy()
                 e = est.estimate(crop_panorama(pano, K, R, (640, 480)))
                 angles.append((e.pitch_deg, e.roll_deg))
                 errors[fov].append(float(errors_deg(e.up[None], truth[None])["angle"][0]))

@@ -14,6 +14,7 @@ from uprightnet import (
 )
 from uprightnet.geometry import (
     centred_intrinsics,
+    extent_for_fov,
     focal_for_fov,
     fov_for_focal,
     horizon_parameters,
@@ -243,3 +244,6 @@ def test_centred_intrinsics_and_the_field_of_view_round_trip() -> None:
     )
     torch.testing.assert_close(2 * torch.atan2(-top[..., 1], top[..., 2]), fov.double(), atol=1e-6, rtol=0)
     assert fov_for_focal(320.0, 640).item() == pytest.approx(math.pi / 2, rel=1e-12)
+    # and the extent the field of view spans at a focal length: back to the 480 px it was made from
+    assert extent_for_fov(math.pi / 2, 320.0).item() == pytest.approx(640.0, rel=1e-12)
+    torch.testing.assert_close(extent_for_fov(fov, focal), torch.full_like(fov, 480.0))

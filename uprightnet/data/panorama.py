@@ -25,7 +25,7 @@ import torch.nn.functional as F
 from PIL import Image
 
 from uprightnet.data.synthetic.config import Range, check_camera_ranges
-from uprightnet.geometry import leveling_rotation, up_from_pitch_roll
+from uprightnet.geometry import centred_intrinsics, focal_for_fov, leveling_rotation, up_from_pitch_roll
 
 D = np.diag([1.0, -1.0, 1.0])
 
@@ -91,8 +91,7 @@ def random_crop(
     pitch = math.radians(config.pitch_deg.sample(rng))
     roll = math.radians(config.roll_deg.sample(rng))
     hfov = math.radians(config.hfov_deg.sample(rng))
-    f = (config.width / 2) / math.tan(hfov / 2)
-    K = np.array([[f, 0, (config.width - 1) / 2], [0, f, (config.height - 1) / 2], [0, 0, 1.0]])
+    K = centred_intrinsics(focal_for_fov(hfov, config.width), config.width, config.height).numpy()
     R = crop_rotation(yaw, pitch, roll)
     up = R.T @ (np.asarray(up_pano, dtype=np.float64) / np.linalg.norm(up_pano))
     return {

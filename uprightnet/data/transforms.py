@@ -15,6 +15,8 @@ import math
 import numpy as np
 from PIL import Image
 
+from uprightnet.geometry import extent_for_fov
+
 
 def crop_intrinsics(K: np.ndarray, box: tuple[int, int, int, int], size: tuple[int, int]) -> np.ndarray:
     """``K`` after cropping ``box = (x0, y0, w, h)`` and resizing to ``size = (W', H')``."""
@@ -52,7 +54,7 @@ def fov_crop_box(
     towards level, so training crops are centred by default (``DataConfig.fov_crop_centered``).
     """
     width, height = image_size
-    h = 2 * K[1, 1] * math.tan(math.radians(vfov_deg) / 2)
+    h = float(extent_for_fov(math.radians(vfov_deg), float(K[1, 1])))
     h = min(h, height, width / aspect)
     w = h * aspect
     h_i, w_i = max(1, round(h)), max(1, round(w))

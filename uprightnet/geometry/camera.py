@@ -26,6 +26,7 @@ __all__ = [
     "DEFAULT_FOV_DEG",
     "centred_intrinsics",
     "centring_rotation",
+    "extent_for_fov",
     "focal_for_fov",
     "fov_for_focal",
     "horizon_line",
@@ -49,6 +50,15 @@ def focal_for_fov(fov: Tensor | float, extent: float) -> Tensor:
     if not isinstance(fov, Tensor):  # a number: float64, libm's tangent
         return torch.tensor((extent / 2) / math.tan(fov / 2), dtype=torch.float64)
     return (extent / 2) / torch.tan(fov / 2)
+
+
+def extent_for_fov(fov: Tensor | float, focal: Tensor | float) -> Tensor:
+    """The extent (pixels) that the field of view ``fov`` (radians) spans at ``focal`` pixels, any
+    shape: ``2 focal tan(fov / 2)``, the inverse of :func:`focal_for_fov` in its extent. 90 deg
+    at 320 px: 640 px."""
+    if not isinstance(fov, Tensor) and not isinstance(focal, Tensor):
+        return torch.tensor(2 * focal * math.tan(fov / 2), dtype=torch.float64)
+    return 2 * torch.as_tensor(focal) * torch.tan(torch.as_tensor(fov) / 2)
 
 
 def fov_for_focal(focal: Tensor | float, extent: float) -> Tensor:
