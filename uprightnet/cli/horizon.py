@@ -40,17 +40,19 @@ def parse_size(text: str) -> tuple[int, int]:
 def run(args: argparse.Namespace) -> int:
     import torch
 
-    from uprightnet.geometry import horizon_line, up_from_pitch_roll, vertical_vanishing_point
+    from uprightnet.geometry import (
+        centred_intrinsics,
+        horizon_line,
+        up_from_pitch_roll,
+        vertical_vanishing_point,
+    )
 
     width, height = parse_size(args.size)
     if not args.focal > 0:
         raise CliError(f"focal must be positive, got {args.focal}")
     if not -90 <= args.pitch <= 90:
         raise CliError(f"pitch must be within [-90, 90] degrees, got {args.pitch}")
-    K = torch.tensor(
-        [[args.focal, 0, (width - 1) / 2], [0, args.focal, (height - 1) / 2], [0, 0, 1]],
-        dtype=torch.float64,
-    )
+    K = centred_intrinsics(float(args.focal), width, height)
     pitch = torch.tensor(math.radians(args.pitch), dtype=torch.float64)
     up = up_from_pitch_roll(pitch, torch.tensor(math.radians(args.roll), dtype=torch.float64))
     line = horizon_line(K, up)
