@@ -3,8 +3,8 @@
 # fell from 51% to 31%; docs/results.md "3000 more rooms, again") with as many real panorama crops
 # as synthetic images again: the same 10642 rooms and streets, 10400 crops of the training
 # panoramas an epoch (2630 steps of 8), Adam 3e-5 halved every epoch. About 0.7-0.9 s a step on a
-# 2-core CPU, 3 epochs in about 1.8 hours; resumes from its last.pt after any interruption. Not run
-# yet. Needs runs/real-lite0-reg-rooms5/best.pt (`uprightnet train configs/cpu-real-reg-rooms5.yaml`).
+# 2-core CPU, 3 epochs in about 1.8 hours; resumes from its last.pt after any interruption. Not
+# measured yet. Needs runs/real-lite0-reg-rooms5/best.pt (`uprightnet train configs/cpu-real-reg-rooms5.yaml`).
 model:
   encoder: efficientnet-lite0
   decoder_width: 16
