@@ -4,7 +4,7 @@
 # (`uprightnet synth --out data/synth_rooms5 --count 3000 --seed 61 --size 256x192 --workers 2`,
 # about 22 minutes here). 9942 rooms, 700 streets, 4800 panorama crops an epoch (1931 steps of 8),
 # at a lower rate than the last run, halved every epoch. About 0.7-0.9 s a step on a 2-core CPU,
-# 3 epochs in about 80 minutes (planned as 6 halved every 2; cut to 3 after 450 steps so that it
+# 3 epochs in about 80 minutes (planned as 6 halved every 2; cut to 3 after 600 steps so that it
 # ends within one session); resumes from its last.pt after any interruption. Measured
 # (docs/results.md, "3000 more rooms, again"): our rooms 1.78 / 1.56, the lowest yet, but worse than
 # the shipped weights on pano_crops_dev's network and hybrid means: not shipped.
