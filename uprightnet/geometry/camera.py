@@ -56,9 +56,10 @@ def extent_for_fov(fov: Tensor | float, focal: Tensor | float) -> Tensor:
     """The extent (pixels) that the field of view ``fov`` (radians) spans at ``focal`` pixels, any
     shape: ``2 focal tan(fov / 2)``, the inverse of :func:`focal_for_fov` in its extent. 90 deg
     at 320 px: 640 px."""
-    if not isinstance(fov, Tensor) and not isinstance(focal, Tensor):
-        return torch.tensor(2 * focal * math.tan(fov / 2), dtype=torch.float64)
-    return 2 * torch.as_tensor(focal) * torch.tan(torch.as_tensor(fov) / 2)
+    if not isinstance(fov, Tensor):  # libm's tangent; a float64 tensor for numbers alone
+        extent = 2 * focal * math.tan(fov / 2)
+        return extent if isinstance(extent, Tensor) else torch.tensor(extent, dtype=torch.float64)
+    return 2 * focal * torch.tan(fov / 2)
 
 
 def fov_for_focal(focal: Tensor | float, extent: float) -> Tensor:
