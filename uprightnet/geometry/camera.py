@@ -74,10 +74,13 @@ def centred_intrinsics(focal: Tensor | float, width: int, height: int) -> Tensor
     """``K`` ``(..., 3, 3)`` of square pixels with focal lengths ``focal`` (pixels, any shape
     ``(...)``) and the principal point at the centre of a ``width x height`` image,
     ``((width - 1) / 2, (height - 1) / 2)`` (this module's pixel-centre convention)."""
-    f = torch.as_tensor(focal, dtype=torch.float64) if not isinstance(focal, Tensor) else focal
+    cx, cy = (width - 1) / 2, (height - 1) / 2
+    if not isinstance(focal, Tensor):  # one number: one float64 K, built at once (a tenth of the time)
+        return torch.tensor([[focal, 0.0, cx], [0.0, focal, cy], [0.0, 0.0, 1.0]], dtype=torch.float64)
+    f = focal
     K = torch.zeros(*f.shape, 3, 3, dtype=f.dtype, device=f.device)
     K[..., 0, 0], K[..., 1, 1] = f, f
-    K[..., 0, 2], K[..., 1, 2], K[..., 2, 2] = (width - 1) / 2, (height - 1) / 2, 1.0
+    K[..., 0, 2], K[..., 1, 2], K[..., 2, 2] = cx, cy, 1.0
     return K
 
 
