@@ -9,7 +9,7 @@ or any registry name or checkpoint with an encoder; its deepest map is averaged 
 classifier's grid (:func:`~uprightnet.models.uprightnet.grid_pool`). A logistic regression
 (standardised features, L-BFGS, weight decay ``--decay``) is fitted on the training crops and
 scored on ``--val``: the accuracy of one look at each turn, and of the four turns combined as
-:func:`uprightnet.models.orientation.turn_probabilities` combines them. For the shipped
+:func:`uprightnet.models.orientation.combine_turns` combines them for the estimator. For the shipped
 classifier its own last layer is scored too.
 """
 
@@ -27,8 +27,9 @@ from benchmarks.common import header
 from uprightnet.data.images import load_image
 from uprightnet.data.manifest import read_manifest, resolve_image_path
 from uprightnet.data.panorama import PanoramaTrainSource
-from uprightnet.inference import EstimatorConfig, prepare_image
+from uprightnet.inference import EstimatorConfig, prepare_image, square_views
 from uprightnet.models import ModelConfig
+from uprightnet.models.orientation import combine_turns
 from uprightnet.models.uprightnet import grid_pool, make_encoder
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, load_model
 
@@ -47,10 +48,7 @@ def frozen_encoder(name: str) -> tuple[nn.Module, Tensor, Tensor, nn.Module | No
 def val_squares(folder: Path) -> Iterator[np.ndarray]:
     """The centre square of every photo of a set."""
     for entry in read_manifest(folder)[1]:
-        rgb = load_image(resolve_image_path(folder, entry)).rgb
-        h, w = rgb.shape[:2]
-        s = min(h, w)
-        yield rgb[(h - s) // 2 : (h - s) // 2 + s, (w - s) // 2 : (w - s) // 2 + s]
+        yield square_views(load_image(resolve_image_path(folder, entry)).rgb, 1)[0]
 
 
 def train_squares(panos: Path, count: int, seed: int) -> Iterator[np.ndarray]:
@@ -118,7 +116,7 @@ def accuracies(logits: Tensor) -> tuple[float, float]:
     one = float((logp.argmax(-1) == torch.arange(4)).float().mean())
     right = []
     for t in range(4):  # the photo turned by t: its look j more is the original's look t + j
-        combined = torch.stack([logp[:, (t + j) % 4].roll(-j, dims=-1) for j in range(4)]).mean(0)
+        combined = combine_turns(torch.stack([logp[:, (t + j) % 4] for j in range(4)]))
         right.append(combined.argmax(-1) == t)
     return one, float(torch.stack(right).float().mean())
 

@@ -31,7 +31,7 @@ from uprightnet.models.uprightnet import (
     make_encoder,
 )
 
-__all__ = ["OrientationNet", "OrientationPrediction", "turn_probabilities"]
+__all__ = ["OrientationNet", "OrientationPrediction", "combine_turns", "turn_probabilities"]
 
 
 @dataclass
@@ -81,6 +81,12 @@ def turn_probabilities(model: nn.Module, square: Tensor) -> Tensor:
     turned = torch.cat([torch.rot90(square, j, dims=(2, 3)) for j in range(4)])
     logits: Tensor = model.turn_logits(turned)  # type: ignore[operator]
     logp = torch.log_softmax(logits.double(), 1).view(4, b, 4)
-    t = torch.arange(4, device=square.device)
-    combined = sum(logp[j][:, (t + j) % 4] for j in range(4)) / 4
-    return torch.softmax(combined, 1)  # type: ignore[arg-type]
+    return torch.softmax(combine_turns(logp), 1)
+
+
+def combine_turns(logp: Tensor) -> Tensor:
+    """``(4, B, 4)`` log-probabilities of the quarter-turn for looks ``j = 0..3`` at each square
+    turned ``j`` more -> ``(B, 4)`` their combination, ``mean_j logp_j(t + j mod 4)`` for each
+    turn ``t`` (not normalised; :func:`turn_probabilities` describes it)."""
+    t = torch.arange(4, device=logp.device)
+    return sum(logp[j][:, (t + j) % 4] for j in range(4)) / 4  # type: ignore[return-value]
