@@ -204,6 +204,21 @@ def test_checkpoint_whose_config_does_not_match_its_tensors(tmp_path, capsys):
     assert "does not match its weights" in one_line_error(capsys, "predict")
 
 
+@pytest.mark.parametrize("verb", ["predict", "straighten", "evaluate"])
+def test_a_file_that_is_no_checkpoint_is_one_line_for_every_verb(photo_set, tmp_path, capsys, verb):
+    bad = tmp_path / "notes.pt"
+    bad.write_text("not a checkpoint")
+    args = {
+        "predict": [str(example_path())],
+        "straighten": [str(example_path()), "-o", str(tmp_path / "s.jpg")],
+        "evaluate": ["--data", str(photo_set), "--out", str(tmp_path / "o")],
+    }[verb]
+    assert main([verb, *args, "--checkpoint", str(bad)]) == 2
+    message = one_line_error(capsys, verb)
+    assert "notes.pt is not a readable uprightnet checkpoint" in message
+    assert not (tmp_path / "s.jpg").exists() and not (tmp_path / "o" / "predictions.csv").exists()
+
+
 # 10: resume hygiene
 def test_resume_hygiene(tmp_path, caplog):
     run = tmp_path / "run"

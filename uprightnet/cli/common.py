@@ -7,7 +7,10 @@ import math
 import sys
 import time
 from collections.abc import Iterable, Iterator, Sized
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
+
+if TYPE_CHECKING:
+    from uprightnet.inference import Estimator
 
 T = TypeVar("T")
 
@@ -89,6 +92,29 @@ def look_options(args: argparse.Namespace) -> dict[str, Any]:
     if args.second_model is not None:
         options["second_model"] = None if args.second_model.lower() == "none" else args.second_model
     return options
+
+
+def build_estimator(args: argparse.Namespace) -> Estimator:
+    """The :class:`~uprightnet.inference.Estimator` of a verb's ``--method``, ``--checkpoint``, look
+    options and (where the verb has them) ``--device`` and ``--max-pixels``, its networks loaded now,
+    so that a bad checkpoint is one line of error before any work."""
+    from dataclasses import replace
+
+    from uprightnet.inference import Estimator, EstimatorConfig
+
+    try:
+        config = EstimatorConfig(method=args.method, model=args.checkpoint, **look_options(args))
+        if getattr(args, "device", None):
+            config = replace(config, device=args.device)
+        if getattr(args, "max_pixels", None):
+            config = replace(config, max_pixels=args.max_pixels)
+        estimator = Estimator(config)
+        if args.method != "lines":
+            estimator.model  # noqa: B018
+            estimator.second_model  # noqa: B018
+    except (FileNotFoundError, ValueError, RuntimeError) as error:
+        raise CliError(str(error).splitlines()[0]) from None
+    return estimator
 
 
 def progress(

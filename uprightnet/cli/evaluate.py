@@ -16,12 +16,11 @@ and outdoor apart where the manifest says which) and ``DIR/cdf.png``, and prints
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 from typing import Any
 
-from uprightnet.cli.common import CliError, add_look_arguments, look_options, progress, verb_parser
+from uprightnet.cli.common import CliError, add_look_arguments, build_estimator, progress, verb_parser
 
 
 def add_parser(sub: Any) -> None:
@@ -70,7 +69,6 @@ def run(args: argparse.Namespace) -> int:
         predict_set,
         score_errors,
     )
-    from uprightnet.inference import Estimator, EstimatorConfig
     from uprightnet.registry import resolve
 
     out = Path(args.out)
@@ -85,20 +83,9 @@ def run(args: argparse.Namespace) -> int:
     checkpoint = None
     _writable(out)
     if not args.score_only:
-        try:
-            if args.method != "lines":
-                checkpoint = str(resolve(args.checkpoint))
-            config = EstimatorConfig(
-                method=args.method, model=args.checkpoint, device=args.device, **look_options(args)
-            )
-            if args.max_pixels:
-                config = dataclasses.replace(config, max_pixels=args.max_pixels)
-            estimator = Estimator(config)
-            if args.method != "lines":
-                estimator.model  # noqa: B018 (load now: a bad checkpoint is an error before any work)
-                estimator.second_model  # noqa: B018
-        except (FileNotFoundError, ValueError, RuntimeError) as error:
-            raise CliError(str(error).splitlines()[0]) from None
+        estimator = build_estimator(args)
+        if args.method != "lines":
+            checkpoint = str(resolve(args.checkpoint))
 
         def bar(items):
             return progress(items, not args.no_progress, desc="evaluate")
@@ -121,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     metrics["intrinsics"] = None if args.score_only else args.intrinsics
     metrics["checkpoint"] = checkpoint
     metrics["detect_turns"] = None if args.score_only else not args.no_turns
-    metrics["mirror"] = None if args.score_only else config.mirror
+    metrics["mirror"] = None if args.score_only else estimator.config.mirror
     metrics["failed"] = failed
     write_json_atomic(out / "metrics.json", metrics)
     plot_cdf(errors, Path(args.data).name, out / "cdf.png")

@@ -23,7 +23,6 @@ import csv
 import json
 import sys
 from collections.abc import Iterator
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +30,7 @@ from uprightnet.cli.common import (
     CliError,
     add_intrinsics_arguments,
     add_look_arguments,
-    look_options,
+    build_estimator,
     progress,
     verb_parser,
 )
@@ -101,7 +100,6 @@ def _table_row(name: str, est: Any) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from uprightnet.examples import example_path, example_truth
-    from uprightnet.inference import Estimator, EstimatorConfig
 
     inputs = list(args.images)
     if args.example:
@@ -114,18 +112,7 @@ def run(args: argparse.Namespace) -> int:
             viz.mkdir(parents=True, exist_ok=True)
         except OSError as error:
             raise CliError(f"cannot create --viz folder {viz}: {error.strerror or error}") from None
-    try:
-        config = EstimatorConfig(
-            method=args.method, model=args.checkpoint, device=args.device, **look_options(args)
-        )
-        if args.max_pixels:
-            config = replace(config, max_pixels=args.max_pixels)
-        estimator = Estimator(config)
-        if args.method != "lines":
-            estimator.model  # noqa: B018 (load now: a bad checkpoint is one error before any work)
-            estimator.second_model  # noqa: B018
-    except (FileNotFoundError, ValueError, RuntimeError) as error:
-        raise CliError(str(error).splitlines()[0]) from None
+    estimator = build_estimator(args)
     files = list(walk(inputs))
     if not files:
         raise CliError("no images found in " + ", ".join(inputs))

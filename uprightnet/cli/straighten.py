@@ -19,7 +19,7 @@ from uprightnet.cli.common import (
     CliError,
     add_intrinsics_arguments,
     add_look_arguments,
-    look_options,
+    build_estimator,
     verb_parser,
 )
 
@@ -48,7 +48,6 @@ def run(args: argparse.Namespace) -> int:
     from PIL import Image
 
     from uprightnet.data.images import DEFAULT_MAX_PIXELS, ImageError, load_image
-    from uprightnet.inference import Estimator, EstimatorConfig
     from uprightnet.io import atomic_write
     from uprightnet.straighten import straighten
 
@@ -57,10 +56,9 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"cannot tell the image format of {out} from its suffix (use .jpg, .png, .tif, ...)")
     if not out.parent.is_dir():
         raise CliError(f"the folder of {out} does not exist")
+    estimator = build_estimator(args)
     try:
         loaded = load_image(args.image, max_pixels=args.max_pixels or DEFAULT_MAX_PIXELS)
-        config = EstimatorConfig(method=args.method, model=args.checkpoint, **look_options(args))
-        estimator = Estimator(config)
         est = estimator.estimate(loaded, focal_px=args.focal_px, fov_deg=args.fov_deg)
         result = straighten(loaded.rgb, est.K, est.up, roll_only=args.roll_only, crop=args.crop)
     except (ImageError, ValueError, FileNotFoundError) as error:

@@ -27,7 +27,10 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     try:
         state = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as error:  # torch raises several types for corrupt or foreign files
-        raise ValueError(f"{path} is not a readable uprightnet checkpoint: {error}") from None
+        reason = str(error).splitlines()[0] if str(error) else ""
+        raise ValueError(
+            f"{path} is not a readable uprightnet checkpoint ({type(error).__name__}: {reason})"
+        ) from None
     if not isinstance(state, dict) or state.get("format") != FORMAT or "model" not in state:
         raise ValueError(f"{path} is not an uprightnet checkpoint (format {FORMAT})")
     return state
