@@ -518,7 +518,7 @@ def test_the_maps_come_from_the_maps_model_and_never_change_the_estimate():
 
 
 def test_the_network_sees_the_centred_4_3_window_of_a_portrait_photo(monkeypatch):
-    import uprightnet.inference as inference
+    import uprightnet.inference.estimator as inference
 
     shapes = []
     real = inference.prepare_image

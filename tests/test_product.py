@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from PIL import Image, ImageCms
 
-from uprightnet import inference
 from uprightnet.cli.main import main
 from uprightnet.examples import example_path, example_truth
 from uprightnet.inference import Estimator
+from uprightnet.inference import estimator as inference
 
 
 def test_predict_example_prints_angles_and_writes_the_overlay(tmp_path, capsys):

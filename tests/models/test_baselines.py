@@ -99,7 +99,7 @@ def test_prepare_image_resamples_only_the_window():
     resizing the whole photo and cutting the window, within one grey level."""
     from PIL import Image
 
-    from uprightnet.inference import _input_geometry
+    from uprightnet.inference.images import _input_geometry
 
     strip = np.random.default_rng(1).integers(0, 255, (10, 1_000_000, 3), dtype=np.uint8)
     assert prepare_image(strip, 256 * 192, aspect=4 / 3).shape == (192, 256, 3)

@@ -1,35 +1,7 @@
-"""The one inference path: a photo (and optional intrinsics) in, a typed :class:`Estimate` out.
-
-The Python API (:func:`estimate`, :class:`Estimator`), the CLI and ``evaluate`` all run
-:meth:`Estimator.estimate`. Methods:
-
-- ``network``: no lines: the up-vector network (:attr:`EstimatorConfig.model`; by default the
-  pitch and roll regression ``real-lite0-reg``, or an UprightNet, whose solver works over its
-  per-pixel maps), by default on the photo and its mirror image, with an optional second
-  network's answer averaged in (:attr:`EstimatorConfig.mirror`, :attr:`EstimatorConfig.second_model`);
-- ``lines``: line segments and vanishing points, no network (the classical baseline), with a weak
-  level-camera prior so that an image without lines still gets a finite (flagged) answer;
-- ``hybrid`` (default): the line fit of :mod:`uprightnet.lines.fit` with the network's up vector as
-  its prior, in the same solver (where the lines leave it weak, the prior is the network method's
-  answer and the fit is made again).
-
-Intrinsics, in this order: ``K``; a focal length in pixels or a horizontal field of view (the
-principal point at the image centre); the EXIF 35 mm-equivalent focal length; for ``lines`` and
-``hybrid`` the focal length estimated from the segments (:mod:`uprightnet.lines.focal`); a default
-field of view across the photo's long side (:attr:`EstimatorConfig.default_fov_deg`, also the
-centre of the focal search's weak prior). ``Estimate.focal_source`` says which:
-``given``, ``exif``, ``estimated`` or ``default``.
-
-A photo taken sideways or upside down (without EXIF to say so) is told by the quarter-turn
-classifier (:attr:`EstimatorConfig.orientation_model`) and the network's own orientation head (when
-it has one) together, times a prior over the turns (:func:`combine_turn_probabilities`): when one
-turn is sure enough, the estimate is made on the photo turned upright and reported in the photo's own
-frame (``Estimate.turned``); where the orientation reported is less likely than
-:attr:`EstimatorConfig.turn_doubt`, ``Estimate.orientation_doubt`` says so.
-
-Convention: every pixel quantity (``K``, the horizon, the vanishing point, segments) is in the
-caller's image, after EXIF orientation, with the centre of the top-left pixel at ``(0, 0)``.
-"""
+"""The estimator: :class:`Estimator` (the networks loaded once, for many photos) and the one-call
+:func:`estimate`. Every caller (the Python API, the CLI, ``evaluate``) runs
+:meth:`Estimator.estimate`; see :mod:`uprightnet.inference` for the methods and the order in which
+intrinsics are taken."""
 
 from __future__ import annotations
 
@@ -39,365 +11,36 @@ import itertools
 import math
 import time
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 import torch
-from PIL import Image
 
-from uprightnet.data.images import DEFAULT_MAX_PIXELS, ImageError, LoadedImage, load_image, to_rgb8
+from uprightnet.data.images import ImageError, LoadedImage
 from uprightnet.geometry import (
-    DEFAULT_FOV_DEG,
     centring_rotation,
     focal_for_fov,
-    horizon_line,
     mirror,
     pitch_roll_from_up,
     quarter_turn,
-    vertical_vanishing_point,
 )
-from uprightnet.lines.fit import LineConfig, fit_up
-from uprightnet.lines.focal import FocalSearch, estimate_focal, focal_from_fov, intrinsics
-from uprightnet.methods import METHODS, MIRRORS, Method, Mirror
-from uprightnet.registry import DEFAULT_MAPS_MODEL, DEFAULT_ORIENTATION_MODEL
+from uprightnet.inference.config import EstimatorConfig
+from uprightnet.inference.images import (
+    ImageLike,
+    as_rgb8,
+    check_focal,
+    focal_from_35mm,
+    input_intrinsics,
+    prepare_image,
+)
+from uprightnet.inference.result import Estimate
+from uprightnet.inference.turns import combine_turn_probabilities, square_views
+from uprightnet.lines.fit import fit_up
+from uprightnet.lines.focal import estimate_focal, focal_from_fov, intrinsics
+from uprightnet.methods import Method
 
-__all__ = [
-    "METHODS",
-    "Estimate",
-    "Estimator",
-    "EstimatorConfig",
-    "ImageError",
-    "combine_turn_probabilities",
-    "estimate",
-    "focal_from_35mm",
-    "input_intrinsics",
-    "prepare_image",
-    "square_views",
-]
-
-ImageLike = str | Path | Image.Image | np.ndarray | torch.Tensor | LoadedImage
-
-
-@dataclass(frozen=True)
-class EstimatorConfig:
-    """How estimates are made (the single source of the defaults of the API and the CLI)."""
-
-    method: Method = "hybrid"
-    """``network``, ``lines`` or ``hybrid``."""
-    model: str | None = None
-    """Registry name or checkpoint path of the up-vector network (``None``: the shipped default,
-    :data:`uprightnet.registry.DEFAULT_MODEL`)."""
-    device: str = "cpu"
-    network_area: int = 256 * 192
-    """The network sees the photo resized to about this many pixels (sides multiples of 32)."""
-    network_aspect: float | None = 4 / 3
-    """The network sees at most this wide or tall a centred window of the photo (width over
-    height): 4:3, the shape every network here learnt from, so that a portrait or a 16:9 photo
-    gives it its 4:3 middle (a centred crop keeps the up vector); ``None``: the whole photo."""
-    bf16: bool = True
-    """bfloat16 autocast for the network on the CPU (the solver always runs in float32 or better)."""
-    mirror: Mirror = "weak"
-    """When the network also looks at the photo mirrored left to right, its up vector then being
-    the mean of its two answers, the mirrored one mirrored back (two looks average out part of
-    each one's error; its maps and orientation head come from the photo as it is): ``always``; ``weak``
-    (the default): always for the ``network`` method, and for ``hybrid`` only where the lines
-    leave the estimate weak, where the network's answer is what the estimate rests on (the line
-    fit is then made again with that prior), so that a photo with good lines pays nothing;
-    ``never``."""
-    second_model: str | None = None
-    """A second up-vector network (registry name or checkpoint), asked wherever the mirror image
-    is (``mirror``), about the photo and its mirror image: the up vector is then the mean
-    direction of the two networks' answers, each the mean of its two looks (its maps and
-    orientation head, if any, are not used); ``None`` (the default): one network."""
-    maps_model: str | None = DEFAULT_MAPS_MODEL
-    """Where ``model`` has no per-pixel maps (a regression network), the UprightNet (registry
-    name or checkpoint) whose maps are returned on request (``return_maps``, ``predict --viz``),
-    from one look at the photo as the estimate saw it; they never change the estimate.
-    ``None``: no maps from such a model."""
-    prior_sigma_deg: float = 10.0
-    """Standard deviation given to the network's up vector as the hybrid's prior."""
-    level_prior_sigma_deg: float = 45.0
-    """``lines``: the weak level-camera prior that keeps an image without lines finite."""
-    default_fov_deg: float = DEFAULT_FOV_DEG
-    """Field of view across the photo's long side assumed when nothing gives the focal length (a
-    camera held upright keeps its focal length: a portrait photo gets the same one as a landscape
-    photo of the same size turned); the focal search's weak prior is centred on it too."""
-    estimate_focal: bool = True
-    """Estimate an unknown focal length from the segments (``lines`` and ``hybrid``)."""
-    recentre: bool = True
-    """Where ``K`` is known and the network does not take it, put the network's answer through
-    :func:`uprightnet.geometry.centring_rotation`: such a network learnt from images centred on
-    their principal point, so it answers for the ray through the image centre (YUD's principal
-    point is 11 px below its centre: 0.93 deg of pitch)."""
-    lsd_scale: float = 0.8
-    """LSD's internal scale."""
-    lsd_strips: int = 1
-    """LSD searches this many side-by-side strips of the photo, one thread each, and joins the
-    pieces of a segment that crosses a cut (:func:`uprightnet.lines.detect.detect_segments`).
-    Two: about 60% of the lines stage's time on two cores, the same estimates within noise with
-    ``K``, but worse without it on held-out panorama crops (the focal search: median 1.25 ->
-    1.48 deg), so one by default."""
-    max_pixels: int | None = DEFAULT_MAX_PIXELS
-    """Image files larger than this are refused (a decompression bomb?); ``None``: no limit."""
-    detect_turns: bool = True
-    """``network`` and ``hybrid``: tell a photo taken sideways or upside down (no EXIF orientation)
-    and estimate on the photo turned upright."""
-    orientation_model: str | None = DEFAULT_ORIENTATION_MODEL
-    """The quarter-turn classifier (registry name or checkpoint of a ``model.head=orientation``
-    network), asked about all four turns of squares of the photo (``orientation_views``);
-    ``None``: the network's own orientation head, when it has one."""
-    orientation_side: int = 192
-    """The side, in pixels, each square is resized to for the classifier."""
-    orientation_views: int = 3
-    """How many squares along the photo's long side the classifier looks at (1: the centre one)."""
-    turn_recheck: float = 0.99
-    """The classifier looks at the centre square first, and at all ``orientation_views`` only when
-    that decision gives an upright photo less than this probability (on held-out and dev photos,
-    the same decisions as looking at all of them always, at a third of the cost for most photos)."""
-    turn_threshold: float = 0.998
-    """The probability of one non-zero quarter-turn needed to turn the photo (with
-    ``classifier_turn_weight``, set on held-out crops, our rooms and our streets: the setting among
-    weights 1.5-3 and thresholds 0.98-0.998 that finds the most turned crops where neither it nor a
-    step either way turns an upright photo of the three)."""
-    turn_doubt: float = 0.5
-    """An estimate whose orientation as reported (upright, or the turn found) has a probability
-    below this is marked ``Estimate.orientation_doubt``: the photo may be turned by a quarter-turn
-    or two that was not sure enough to act on (its answer then 90 or 180 degrees off)."""
-    turn_prior: tuple[float, float, float, float] = (0.85, 0.07, 0.01, 0.07)
-    """How often a photo without EXIF orientation comes turned by 0, 1, 2, 3 quarter-turns: the
-    quarter-turn answers are multiplied by it (their classifiers learnt from balanced turns), so an
-    upside-down answer needs far stronger evidence than a sideways one."""
-    classifier_turn_weight: float = 2.25
-    """The weight of the classifier's answer in the turn decision (see ``head_turn_weight``)."""
-    head_turn_weight: float = 0.5
-    """With a classifier: the weights of its answer and of the network's own orientation head
-    (when it has one) in the decision, ``log P = classifier_turn_weight * log P_classifier +
-    head_turn_weight * log P_head + log turn_prior`` renormalised (a product of the two experts,
-    each sharpened or softened; set on held-out crops of the training panoramas); a head weight
-    of 0: the classifier alone."""
-    lines: LineConfig = field(default_factory=LineConfig)
-    focal: FocalSearch = field(default_factory=FocalSearch)
-
-    def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
-        if self.mirror not in MIRRORS:
-            raise ValueError(f"mirror must be one of {', '.join(MIRRORS)}, got {self.mirror!r}")
-        for name in ("prior_sigma_deg", "level_prior_sigma_deg", "default_fov_deg"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive number, got {value!r}")
-        if self.orientation_side < 32:
-            raise ValueError(f"orientation_side must be at least 32, got {self.orientation_side!r}")
-        prior = tuple(self.turn_prior)
-        if len(prior) != 4 or not all(math.isfinite(x) and x > 0 for x in prior):
-            raise ValueError(f"turn_prior must be 4 positive numbers, got {self.turn_prior!r}")
-        for name in ("classifier_turn_weight", "head_turn_weight"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a number >= 0, got {value!r}")
-        if self.orientation_views < 1:
-            raise ValueError(f"orientation_views must be at least 1, got {self.orientation_views!r}")
-        if not 0 <= self.turn_recheck <= 1:
-            raise ValueError(f"turn_recheck must be in [0, 1], got {self.turn_recheck!r}")
-        if not 0 < self.turn_threshold <= 1:
-            raise ValueError(f"turn_threshold must be in (0, 1], got {self.turn_threshold!r}")
-        if not 0 <= self.turn_doubt <= 1:
-            raise ValueError(f"turn_doubt must be in [0, 1], got {self.turn_doubt!r}")
-        if not 0 < self.default_fov_deg < 180:
-            raise ValueError(f"default_fov_deg must be in (0, 180), got {self.default_fov_deg}")
-        if self.network_aspect is not None and not (
-            math.isfinite(self.network_aspect) and self.network_aspect > 0
-        ):
-            raise ValueError(f"network_aspect must be a positive number or None, got {self.network_aspect!r}")
-
-
-@dataclass
-class Estimate:
-    """The camera's orientation in one photo. Angles in radians; pixels of the caller's image."""
-
-    up: np.ndarray  # (3,) unit world-up vector, camera frame (x right, y down, z forward)
-    pitch: float  # asin(up_z), > 0: looking up
-    roll: float  # atan2(up_x, -up_y), > 0: the horizon descends to the right
-    sigma_pitch: float  # standard deviation, radians (inf: unconstrained)
-    sigma_roll: float
-    K: np.ndarray  # (3, 3) the intrinsics used
-    focal_source: str  # given | exif | estimated | default
-    width: int
-    height: int
-    method: str
-    weak: bool  # True: no usable lines, or lines and network disagree (the answer is the network's)
-    reason: str  # why it is weak; on a strong estimate a note (lines far from the network's answer) or ""
-    n_vertical: int = 0  # vertical segments that support the answer
-    n_vanishing: int = 0  # horizontal vanishing points used
-    network_up: np.ndarray | None = None  # (3,) the network's own answer
-    segments: np.ndarray | None = None  # (N, 4) segments the line fit used
-    vertical: np.ndarray | None = None  # (N,) bool, the vertical inliers among them
-    maps: dict[str, np.ndarray] | None = None  # frames (9, h, w), layout (3, h, w), weights (3, h, w)
-    """The network's per-pixel maps on request, of its input: the photo's centred window of at most
-    :attr:`EstimatorConfig.network_aspect`, resized to about :attr:`EstimatorConfig.network_area`."""
-    timings: dict[str, float] = field(default_factory=dict)
-    """Seconds per stage: decode, resize, network, orientation, lines, solver."""
-    image: str | None = None  # the file, when one was given
-    pixels: np.ndarray | None = None  # (H, W, 3) uint8, the decoded photo (with return_maps, for overlays)
-    turned: int = 0  # quarter-turns (counter-clockwise) found from upright: roll near -90 k deg
-    turn_probabilities: np.ndarray | None = None
-    """``(4,)`` how likely the photo is turned by 0-3 quarter-turns counter-clockwise (the turn
-    decision's combined answer; ``None`` where turns are not looked for)."""
-    orientation_doubt: bool = False  # the orientation reported is less likely than ``turn_doubt``
-
-    @property
-    def pitch_deg(self) -> float:
-        return math.degrees(self.pitch)
-
-    @property
-    def roll_deg(self) -> float:
-        return math.degrees(self.roll)
-
-    @property
-    def sigma_deg(self) -> tuple[float, float]:
-        """``(sigma_pitch, sigma_roll)`` in degrees."""
-        return math.degrees(self.sigma_pitch), math.degrees(self.sigma_roll)
-
-    @property
-    def focal_px(self) -> float:
-        return float(self.K[0, 0])
-
-    @property
-    def horizon(self) -> np.ndarray:
-        """``(3,)`` homogeneous horizon line ``l = K^-T up`` scaled to ``l_x^2 + l_y^2 = 1``."""
-        return horizon_line(torch.from_numpy(self.K), torch.from_numpy(self.up)).numpy()
-
-    @property
-    def vertical_vanishing_point(self) -> np.ndarray:
-        """``(3,)`` homogeneous ``K up`` (last entry 0: at infinity)."""
-        return vertical_vanishing_point(torch.from_numpy(self.K), torch.from_numpy(self.up)).numpy()
-
-    @property
-    def orientation_note(self) -> str:
-        """Where the orientation is in doubt, what else it may be: "" otherwise."""
-        probs = self.turn_probabilities
-        if not self.orientation_doubt or probs is None:
-            return ""
-        other = max((k for k in range(4) if k != self.turned), key=lambda k: probs[k])
-        return (
-            f"orientation in doubt: {_TURN_WORDS[self.turned]} {probs[self.turned]:.2f}, "
-            f"{_TURN_WORDS[other]} {probs[other]:.2f}"
-        )
-
-    def horizon_points(self) -> list[tuple[float, float]]:
-        """Where the horizon meets the image border (0 or 2 points, pixels)."""
-        a, b, c = self.horizon
-        w, h = self.width - 1, self.height - 1
-        points: list[tuple[float, float]] = []
-        if abs(b) > 1e-12:
-            for x in (0.0, float(w)):
-                y = -(a * x + c) / b
-                if 0 <= y <= h:
-                    points.append((x, y))
-        if abs(a) > 1e-12:
-            for y in (0.0, float(h)):
-                x = -(b * y + c) / a
-                if 0 < x < w:
-                    points.append((x, y))
-        return sorted(set(points))[:2] if len(points) >= 2 else []
-
-    def to_json(self) -> dict[str, Any]:
-        """A JSON-safe summary (degrees, pixels)."""
-        sp, sr = self.sigma_deg
-
-        def num(x: float, digits: int) -> float | None:
-            return round(float(x), digits) if math.isfinite(x) else None
-
-        return {
-            "image": self.image,
-            "pitch_deg": num(self.pitch_deg, 4),
-            "roll_deg": num(self.roll_deg, 4),
-            "up": [num(v, 7) for v in self.up],
-            "horizon": [num(v, 6) for v in self.horizon],
-            "vertical_vp": [num(v, 4) for v in self.vertical_vanishing_point],
-            "focal_px": num(self.focal_px, 2),
-            "focal_source": self.focal_source,
-            "sigma_deg": [num(sp, 4), num(sr, 4)],
-            "weak": self.weak,
-            "reason": self.reason,
-            "method": self.method,
-            "n_vertical": self.n_vertical,
-            "n_vanishing": self.n_vanishing,
-            "turned": self.turned,
-            "turn_probabilities": None
-            if self.turn_probabilities is None
-            else [num(p, 4) for p in self.turn_probabilities],
-            "orientation_doubt": self.orientation_doubt,
-            "width": self.width,
-            "height": self.height,
-        }
-
-
-def _input_geometry(
-    h: int, w: int, area: int, multiple: int, aspect: float | None = None
-) -> tuple[int, int, int, int, int, int]:
-    """How :func:`prepare_image` maps a ``w x h`` photo: resized to ``nw x nh``, then the
-    ``cw x ch`` window at ``(x0, y0)`` cut. Returns ``(nw, nh, x0, y0, cw, ch)``."""
-    vw, vh = float(w), float(h)  # the part of the photo the window shows
-    if aspect is not None:
-        vw, vh = min(vw, h * aspect), min(vh, w / aspect)
-    s = math.sqrt(area / (vw * vh))
-    cw = max(multiple, round(vw * s / multiple) * multiple)
-    ch = max(multiple, round(vh * s / multiple) * multiple)
-    cover = max(cw / vw, ch / vh)
-    nw, nh = max(cw, round(w * cover)), max(ch, round(h * cover))
-    return nw, nh, (nw - cw) // 2, (nh - ch) // 2, cw, ch
-
-
-def prepare_image(
-    image: np.ndarray, area: int = 256 * 192, multiple: int = 32, aspect: float | None = None
-) -> np.ndarray:
-    """Resize isotropically and centre-crop to about ``area`` pixels with sides multiples of ``multiple``.
-
-    The output size is the multiple-of-32 size nearest to the image scaled to ``area``; the image is
-    scaled to cover it and the overhang cropped. With ``aspect`` (width over height), the centred
-    window of the photo cut is at most that wide or tall (a portrait photo gives the landscape
-    middle of it). Neither step rotates the camera, so the up vector of the result is the
-    original's (its intrinsics are :func:`input_intrinsics`).
-    """
-    h, w = image.shape[:2]
-    nw, nh, x0, y0, cw, ch = _input_geometry(h, w, area, multiple, aspect)
-    sx, sy = nw / w, nh / h  # the window of the photo scaled by (sx, sy): only it is resampled
-    box = (x0 / sx, y0 / sy, (x0 + cw) / sx, (y0 + ch) / sy)
-    return np.asarray(Image.fromarray(image).resize((cw, ch), Image.Resampling.BILINEAR, box=box))
-
-
-def input_intrinsics(
-    K: np.ndarray,
-    width: int,
-    height: int,
-    area: int = 256 * 192,
-    multiple: int = 32,
-    aspect: float | None = None,
-) -> np.ndarray:
-    """``(3, 3)`` intrinsics of :func:`prepare_image`'s output for a photo with intrinsics ``K``."""
-    nw, nh, x0, y0, _, _ = _input_geometry(height, width, area, multiple, aspect)
-    sx, sy = nw / width, nh / height  # pixel centres: x' = sx (x + 0.5) - 0.5 - x0
-    T = np.array([[sx, 0, 0.5 * sx - 0.5 - x0], [0, sy, 0.5 * sy - 0.5 - y0], [0, 0, 1.0]])
-    return T @ np.asarray(K, dtype=np.float64)
-
-
-def focal_from_35mm(focal_35mm: float, width: int, height: int) -> float:
-    """Pixels from a 35 mm-equivalent focal length (by the diagonal, as the CIPA standard defines it)."""
-    return focal_35mm * math.hypot(width, height) / math.hypot(36.0, 24.0)
-
-
-def _check_focal(value: float, name: str) -> float:
-    try:
-        f = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not (math.isfinite(f) and f > 0):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return f
+__all__ = ["Estimator", "estimate"]
 
 
 @dataclass
@@ -408,47 +51,6 @@ class _Prepared:
     loaded: LoadedImage | None
     segments: np.ndarray | None
     times: dict[str, float]
-
-
-def _as_rgb8(
-    image: ImageLike, max_pixels: int | None = DEFAULT_MAX_PIXELS
-) -> tuple[np.ndarray, LoadedImage | None]:
-    """Any accepted image -> ``(H, W, 3)`` uint8 RGB (and the loaded file's metadata)."""
-    if isinstance(image, str | Path):
-        loaded = load_image(image, max_pixels)
-        return loaded.rgb, loaded
-    if isinstance(image, LoadedImage):
-        return image.rgb, image
-    if isinstance(image, Image.Image):
-        return to_rgb8(image), None
-    if isinstance(image, torch.Tensor):
-        if image.ndim != 3 or image.shape[0] not in (1, 3):
-            raise ValueError(f"an image tensor must be (3, H, W) (or (B, 3, H, W)), got {tuple(image.shape)}")
-        image = image.detach().cpu().permute(1, 2, 0).numpy()
-    if isinstance(image, np.ndarray):
-        a = image
-        if a.ndim == 2:
-            a = a[..., None]
-        if a.ndim != 3 or a.shape[2] not in (1, 3, 4):
-            raise ValueError(f"an image array must be (H, W), (H, W, 3) or (H, W, 4), got {image.shape}")
-        a = a[..., :3]
-        if a.shape[2] == 1:
-            a = np.repeat(a, 3, axis=2)
-        if a.dtype == np.uint8:
-            return np.ascontiguousarray(a), None
-        if a.dtype == np.uint16:
-            return (a.astype(np.float64) / 65535 * 255).round().astype(np.uint8), None
-        if np.issubdtype(a.dtype, np.floating):
-            if not np.isfinite(a).all():
-                raise ValueError("the image holds NaN or infinite values")
-            if a.min() < -1e-3 or a.max() > 1 + 1e-3:
-                raise ValueError(
-                    f"a float image must be in [0, 1], got values in [{a.min():.3g}, {a.max():.3g}] "
-                    "(divide 0..255 values by 255)"
-                )
-            return np.clip(np.rint(a * 255), 0, 255).astype(np.uint8), None
-        raise ValueError(f"unsupported image dtype {a.dtype} (use uint8, uint16 or floats in [0, 1])")
-    raise TypeError(f"unsupported image type {type(image).__name__}")
 
 
 class Estimator:
@@ -737,9 +339,9 @@ class Estimator:
                 raise ValueError("K must have positive focal lengths")
             return Km, "given"
         if focal_px is not None:
-            return intrinsics(_check_focal(focal_px, "focal_px"), w, h), "given"
+            return intrinsics(check_focal(focal_px, "focal_px"), w, h), "given"
         if fov_deg is not None:
-            fov = _check_focal(fov_deg, "fov_deg")
+            fov = check_focal(fov_deg, "fov_deg")
             if fov >= 180:
                 raise ValueError(f"fov_deg must be below 180, got {fov_deg!r}")
             return intrinsics(float(focal_for_fov(math.radians(fov), w)), w, h), "given"
@@ -812,7 +414,7 @@ class Estimator:
         """Decode and find the segments (no torch: safe in a worker thread)."""
         times: dict[str, float] = {}
         t = time.perf_counter()
-        rgb, loaded = _as_rgb8(image, self.config.max_pixels)
+        rgb, loaded = as_rgb8(image, self.config.max_pixels)
         times["decode"] = time.perf_counter() - t
         h, w = rgb.shape[:2]
         segments = None
@@ -998,53 +600,11 @@ class Estimator:
         return [self.estimate(im, **kwargs) for im in images]
 
 
-_TURN_WORDS = ("upright", "turned 90 deg counter-clockwise", "upside down", "turned 90 deg clockwise")
-"""What 0-3 counter-clockwise quarter-turns from upright look like, in words."""
-
-
 def _mean_direction(ups: np.ndarray) -> np.ndarray:
     """The mean direction of ``(N, 3)`` unit vectors (the first, should they cancel out)."""
     total = ups.sum(0)
     norm = float(np.linalg.norm(total))
     return total / norm if norm > 1e-6 else ups[0]
-
-
-def square_views(rgb: np.ndarray, count: int) -> list[np.ndarray]:
-    """``count`` squares of side ``min(H, W)`` of an ``(H, W, C)`` image, spread evenly along its
-    long side from one end to the other (one: the centre square); views, not copies."""
-    h, w = rgb.shape[:2]
-    s = min(h, w)
-    if count == 1:
-        starts = [(max(h, w) - s) // 2]
-    else:
-        starts = [(max(h, w) - s) * i // (count - 1) for i in range(count)]
-    if w >= h:
-        return [rgb[(h - s) // 2 : (h - s) // 2 + s, x : x + s] for x in starts]
-    return [rgb[y : y + s, (w - s) // 2 : (w - s) // 2 + s] for y in starts]
-
-
-def combine_turn_probabilities(
-    p: np.ndarray | None,
-    q: np.ndarray | None,
-    weights: tuple[float, float] = (1.0, 1.0),
-    prior: Sequence[float] | np.ndarray | None = None,
-) -> np.ndarray | None:
-    """``(4,)`` quarter-turn probabilities: ``p ** weights[0] * q ** weights[1] * prior``, renormalised.
-
-    ``p``, ``q``: two experts' ``(4,)`` probabilities (either may be ``None``; both: ``None``);
-    ``weights``: how far each is trusted (1: as it says; more: sharper; 0: not at all);
-    ``prior``: how often each turn happens (the experts are trained on balanced turns, so their
-    answers are likelihoods up to a constant); ``None``: uniform."""
-    if p is None and q is None:
-        return None
-    logits = np.zeros(4)
-    for probs, w in zip((p, q), weights, strict=True):
-        if probs is not None and w != 0:
-            logits = logits + w * np.log(np.clip(probs, 1e-12, 1.0))
-    if prior is not None:
-        logits = logits + np.log(np.clip(np.asarray(prior, dtype=np.float64), 1e-12, None))
-    out = np.exp(logits - logits.max())
-    return out / out.sum()  # type: ignore[no-any-return]
 
 
 def _map_segments(segments: np.ndarray, A: np.ndarray) -> np.ndarray:

@@ -1,0 +1,150 @@
+"""How estimates are made: :class:`EstimatorConfig`, the single source of the defaults of the API
+and the CLI."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from uprightnet.data.images import DEFAULT_MAX_PIXELS
+from uprightnet.geometry import DEFAULT_FOV_DEG
+from uprightnet.lines.fit import LineConfig
+from uprightnet.lines.focal import FocalSearch
+from uprightnet.methods import METHODS, MIRRORS, Method, Mirror
+from uprightnet.registry import DEFAULT_MAPS_MODEL, DEFAULT_ORIENTATION_MODEL
+
+__all__ = ["EstimatorConfig"]
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """How estimates are made (the single source of the defaults of the API and the CLI)."""
+
+    method: Method = "hybrid"
+    """``network``, ``lines`` or ``hybrid``."""
+    model: str | None = None
+    """Registry name or checkpoint path of the up-vector network (``None``: the shipped default,
+    :data:`uprightnet.registry.DEFAULT_MODEL`)."""
+    device: str = "cpu"
+    network_area: int = 256 * 192
+    """The network sees the photo resized to about this many pixels (sides multiples of 32)."""
+    network_aspect: float | None = 4 / 3
+    """The network sees at most this wide or tall a centred window of the photo (width over
+    height): 4:3, the shape every network here learnt from, so that a portrait or a 16:9 photo
+    gives it its 4:3 middle (a centred crop keeps the up vector); ``None``: the whole photo."""
+    bf16: bool = True
+    """bfloat16 autocast for the network on the CPU (the solver always runs in float32 or better)."""
+    mirror: Mirror = "weak"
+    """When the network also looks at the photo mirrored left to right, its up vector then being
+    the mean of its two answers, the mirrored one mirrored back (two looks average out part of
+    each one's error; its maps and orientation head come from the photo as it is): ``always``; ``weak``
+    (the default): always for the ``network`` method, and for ``hybrid`` only where the lines
+    leave the estimate weak, where the network's answer is what the estimate rests on (the line
+    fit is then made again with that prior), so that a photo with good lines pays nothing;
+    ``never``."""
+    second_model: str | None = None
+    """A second up-vector network (registry name or checkpoint), asked wherever the mirror image
+    is (``mirror``), about the photo and its mirror image: the up vector is then the mean
+    direction of the two networks' answers, each the mean of its two looks (its maps and
+    orientation head, if any, are not used); ``None`` (the default): one network."""
+    maps_model: str | None = DEFAULT_MAPS_MODEL
+    """Where ``model`` has no per-pixel maps (a regression network), the UprightNet (registry
+    name or checkpoint) whose maps are returned on request (``return_maps``, ``predict --viz``),
+    from one look at the photo as the estimate saw it; they never change the estimate.
+    ``None``: no maps from such a model."""
+    prior_sigma_deg: float = 10.0
+    """Standard deviation given to the network's up vector as the hybrid's prior."""
+    level_prior_sigma_deg: float = 45.0
+    """``lines``: the weak level-camera prior that keeps an image without lines finite."""
+    default_fov_deg: float = DEFAULT_FOV_DEG
+    """Field of view across the photo's long side assumed when nothing gives the focal length (a
+    camera held upright keeps its focal length: a portrait photo gets the same one as a landscape
+    photo of the same size turned); the focal search's weak prior is centred on it too."""
+    estimate_focal: bool = True
+    """Estimate an unknown focal length from the segments (``lines`` and ``hybrid``)."""
+    recentre: bool = True
+    """Where ``K`` is known and the network does not take it, put the network's answer through
+    :func:`uprightnet.geometry.centring_rotation`: such a network learnt from images centred on
+    their principal point, so it answers for the ray through the image centre (YUD's principal
+    point is 11 px below its centre: 0.93 deg of pitch)."""
+    lsd_scale: float = 0.8
+    """LSD's internal scale."""
+    lsd_strips: int = 1
+    """LSD searches this many side-by-side strips of the photo, one thread each, and joins the
+    pieces of a segment that crosses a cut (:func:`uprightnet.lines.detect.detect_segments`).
+    Two: about 60% of the lines stage's time on two cores, the same estimates within noise with
+    ``K``, but worse without it on held-out panorama crops (the focal search: median 1.25 ->
+    1.48 deg), so one by default."""
+    max_pixels: int | None = DEFAULT_MAX_PIXELS
+    """Image files larger than this are refused (a decompression bomb?); ``None``: no limit."""
+    detect_turns: bool = True
+    """``network`` and ``hybrid``: tell a photo taken sideways or upside down (no EXIF orientation)
+    and estimate on the photo turned upright."""
+    orientation_model: str | None = DEFAULT_ORIENTATION_MODEL
+    """The quarter-turn classifier (registry name or checkpoint of a ``model.head=orientation``
+    network), asked about all four turns of squares of the photo (``orientation_views``);
+    ``None``: the network's own orientation head, when it has one."""
+    orientation_side: int = 192
+    """The side, in pixels, each square is resized to for the classifier."""
+    orientation_views: int = 3
+    """How many squares along the photo's long side the classifier looks at (1: the centre one)."""
+    turn_recheck: float = 0.99
+    """The classifier looks at the centre square first, and at all ``orientation_views`` only when
+    that decision gives an upright photo less than this probability (on held-out and dev photos,
+    the same decisions as looking at all of them always, at a third of the cost for most photos)."""
+    turn_threshold: float = 0.998
+    """The probability of one non-zero quarter-turn needed to turn the photo (with
+    ``classifier_turn_weight``, set on held-out crops, our rooms and our streets: the setting among
+    weights 1.5-3 and thresholds 0.98-0.998 that finds the most turned crops where neither it nor a
+    step either way turns an upright photo of the three)."""
+    turn_doubt: float = 0.5
+    """An estimate whose orientation as reported (upright, or the turn found) has a probability
+    below this is marked ``Estimate.orientation_doubt``: the photo may be turned by a quarter-turn
+    or two that was not sure enough to act on (its answer then 90 or 180 degrees off)."""
+    turn_prior: tuple[float, float, float, float] = (0.85, 0.07, 0.01, 0.07)
+    """How often a photo without EXIF orientation comes turned by 0, 1, 2, 3 quarter-turns: the
+    quarter-turn answers are multiplied by it (their classifiers learnt from balanced turns), so an
+    upside-down answer needs far stronger evidence than a sideways one."""
+    classifier_turn_weight: float = 2.25
+    """The weight of the classifier's answer in the turn decision (see ``head_turn_weight``)."""
+    head_turn_weight: float = 0.5
+    """With a classifier: the weights of its answer and of the network's own orientation head
+    (when it has one) in the decision, ``log P = classifier_turn_weight * log P_classifier +
+    head_turn_weight * log P_head + log turn_prior`` renormalised (a product of the two experts,
+    each sharpened or softened; set on held-out crops of the training panoramas); a head weight
+    of 0: the classifier alone."""
+    lines: LineConfig = field(default_factory=LineConfig)
+    focal: FocalSearch = field(default_factory=FocalSearch)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.mirror not in MIRRORS:
+            raise ValueError(f"mirror must be one of {', '.join(MIRRORS)}, got {self.mirror!r}")
+        for name in ("prior_sigma_deg", "level_prior_sigma_deg", "default_fov_deg"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if self.orientation_side < 32:
+            raise ValueError(f"orientation_side must be at least 32, got {self.orientation_side!r}")
+        prior = tuple(self.turn_prior)
+        if len(prior) != 4 or not all(math.isfinite(x) and x > 0 for x in prior):
+            raise ValueError(f"turn_prior must be 4 positive numbers, got {self.turn_prior!r}")
+        for name in ("classifier_turn_weight", "head_turn_weight"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a number >= 0, got {value!r}")
+        if self.orientation_views < 1:
+            raise ValueError(f"orientation_views must be at least 1, got {self.orientation_views!r}")
+        if not 0 <= self.turn_recheck <= 1:
+            raise ValueError(f"turn_recheck must be in [0, 1], got {self.turn_recheck!r}")
+        if not 0 < self.turn_threshold <= 1:
+            raise ValueError(f"turn_threshold must be in (0, 1], got {self.turn_threshold!r}")
+        if not 0 <= self.turn_doubt <= 1:
+            raise ValueError(f"turn_doubt must be in [0, 1], got {self.turn_doubt!r}")
+        if not 0 < self.default_fov_deg < 180:
+            raise ValueError(f"default_fov_deg must be in (0, 180), got {self.default_fov_deg}")
+        if self.network_aspect is not None and not (
+            math.isfinite(self.network_aspect) and self.network_aspect > 0
+        ):
+            raise ValueError(f"network_aspect must be a positive number or None, got {self.network_aspect!r}")
