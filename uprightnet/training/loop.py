@@ -15,7 +15,6 @@ the highest validation turn accuracy (:func:`validation_score`).
 
 from __future__ import annotations
 
-import csv
 import logging
 import math
 import os
@@ -40,7 +39,10 @@ from uprightnet.models.uprightnet import Prediction
 from uprightnet.training.checkpoint import load_checkpoint, save_checkpoint
 from uprightnet.training.config import TrainConfig
 from uprightnet.training.losses import frame_loss, gradient_loss, orientation_loss
+from uprightnet.training.run_folder import RunLock, RunLockedError, TensorBoard, append_csv, truncate_csv
 from uprightnet.training.turns import turned_squares
+
+__all__ = ["EpochBatches", "RunLockedError", "Trainer", "compute_losses", "validation_score"]
 
 log = logging.getLogger(__name__)
 
@@ -352,7 +354,7 @@ class Trainer:
 
     def fit(self) -> dict[str, float]:
         self.out.mkdir(parents=True, exist_ok=True)
-        with _RunLock(self.out, enabled=self.rank == 0):
+        with RunLock(self.out, enabled=self.rank == 0):
             return self._fit()
 
     def _fit(self) -> dict[str, float]:
@@ -378,11 +380,9 @@ class Trainer:
                 (self.out / "config.yaml").write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
         if self.rank == 0:  # rows logged after the checkpoint we resume from are logged again
             for name in ("train.csv", "val.csv"):
-                _truncate_csv(self.out / name, self.step)
+                truncate_csv(self.out / name, self.step)
         writer = (
-            _TensorBoard(self.out, purge_step=self.step + 1 if self.step else None)
-            if self.rank == 0
-            else None
+            TensorBoard(self.out, purge_step=self.step + 1 if self.step else None) if self.rank == 0 else None
         )
         max_steps = (
             cfg.optim.max_steps
@@ -420,7 +420,7 @@ class Trainer:
                         **last,
                         "sec_per_step": (time.perf_counter() - t0) / max(self.batch_in_epoch, 1),
                     }
-                    _append_csv(self.out / "train.csv", row)
+                    append_csv(self.out / "train.csv", row)
                     if writer:
                         writer.scalars("train", row, self.step)
                     if hasattr(bar, "set_postfix"):
@@ -435,7 +435,7 @@ class Trainer:
                 self.epoch, self.batch_in_epoch = self.epoch + 1, 0
                 metrics = self.evaluate()
                 if metrics and self.rank == 0:
-                    _append_csv(self.out / "val.csv", {"step": self.step, "epoch": self.epoch, **metrics})
+                    append_csv(self.out / "val.csv", {"step": self.step, "epoch": self.epoch, **metrics})
                     if writer:
                         writer.scalars("val", metrics, self.step)
                     score = validation_score(metrics)
@@ -470,89 +470,3 @@ def _changed_keys(old: dict[str, Any], new: dict[str, Any], prefix: str = "") ->
         ):
             out.append(f"{prefix}{key}: {a!r} -> {b!r}")
     return out
-
-
-def _truncate_csv(path: Path, step: int) -> None:
-    """Drop the rows of ``path`` logged after ``step`` (atomically)."""
-    if not path.exists():
-        return
-    from uprightnet.io import atomic_write
-
-    with path.open(newline="") as f:
-        rows = list(csv.reader(f))
-    if len(rows) < 2 or "step" not in rows[0]:
-        return
-    col = rows[0].index("step")
-    keep = [rows[0]] + [r for r in rows[1:] if len(r) > col and r[col].isdigit() and int(r[col]) <= step]
-    if len(keep) == len(rows):
-        return
-
-    def write(tmp: Path) -> None:
-        with tmp.open("w", newline="") as f:
-            csv.writer(f).writerows(keep)
-
-    atomic_write(path, write)
-
-
-class _RunLock:
-    """An exclusive lock on the run folder: a second run in the same folder is an error."""
-
-    def __init__(self, out: Path, enabled: bool = True) -> None:
-        self.path, self.enabled = out / ".lock", enabled
-        self.file: Any = None
-
-    def __enter__(self) -> _RunLock:
-        if not self.enabled:
-            return self
-        import fcntl
-
-        self.file = self.path.open("a")
-        try:
-            fcntl.flock(self.file, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            self.file.close()
-            raise RunLockedError(
-                f"another run is using {self.path.parent} (stop it, or use another out=)"
-            ) from None
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        if self.file is not None:
-            self.file.close()
-
-
-class RunLockedError(RuntimeError):
-    """Two runs in one folder."""
-
-
-def _append_csv(path: Path, row: dict[str, Any]) -> None:
-    new = not path.exists()
-    with path.open("a", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(row))
-        if new:
-            w.writeheader()
-        w.writerow(row)
-
-
-class _TensorBoard:
-    """TensorBoard scalars when the ``tensorboard`` package is there; nothing otherwise."""
-
-    def __init__(self, out: Path, purge_step: int | None = None) -> None:
-        try:
-            from torch.utils.tensorboard import SummaryWriter
-
-            self.writer: Any = SummaryWriter(str(out / "tb"), purge_step=purge_step)
-        except ImportError:
-            log.info("tensorboard is not installed: logging to CSV only")
-            self.writer = None
-
-    def scalars(self, group: str, row: dict[str, Any], step: int) -> None:
-        if self.writer is None:
-            return
-        for key, value in row.items():
-            if isinstance(value, int | float) and key not in ("step",):
-                self.writer.add_scalar(f"{group}/{key}", value, step)
-
-    def close(self) -> None:
-        if self.writer is not None:
-            self.writer.close()
