@@ -451,22 +451,7 @@ class Estimator:
         if config.method != "lines" or return_maps:
             net = self._network(rgb, return_maps, times, Kp, self._first_looks())
             if config.method != "lines" and config.detect_turns:
-                # the classifier when there is one (with the network's own head, weighted), else
-                # the network's head alone (or nothing)
-                head = net[2]
-                if config.orientation_model is not None:
-                    # the centre square first; all the views only where that leaves doubt
-                    weights = (config.classifier_turn_weight, config.head_turn_weight)
-                    classifier = self.turn_probabilities(rgb, times, views=1)
-                    probs = combine_turn_probabilities(classifier, head, weights, config.turn_prior)
-                    if config.orientation_views > 1 and probs is not None and probs[0] < config.turn_recheck:
-                        classifier = self.turn_probabilities(rgb, times, centre=classifier)
-                        probs = combine_turn_probabilities(classifier, head, weights, config.turn_prior)
-                else:
-                    probs = combine_turn_probabilities(head, None, (1.0, 0.0), config.turn_prior)
-                if probs is not None:
-                    best = int(np.argmax(probs))
-                    turned = best if probs[best] >= config.turn_threshold else 0
+                turned, probs = self._turn_decision(rgb, net[2], times)
         if turned:
             est = self._turned(prepared, turned, Kp, source, return_maps, times)
         else:
@@ -477,6 +462,29 @@ class Estimator:
             est.orientation_doubt = bool(probs[turned] < config.turn_doubt)
         est.pixels = prepared.rgb if return_maps else None
         return est
+
+    def _turn_decision(
+        self, rgb: np.ndarray, head: np.ndarray | None, times: dict[str, float]
+    ) -> tuple[int, np.ndarray | None]:
+        """The quarter-turns to undo (0: none) and the decision's ``(4,)`` probabilities (``None``:
+        nothing to decide with), for an ``(H, W, 3)`` photo whose network's own orientation head
+        said ``head`` (``None`` without one): the classifier when there is one (with the head,
+        weighted), its centre square first and all its views only where that leaves doubt; else
+        the head alone."""
+        config = self.config
+        if config.orientation_model is not None:
+            weights = (config.classifier_turn_weight, config.head_turn_weight)
+            classifier = self.turn_probabilities(rgb, times, views=1)
+            probs = combine_turn_probabilities(classifier, head, weights, config.turn_prior)
+            if config.orientation_views > 1 and probs is not None and probs[0] < config.turn_recheck:
+                classifier = self.turn_probabilities(rgb, times, centre=classifier)
+                probs = combine_turn_probabilities(classifier, head, weights, config.turn_prior)
+        else:
+            probs = combine_turn_probabilities(head, None, (1.0, 0.0), config.turn_prior)
+        if probs is None:
+            return 0, None
+        best = int(np.argmax(probs))
+        return (best if probs[best] >= config.turn_threshold else 0), probs
 
     def _turned(
         self,
