@@ -39,6 +39,9 @@ def main() -> None:
         action="store_true",
         help="large weights as int8 with per-channel scales (half the size of fp16)",
     )
+    parser.add_argument(
+        "--gzip", action="store_true", help="gzip the file (a tenth smaller; loads as it is)"
+    )
     args = parser.parse_args()
     state = load_checkpoint(args.checkpoint)
     weights = {k: v.half() if v.is_floating_point() else v for k, v in state["model"].items()}
@@ -58,10 +61,11 @@ def main() -> None:
             "best_val": state.get("best_val"),
             "note": args.note,
         },
+        compress=args.gzip,
     )
     size = Path(args.out).stat().st_size / 2**20
     print(f"{args.out}: {size:.1f} MiB, step {state['step']}, epoch {state['epoch']}")
-    torch.load(args.out, weights_only=True)  # loads safely
+    load_checkpoint(args.out)  # loads safely (weights_only=True)
 
 
 if __name__ == "__main__":

@@ -10,13 +10,14 @@ from uprightnet.data.synthetic.config import SynthConfig
 from uprightnet.data.synthetic.sample import render_sample
 from uprightnet.evaluation.metrics import errors_deg
 from uprightnet.registry import DEFAULT_MODEL, MODELS, WEIGHTS_DIR, load_model, resolve
+from uprightnet.training.checkpoint import load_checkpoint
 
 
 def test_shipped_model_file_is_small_and_registered():
     path = resolve()
     assert path == WEIGHTS_DIR / MODELS[DEFAULT_MODEL]
     assert path.stat().st_size <= 25 * 2**20
-    state = torch.load(path, weights_only=True)
+    state = load_checkpoint(path)
     # int8 weights with float32 per-channel scales, float16 for the rest (used in float32)
     dtypes = {v.dtype for v in state["model"].values()}
     assert dtypes <= {torch.float16, torch.int8, torch.float32, torch.int64} and torch.int8 in dtypes
@@ -126,3 +127,24 @@ def test_the_shipped_model_loads_without_torchvision():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False", out.stderr
+
+
+def test_a_gzipped_checkpoint_loads_as_the_same_model(tmp_path):
+    from uprightnet.training.checkpoint import GZIP_MAGIC, load_checkpoint, save_checkpoint
+
+    state = load_checkpoint(resolve())
+    plain, packed = tmp_path / "plain.pt", tmp_path / "packed.pt"
+    rest = {k: v for k, v in state.items() if k != "format"}
+    save_checkpoint(plain, rest)
+    save_checkpoint(packed, rest, compress=True)
+    assert packed.read_bytes()[:2] == GZIP_MAGIC and plain.read_bytes()[:2] != GZIP_MAGIC
+    assert packed.stat().st_size < 0.95 * plain.stat().st_size
+    again = load_checkpoint(packed)
+    assert again.keys() == state.keys()
+    assert all(torch.equal(again["model"][k], state["model"][k]) for k in state["model"])
+    x = torch.rand(1, 3, 192, 256)
+    with torch.no_grad():
+        assert torch.equal(load_model(str(packed))(x).up, load_model(str(plain))(x).up)
+    packed.write_bytes(packed.read_bytes()[:1000])  # cut short
+    with pytest.raises(ValueError, match="not a readable uprightnet checkpoint"):
+        load_checkpoint(packed)

@@ -1,7 +1,10 @@
-"""Checkpoints: written atomically (write, then rename), read with ``weights_only=True``."""
+"""Checkpoints: written atomically (write, then rename), read with ``weights_only=True``; a
+gzip-compressed checkpoint (``compress=True``: the shipped models, a tenth smaller) reads alike."""
 
 from __future__ import annotations
 
+import gzip
+import io
 from pathlib import Path
 from typing import Any
 
@@ -10,13 +13,25 @@ import torch
 from uprightnet.io import atomic_write
 
 FORMAT = 1
+GZIP_MAGIC = b"\x1f\x8b"
 
 
-def save_checkpoint(path: str | Path, state: dict[str, Any]) -> None:
-    """Write ``state`` (tensors, dicts, lists, numbers, strings) to ``path`` atomically."""
+def save_checkpoint(path: str | Path, state: dict[str, Any], compress: bool = False) -> None:
+    """Write ``state`` (tensors, dicts, lists, numbers, strings) to ``path`` atomically, gzipped
+    with ``compress``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(path, lambda tmp: torch.save({"format": FORMAT, **state}, tmp))
+    full = {"format": FORMAT, **state}
+
+    def write(tmp: Path) -> None:
+        if not compress:
+            torch.save(full, tmp)
+            return
+        buffer = io.BytesIO()
+        torch.save(full, buffer)
+        tmp.write_bytes(gzip.compress(buffer.getvalue(), compresslevel=9, mtime=0))
+
+    atomic_write(path, write)
 
 
 def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") -> dict[str, Any]:
@@ -25,7 +40,10 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     if not path.is_file():
         raise FileNotFoundError(f"no checkpoint at {path}")
     try:
-        state = torch.load(path, map_location=map_location, weights_only=True)
+        with path.open("rb") as f:
+            gzipped = f.read(2) == GZIP_MAGIC
+        source: Path | io.BytesIO = io.BytesIO(gzip.decompress(path.read_bytes())) if gzipped else path
+        state = torch.load(source, map_location=map_location, weights_only=True)
     except Exception as error:  # torch raises several types for corrupt or foreign files
         reason = str(error).splitlines()[0] if str(error) else ""
         raise ValueError(
