@@ -2,9 +2,11 @@
 # rooms 1.78 / 1.56 but worse on the real panorama crops, while the share of real crops in an epoch
 # fell from 51% to 31%; docs/results.md "3000 more rooms, again") with as many real panorama crops
 # as synthetic images again: the same 10642 rooms and streets, 10400 crops of the training
-# panoramas an epoch (2630 steps of 8), Adam 3e-5 halved every epoch. About 0.7-0.9 s a step on a
-# 2-core CPU, 3 epochs in about 1.8 hours; resumes from its last.pt after any interruption. Not
-# measured yet. Needs runs/real-lite0-reg-rooms5/best.pt (`uprightnet train configs/cpu-real-reg-rooms5.yaml`).
+# panoramas an epoch (2630 steps of 8), Adam 3e-5 halved every epoch. About 0.7-1.1 s a step on a
+# 2-core CPU (40 minutes an epoch); resumes from its last.pt after any interruption. Its second
+# epoch (best.pt at step 5260) is the shipped real-lite0-reg (docs/results.md "Half real crops",
+# docs/model-card.md); the third epoch resumes with the same command, not run yet. Needs
+# runs/real-lite0-reg-rooms5/best.pt (`uprightnet train configs/cpu-real-reg-rooms5.yaml`).
 model:
   encoder: efficientnet-lite0
   decoder_width: 16
