@@ -39,9 +39,7 @@ def main() -> None:
         action="store_true",
         help="large weights as int8 with per-channel scales (half the size of fp16)",
     )
-    parser.add_argument(
-        "--gzip", action="store_true", help="gzip the file (a tenth smaller; loads as it is)"
-    )
+    parser.add_argument("--gzip", action="store_true", help="gzip the file (a tenth smaller; loads as it is)")
     args = parser.parse_args()
     state = load_checkpoint(args.checkpoint)
     weights = {k: v.half() if v.is_floating_point() else v for k, v in state["model"].items()}
