@@ -5,7 +5,7 @@
 # panoramas an epoch (2630 steps of 8), Adam 3e-5 halved every epoch. About 0.7-1.1 s a step on a
 # 2-core CPU (40 minutes an epoch); resumes from its last.pt after any interruption. Its second
 # epoch (best.pt at step 5260) is the shipped real-lite0-reg (docs/results.md "Half real crops",
-# docs/model-card.md); the third epoch resumes with the same command, not run yet. Needs
+# docs/model-card.md); the third, run afterwards, was worse on the held-out crops and streets. Needs
 # runs/real-lite0-reg-rooms5/best.pt (`uprightnet train configs/cpu-real-reg-rooms5.yaml`).
 model:
   encoder: efficientnet-lite0
