@@ -1,4 +1,5 @@
 import math
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -15,6 +16,7 @@ from uprightnet.inference import (
     combine_turn_probabilities,
     focal_from_35mm,
     square_views,
+    turn_decision,
 )
 from uprightnet.lines.focal import intrinsics
 
@@ -459,6 +461,35 @@ def test_combined_turn_probabilities():
     np.testing.assert_allclose(sharper, p**2 / (p**2).sum())
     assert sharper[0] > p[0]
     assert np.isfinite(combine_turn_probabilities(np.array([1.0, 0, 0, 0]), np.array([0, 1.0, 0, 0]))).all()
+
+
+def test_the_turn_decision_asks_the_other_views_only_in_doubt_and_keeps_below_the_threshold():
+    uniform = (1.0, 1.0, 1.0, 1.0)
+    config = EstimatorConfig(turn_prior=uniform, classifier_turn_weight=1.0, head_turn_weight=1.0)
+    asked = []
+
+    def views(answer: np.ndarray) -> Callable[[], np.ndarray]:
+        return lambda: asked.append(1) or answer  # type: ignore[func-returns-value]
+
+    sure_up = np.array([0.9991, 0.0003, 0.0003, 0.0003])
+    assert turn_decision(sure_up, None, config, views(np.array([0.0, 1.0, 0, 0])))[0] == 0
+    assert not asked  # the centre square was sure enough (turn_recheck 0.99)
+    sure_turned = np.array([0.0001, 0.9997, 0.0001, 0.0001])
+    turn, probs = turn_decision(np.array([0.5, 0.5, 0, 0]), None, config, views(sure_turned))
+    assert asked and turn == 1
+    np.testing.assert_allclose(probs, sure_turned / sure_turned.sum())
+    # below turn_threshold (0.998) the photo is left as it is, the probabilities still reported
+    unsure = np.array([0.01, 0.99, 0.0, 0.0])
+    turn, probs = turn_decision(unsure, None, config)
+    assert turn == 0 and probs is not None and int(np.argmax(probs)) == 1
+    # the head weighs in beside the classifier; alone it decides; with neither nothing is decided
+    assert turn_decision(unsure, np.array([0.001, 0.997, 0.001, 0.001]), config)[0] == 1
+    assert turn_decision(None, sure_turned, config)[0] == 1
+    assert turn_decision(None, None, config) == (0, None)
+    # the prior: a turn it holds rare needs a surer answer
+    rare = replace(config, turn_prior=(0.85, 0.07, 0.01, 0.07))
+    assert turn_decision(np.array([0.0005, 0.0005, 0.9985, 0.0005]), None, config)[0] == 2
+    assert turn_decision(np.array([0.0005, 0.0005, 0.9985, 0.0005]), None, rare)[0] == 0
 
 
 def test_square_views_spread_along_the_long_side():

@@ -9,8 +9,7 @@ from PIL import Image, ImageCms
 
 from uprightnet.cli.main import main
 from uprightnet.examples import example_path, example_truth
-from uprightnet.inference import Estimator
-from uprightnet.inference import estimator as inference
+from uprightnet.inference import Estimator, turns
 
 
 def test_predict_example_prints_angles_and_writes_the_overlay(tmp_path, capsys):
@@ -60,9 +59,7 @@ def test_predict_reports_a_sideways_photo_unless_told_not_to_look(tmp_path, caps
 
 def test_predict_and_straighten_say_when_the_orientation_is_in_doubt(tmp_path, capsys, monkeypatch):
     # the turn decision (classifier, network head and prior together) leaves it in doubt
-    monkeypatch.setattr(
-        inference, "combine_turn_probabilities", lambda *a, **k: np.array([0.3, 0.1, 0.0, 0.6])
-    )
+    monkeypatch.setattr(turns, "combine_turn_probabilities", lambda *a, **k: np.array([0.3, 0.1, 0.0, 0.6]))
     assert main(["predict", str(example_path()), "--no-progress"]) == 0
     out = capsys.readouterr().out
     assert "note: orientation in doubt: upright 0.30, turned 90 deg clockwise 0.60" in out

@@ -42,7 +42,7 @@ from uprightnet.inference.config import EstimatorConfig
 from uprightnet.inference.estimator import Estimator, estimate
 from uprightnet.inference.images import ImageLike, focal_from_35mm, input_intrinsics, prepare_image
 from uprightnet.inference.result import Estimate
-from uprightnet.inference.turns import combine_turn_probabilities, square_views
+from uprightnet.inference.turns import combine_turn_probabilities, square_views, turn_decision
 from uprightnet.methods import METHODS
 
 __all__ = [
@@ -58,4 +58,5 @@ __all__ = [
     "input_intrinsics",
     "prepare_image",
     "square_views",
+    "turn_decision",
 ]

@@ -35,7 +35,7 @@ from uprightnet.inference.images import (
     prepare_image,
 )
 from uprightnet.inference.result import Estimate
-from uprightnet.inference.turns import combine_turn_probabilities, square_views
+from uprightnet.inference.turns import square_views, turn_decision
 from uprightnet.lines.fit import fit_up
 from uprightnet.lines.focal import estimate_focal, focal_from_fov, intrinsics
 from uprightnet.methods import Method
@@ -472,19 +472,13 @@ class Estimator:
         weighted), its centre square first and all its views only where that leaves doubt; else
         the head alone."""
         config = self.config
-        if config.orientation_model is not None:
-            weights = (config.classifier_turn_weight, config.head_turn_weight)
-            classifier = self.turn_probabilities(rgb, times, views=1)
-            probs = combine_turn_probabilities(classifier, head, weights, config.turn_prior)
-            if config.orientation_views > 1 and probs is not None and probs[0] < config.turn_recheck:
-                classifier = self.turn_probabilities(rgb, times, centre=classifier)
-                probs = combine_turn_probabilities(classifier, head, weights, config.turn_prior)
-        else:
-            probs = combine_turn_probabilities(head, None, (1.0, 0.0), config.turn_prior)
-        if probs is None:
-            return 0, None
-        best = int(np.argmax(probs))
-        return (best if probs[best] >= config.turn_threshold else 0), probs
+        if config.orientation_model is None:
+            return turn_decision(None, head, config)
+        centre = self.turn_probabilities(rgb, times, views=1)
+        views = None
+        if config.orientation_views > 1:
+            views = functools.partial(self.turn_probabilities, rgb, times, centre=centre)
+        return turn_decision(centre, head, config, views)
 
     def _turned(
         self,

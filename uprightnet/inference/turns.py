@@ -1,14 +1,19 @@
 """The quarter-turn decision's arithmetic: the squares of a photo the classifier looks at
-(:func:`square_views`) and the product of the experts' answers with a prior over the turns
-(:func:`combine_turn_probabilities`)."""
+(:func:`square_views`), the product of the experts' answers with a prior over the turns
+(:func:`combine_turn_probabilities`) and the decision made from them (:func:`turn_decision`),
+apart from any network, so that a benchmark can replay it on saved answers."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-__all__ = ["TURN_WORDS", "combine_turn_probabilities", "square_views"]
+if TYPE_CHECKING:
+    from uprightnet.inference.config import EstimatorConfig
+
+__all__ = ["TURN_WORDS", "combine_turn_probabilities", "square_views", "turn_decision"]
 
 TURN_WORDS = ("upright", "turned 90 deg counter-clockwise", "upside down", "turned 90 deg clockwise")
 """What 0-3 counter-clockwise quarter-turns from upright look like, in words."""
@@ -50,3 +55,32 @@ def combine_turn_probabilities(
         logits = logits + np.log(np.clip(np.asarray(prior, dtype=np.float64), 1e-12, None))
     out = np.exp(logits - logits.max())
     return out / out.sum()  # type: ignore[no-any-return]
+
+
+def turn_decision(
+    classifier: np.ndarray | None,
+    head: np.ndarray | None,
+    config: EstimatorConfig,
+    views: Callable[[], np.ndarray] | None = None,
+) -> tuple[int, np.ndarray | None]:
+    """The quarter-turns to undo (0: none) and the decision's ``(4,)`` probabilities (``None``:
+    nothing to decide with).
+
+    ``classifier``: the quarter-turn classifier's ``(4,)`` answer for the photo's centre square
+    (``None``: no classifier, the network's ``head`` decides alone); ``head``: the network's own
+    orientation head's ``(4,)`` answer, or ``None``; ``views``: where the centre leaves an upright
+    photo below ``config.turn_recheck``, the classifier's answer over all its views (called only
+    then). The answers are weighted and multiplied by ``config.turn_prior``
+    (:func:`combine_turn_probabilities`); a turn is undone where it gets ``config.turn_threshold``.
+    """
+    if classifier is not None:
+        weights = (config.classifier_turn_weight, config.head_turn_weight)
+        probs = combine_turn_probabilities(classifier, head, weights, config.turn_prior)
+        if views is not None and probs is not None and probs[0] < config.turn_recheck:
+            probs = combine_turn_probabilities(views(), head, weights, config.turn_prior)
+    else:
+        probs = combine_turn_probabilities(head, None, (1.0, 0.0), config.turn_prior)
+    if probs is None:
+        return 0, None
+    best = int(np.argmax(probs))
+    return (best if probs[best] >= config.turn_threshold else 0), probs

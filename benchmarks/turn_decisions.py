@@ -1,0 +1,120 @@
+"""The quarter-turn decision replayed over its settings, from each photo's saved classifier answers.
+
+Run: ``python -m benchmarks.turn_decisions --sets data/val_crops data/streets_test640
+data/synth_test640 --weights 1.5 2 2.25 2.5 3``. Each quarter-turn classifier of ``--models``
+(registry names or checkpoints; default the shipped one) is asked once per photo of each set, as
+the estimator asks it (:meth:`uprightnet.inference.Estimator.turn_probabilities`: the centre
+square, and all ``orientation_views`` squares). Its four looks at every turn of a square make its
+answer for the photo turned by ``t`` the upright photo's answer rolled by ``t`` (up to
+resampling), so the answers for every turn come from one pass; the estimator's own decision
+(:func:`uprightnet.inference.turn_decision`) is then made for every setting of the grid: the
+classifier's weight (``--weights``), a second classifier's answer in the place of the network's
+orientation head (``--second-weights``, with two ``--models``) and the threshold. Prints, per
+setting and set, the share of upright photos left upright, of turned photos found (1, 2, 3
+counter-clockwise quarter-turns) and of turned photos turned the wrong way. ``benchmarks.turns``
+measures the same decision end to end, with the estimate's error; this one sets its weights in
+seconds once the answers are saved (``--cache``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.common import header
+from uprightnet.data.images import load_image
+from uprightnet.data.manifest import read_manifest, resolve_image_path
+from uprightnet.inference import Estimator, EstimatorConfig, turn_decision
+from uprightnet.registry import DEFAULT_ORIENTATION_MODEL
+
+
+def answers(model: str, folder: Path) -> tuple[np.ndarray, np.ndarray]:
+    """``(N, 4)`` the classifier's answers for each upright photo's centre square and ``(N, 4)``
+    for all its views, as the estimator asks."""
+    estimator = Estimator(EstimatorConfig(method="network", orientation_model=model))
+    centres, views = [], []
+    for entry in read_manifest(folder)[1]:
+        rgb = load_image(resolve_image_path(folder, entry)).rgb
+        centre = estimator.turn_probabilities(rgb, views=1)
+        centres.append(centre)
+        views.append(estimator.turn_probabilities(rgb, centre=centre))
+    return np.array(centres), np.array(views)
+
+
+def cached_answers(model: str, folder: Path, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`answers`, read from or written to ``cache`` (a folder) when given."""
+    if cache is None:
+        return answers(model, folder)
+    path = cache / f"{Path(model).stem}--{folder.resolve().name}.npz"
+    if path.is_file():
+        with np.load(path) as saved:
+            return saved["centres"], saved["views"]
+    centres, views = answers(model, folder)
+    cache.mkdir(parents=True, exist_ok=True)
+    np.savez(path, centres=centres, views=views)
+    return centres, views
+
+
+def rates(
+    config: EstimatorConfig,
+    first: tuple[np.ndarray, np.ndarray],
+    second: tuple[np.ndarray, np.ndarray] | None,
+) -> tuple[np.ndarray, float]:
+    """``(4,)`` the share of photos turned by 0-3 quarter-turns whose turn the decision finds (for
+    0: left upright), and the share of the turned ones it turns the wrong way."""
+    found = np.zeros(4)
+    wrong = 0
+    count = len(first[0])
+    for t, i in itertools.product(range(4), range(count)):
+        centre, views = (np.roll(a[i], t) for a in first)
+        other = None if second is None else np.roll(second[1][i], t)
+        turn, _ = turn_decision(centre, other, config, lambda v=views: v)  # type: ignore[misc]
+        found[t] += turn == t
+        wrong += t > 0 and turn not in (0, t)
+    return found / count, wrong / (3 * count)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--sets", nargs="+", type=Path, required=True, help="sets of upright photos")
+    parser.add_argument(
+        "--models", nargs="+", default=[DEFAULT_ORIENTATION_MODEL], help="one or two classifiers"
+    )
+    parser.add_argument("--weights", type=float, nargs="+", default=[EstimatorConfig.classifier_turn_weight])
+    parser.add_argument(
+        "--second-weights", type=float, nargs="+", default=[0.0], help="the second classifier's weight"
+    )
+    parser.add_argument("--thresholds", type=float, nargs="+", default=[EstimatorConfig.turn_threshold])
+    parser.add_argument("--cache", type=Path, default=None, help="a folder for the saved answers")
+    args = parser.parse_args()
+    if len(args.models) > 2:
+        parser.error("--models takes one or two classifiers")
+    print(header("the quarter-turn decision over its settings"))
+    print(f"# models {' + '.join(args.models)}")
+    saved = {(m, s): cached_answers(m, s, args.cache) for m in args.models for s in args.sets}
+    print("| weight | second | threshold | set | n | upright kept | found 1 / 2 / 3 | turned wrongly |")
+    print("|---|---|---|---|---|---|---|---|")
+    second_weights = args.second_weights if len(args.models) == 2 else [0.0]
+    for weight, second_weight, threshold in itertools.product(args.weights, second_weights, args.thresholds):
+        config = replace(
+            EstimatorConfig(),
+            classifier_turn_weight=weight,
+            head_turn_weight=second_weight,
+            turn_threshold=threshold,
+        )
+        for folder in args.sets:
+            first = saved[args.models[0], folder]
+            second = saved[args.models[1], folder] if len(args.models) == 2 else None
+            found, wrong = rates(config, first, second)
+            print(
+                f"| {weight:g} | {second_weight:g} | {threshold:g} | {folder.name} | {len(first[0])} "
+                f"| {found[0]:.3f} | {found[1]:.2f} / {found[2]:.2f} / {found[3]:.2f} | {wrong:.3f} |"
+            )
+
+
+if __name__ == "__main__":
+    main()
