@@ -10,13 +10,14 @@ classifier's grid (:func:`~uprightnet.models.uprightnet.grid_pool`). A logistic 
 (standardised features, L-BFGS, weight decay ``--decay``) is fitted on the training crops and
 scored on ``--val``: the accuracy of one look at each turn, and of the four turns combined as
 :func:`uprightnet.models.orientation.combine_turns` combines them for the estimator. For the shipped
-classifier its own last layer is scored too.
+classifier its own last layer is scored too. ``--save-probes DIR`` writes each probe on the
+ImageNet encoder as a quarter-turn classifier checkpoint, for ``benchmarks.turn_decisions``.
 """
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -24,14 +25,16 @@ import torch
 from torch import Tensor, nn
 
 from benchmarks.common import header
+from uprightnet.config import to_dict
 from uprightnet.data.images import load_image
 from uprightnet.data.manifest import read_manifest, resolve_image_path
 from uprightnet.data.panorama import PanoramaTrainSource
 from uprightnet.inference import EstimatorConfig, prepare_image, square_views
 from uprightnet.models import ModelConfig
-from uprightnet.models.orientation import combine_turns
+from uprightnet.models.orientation import OrientationNet, combine_turns
 from uprightnet.models.uprightnet import grid_pool, make_encoder
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, load_model
+from uprightnet.training.checkpoint import save_checkpoint
 
 
 def frozen_encoder(name: str) -> tuple[nn.Module, Tensor, Tensor, nn.Module | None]:
@@ -89,8 +92,10 @@ def features(
     return torch.cat(out)
 
 
-def fit_probe(train: Tensor, decay: float, iterations: int = 300) -> Callable[[Tensor], Tensor]:
-    """A logistic regression of the turn on ``(N, 2, 4, D)`` features (every look a sample)."""
+def fit_probe(train: Tensor, decay: float, iterations: int = 300) -> nn.Linear:
+    """A logistic regression of the turn on ``(N, 2, 4, D)`` features (every look a sample), on
+    standardised features; returned as one linear layer ``D -> 4`` with the standardisation folded
+    in (the quarter-turn classifier's last layer)."""
     x = train.flatten(0, 2).float()
     y = torch.arange(4).repeat(train.shape[0] * train.shape[1])
     mu, sd = x.mean(0), x.std(0) + 1e-3
@@ -106,8 +111,21 @@ def fit_probe(train: Tensor, decay: float, iterations: int = 300) -> Callable[[T
         return loss
 
     optimizer.step(closure)  # type: ignore[no-untyped-call]
-    w, b = weight.detach(), bias.detach()
-    return lambda f: ((f.float() - mu) / sd) @ w + b
+    layer = nn.Linear(x.shape[1], 4)
+    with torch.no_grad():
+        w = weight.detach() / sd[:, None]  # ((f - mu) / sd) @ W + b = f @ (W / sd) + (b - mu @ (W / sd))
+        layer.weight.copy_(w.T)
+        layer.bias.copy_(bias.detach() - mu @ w)
+    return layer.eval()
+
+
+def save_probe(layer: nn.Linear, path: Path, note: str) -> None:
+    """The ImageNet encoder with ``layer`` as its quarter-turn layer, as a classifier checkpoint
+    (``--orientation-model PATH`` of the estimator and the benchmarks)."""
+    config = ModelConfig(encoder="efficientnet-lite0", pretrained=True, head="orientation")
+    net = OrientationNet(config)
+    net.orientation.load_state_dict(layer.state_dict())
+    save_checkpoint(path, {"model": net.state_dict(), "model_config": to_dict(config), "note": note})
 
 
 def accuracies(logits: Tensor) -> tuple[float, float]:
@@ -130,6 +148,12 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--side", type=int, default=EstimatorConfig.orientation_side)
     parser.add_argument("--decay", type=float, nargs="+", default=[0.01, 0.03, 0.1, 0.3])
+    parser.add_argument(
+        "--save-probes",
+        type=Path,
+        default=None,
+        help="a folder: write each ImageNet probe as a classifier checkpoint (for benchmarks.turn_decisions)",
+    )
     args = parser.parse_args()
     print(header("quarter-turn probes on frozen features"))
     print(f"# val {args.val}, {args.train_crops} training crops (seed {args.seed}), {args.side} px")
@@ -145,8 +169,15 @@ def main() -> None:
             encoder, mean, std, train_squares(args.panos, args.train_crops, args.seed), args.side
         )
         for decay in args.decay:
-            one, four = accuracies(fit_probe(train, decay)(val[:, 0]))
+            probe = fit_probe(train, decay)
+            with torch.no_grad():
+                one, four = accuracies(probe(val[:, 0].float()))
             print(f"| {name} | probe, decay {decay:g} | {one:.3f} | {four:.3f} |")
+            if args.save_probes is not None and name == "imagenet":
+                path = args.save_probes / f"probe-imagenet-{args.train_crops}-decay{decay:g}.pt"
+                note = f"ImageNet EfficientNet-Lite0 and a linear probe, {args.train_crops} crops"
+                save_probe(probe, path, note)
+                print(f"# wrote {path}")
 
 
 if __name__ == "__main__":
