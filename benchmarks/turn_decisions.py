@@ -8,8 +8,9 @@ square, and all ``orientation_views`` squares). Its four looks at every turn of 
 answer for the photo turned by ``t`` the upright photo's answer rolled by ``t`` (up to
 resampling), so the answers for every turn come from one pass; the estimator's own decision
 (:func:`uprightnet.inference.turn_decision`) is then made for every setting of the grid: the
-classifier's weight (``--weights``), a second classifier's answer in the place of the network's
-orientation head (``--second-weights``, with two ``--models``) and the threshold. Prints, per
+classifier's weight (``--weights``), a second classifier's answer (over all its views) in the
+place of the network's orientation head (``--second-weights``, with two ``--models``) and the
+threshold. Prints, per
 setting and set, the share of upright photos left upright, of turned photos found (1, 2, 3
 counter-clockwise quarter-turns) and of turned photos turned the wrong way. ``benchmarks.turns``
 measures the same decision end to end, with the estimate's error; this one sets its weights in
@@ -46,7 +47,8 @@ def answers(model: str, folder: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def cached_answers(model: str, folder: Path, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`answers`, read from or written to ``cache`` (a folder) when given."""
+    """:func:`answers`, read from or written to ``cache`` (a folder) when given, under the model's
+    file name (or registry name) and the set's folder name."""
     if cache is None:
         return answers(model, folder)
     path = cache / f"{Path(model).stem}--{folder.resolve().name}.npz"
