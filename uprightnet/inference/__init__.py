@@ -22,10 +22,11 @@ centre of the focal search's weak prior). ``Estimate.focal_source`` says which:
 
 A photo taken sideways or upside down (without EXIF to say so) is told by the quarter-turn
 classifier (:attr:`EstimatorConfig.orientation_model`) and the network's own orientation head (when
-it has one) together, times a prior over the turns (:func:`combine_turn_probabilities`): when one
-turn is sure enough, the estimate is made on the photo turned upright and reported in the photo's own
-frame (``Estimate.turned``); where the orientation reported is less likely than
-:attr:`EstimatorConfig.turn_doubt`, ``Estimate.orientation_doubt`` says so.
+it has one) together, times a prior over the turns (:func:`combine_turn_probabilities`;
+:func:`turn_decision` decides): when one turn is sure enough, the estimate is made on the photo
+turned upright and reported in the photo's own frame (``Estimate.turned``); where the orientation
+reported is less likely than :attr:`EstimatorConfig.turn_doubt`, ``Estimate.orientation_doubt``
+says so.
 
 Convention: every pixel quantity (``K``, the horizon, the vanishing point, segments) is in the
 caller's image, after EXIF orientation, with the centre of the top-left pixel at ``(0, 0)``.
@@ -33,7 +34,7 @@ caller's image, after EXIF orientation, with the centre of the top-left pixel at
 The pieces: :mod:`~uprightnet.inference.config` (:class:`EstimatorConfig`, the single source of
 the defaults), :mod:`~uprightnet.inference.result` (:class:`Estimate`),
 :mod:`~uprightnet.inference.images` (any accepted image to RGB, and the network's view of it),
-:mod:`~uprightnet.inference.turns` (the quarter-turn decision's arithmetic) and
+:mod:`~uprightnet.inference.turns` (the quarter-turn decision, apart from any network) and
 :mod:`~uprightnet.inference.estimator` (:class:`Estimator`, :func:`estimate`).
 """
 
