@@ -10,7 +10,7 @@ from uprightnet.data.synthetic.config import SynthConfig
 from uprightnet.data.synthetic.sample import render_sample
 from uprightnet.evaluation.metrics import errors_deg
 from uprightnet.registry import DEFAULT_MODEL, MODELS, WEIGHTS_DIR, load_model, resolve
-from uprightnet.training.checkpoint import load_checkpoint
+from uprightnet.training.checkpoint import GZIP_MAGIC, load_checkpoint, save_checkpoint
 
 
 def test_shipped_model_file_is_small_and_registered():
@@ -130,8 +130,6 @@ def test_the_shipped_model_loads_without_torchvision():
 
 
 def test_a_gzipped_checkpoint_loads_as_the_same_model(tmp_path):
-    from uprightnet.training.checkpoint import GZIP_MAGIC, load_checkpoint, save_checkpoint
-
     state = load_checkpoint(resolve())
     plain, packed = tmp_path / "plain.pt", tmp_path / "packed.pt"
     rest = {k: v for k, v in state.items() if k != "format"}
