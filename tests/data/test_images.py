@@ -75,6 +75,19 @@ def test_exif_orientation_is_applied(tmp_path, photo):
     assert np.abs(out.rgb.astype(int) - photo).mean() < 6
 
 
+@pytest.mark.parametrize("orientation", [None, 1, 6])
+def test_the_exif_block_to_write_says_upright_and_keeps_the_rest(tmp_path, photo, orientation):
+    exif = Image.Exif()
+    exif[0x010F] = "uprightnet test camera"  # Make
+    if orientation is not None:
+        exif[0x0112] = orientation
+    out = load_image(save(tmp_path, "e.jpg", Image.fromarray(photo), exif=exif.tobytes()))
+    written = Image.Exif()
+    written.load(out.exif)
+    assert written.get(0x010F) == "uprightnet test camera"
+    assert written.get(0x0112, 1) == 1  # the pixels are upright now
+
+
 def test_exif_focal_length_35mm(tmp_path, photo):
     exif = Image.Exif()
     exif.get_ifd(0x8769)[0xA405] = 28

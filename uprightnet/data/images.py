@@ -107,7 +107,11 @@ def load_image(path: str | Path, max_pixels: int | None = DEFAULT_MAX_PIXELS) ->
                 orientation = int(exif_data.get(0x0112, 1) or 1)
                 focal = _focal_35mm(im)
                 icc = im.info.get("icc_profile")
-                exif_bytes = _exif_upright(exif_data)
+                raw = im.info.get("exif")
+                if orientation == 1 and isinstance(raw, bytes) and raw.startswith(b"Exif"):
+                    exif_bytes: bytes | None = raw  # already upright: the block as it is
+                else:
+                    exif_bytes = _exif_upright(exif_data)
                 im.seek(0)
                 im.load()
                 upright = ImageOps.exif_transpose(im) if orientation != 1 else im

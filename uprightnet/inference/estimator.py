@@ -39,6 +39,7 @@ from uprightnet.inference.turns import square_views, turn_decision
 from uprightnet.lines.fit import fit_up
 from uprightnet.lines.focal import estimate_focal, focal_from_fov, intrinsics
 from uprightnet.methods import Method
+from uprightnet.models.fusion import fuse_for_inference
 
 __all__ = ["Estimator", "estimate"]
 
@@ -72,7 +73,7 @@ class Estimator:
     def _load(self, name: str | None) -> torch.nn.Module:
         from uprightnet.registry import load_model
 
-        model = load_model(name, self.config.device)
+        model = fuse_for_inference(load_model(name, self.config.device))  # norms folded into convolutions
         return model.to(memory_format=torch.channels_last)  # 1.5-3x faster convolutions on CPUs
 
     def _input(self, small: np.ndarray) -> torch.Tensor:
