@@ -89,3 +89,11 @@ def test_a_model_in_training_is_refused():
     model = build_model(ModelConfig(encoder="efficientnet-lite0", head="orientation"))
     with pytest.raises(ValueError, match="eval mode"):
         fuse_for_inference(model.train())
+
+
+def test_the_estimator_folds_its_quarter_turn_classifier_and_leaves_the_up_network_as_trained():
+    from uprightnet.inference import Estimator
+
+    estimator = Estimator()
+    assert _count(estimator.orientation_model, nn.BatchNorm2d) == 0
+    assert _count(estimator.model, nn.BatchNorm2d) > 10  # its figures were measured unfolded

@@ -73,7 +73,7 @@ class Estimator:
     def _load(self, name: str | None) -> torch.nn.Module:
         from uprightnet.registry import load_model
 
-        model = fuse_for_inference(load_model(name, self.config.device))  # norms folded into convolutions
+        model = load_model(name, self.config.device)
         return model.to(memory_format=torch.channels_last)  # 1.5-3x faster convolutions on CPUs
 
     def _input(self, small: np.ndarray) -> torch.Tensor:
@@ -133,7 +133,10 @@ class Estimator:
                 raise ValueError(
                     f"orientation_model {self.config.orientation_model!r} does not tell quarter-turns"
                 )
-            self._orientation_model = model
+            # its norms folded into its convolutions: a seventh of its time. Not the up-vector
+            # networks': under bfloat16 the folded weights round differently, which moves their
+            # answers by 0.1 deg in the median (up to 2 deg), and their figures were set unfolded
+            self._orientation_model = fuse_for_inference(model)
         return self._orientation_model
 
     def turn_probabilities(
