@@ -6,7 +6,9 @@ function in exact arithmetic, one pass over the activations fewer per layer. And
 "same" convolution of EfficientNet-Lite (``efficientnet-lite-pytorch``) pads its input in a
 separate step; with stride 1 and an odd kernel that padding is symmetric, so an ordinary
 convolution's own zero padding does it. On this project's 2-core CPU the two together take about
-a seventh off a forward pass of EfficientNet-Lite0 (measured by ``benchmarks.hybrid``).
+a seventh off a bfloat16 forward pass of EfficientNet-Lite0. The estimator folds its quarter-turn
+classifier; its up-vector networks stay as trained (under bfloat16 the folded weights round
+differently, and their answers move with it: see :mod:`uprightnet.inference.estimator`).
 
 Only pairs known to run one after the other are folded: consecutive layers of an ``nn.Sequential``
 (except a camera-aware stem, whose rays are added between its convolution and its norm), the
