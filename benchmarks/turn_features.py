@@ -45,7 +45,12 @@ def frozen_encoder(name: str) -> tuple[nn.Module, Tensor, Tensor, nn.Module | No
         return encoder.eval(), torch.tensor(mean).view(1, 3, 1, 1), torch.tensor(std).view(1, 3, 1, 1), None
     if name in ("imagenet-lite1", "imagenet-lite2"):  # larger ImageNet encoders (their own packages)
         encoder = LiteEncoder("efficientnet-" + name.split("-")[1], pretrained=True)
-        return encoder.eval(), torch.tensor(LITE_MEAN).view(1, 3, 1, 1), torch.tensor(LITE_STD).view(1, 3, 1, 1), None
+        return (
+            encoder.eval(),
+            torch.tensor(LITE_MEAN).view(1, 3, 1, 1),
+            torch.tensor(LITE_STD).view(1, 3, 1, 1),
+            None,
+        )
     model = load_model(name)
     own = model.orientation if isinstance(getattr(model, "orientation", None), nn.Linear) else None
     return model.encoder, model.mean, model.std, own  # type: ignore[return-value]
