@@ -1,7 +1,7 @@
 """A network made leaner for inference: batch norms folded into their convolutions.
 
 In eval mode a batch norm is a per-channel affine map, so the convolution before it can absorb
-it (``W' = W * g / sqrt(var + eps)``, ``b. = (b - mean) * g / sqrt(var + eps) + beta``): the same
+it (``W' = W * g / sqrt(var + eps)``, ``b' = (b - mean) * g / sqrt(var + eps) + beta``): the same
 function in exact arithmetic, one pass over the activations fewer per layer. And a TensorFlow-style
 "same" convolution of EfficientNet-Lite (``efficientnet-lite-pytorch``) pads its input in a
 separate step; with stride 1 and an odd kernel that padding is symmetric, so an ordinary
