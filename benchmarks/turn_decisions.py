@@ -20,6 +20,7 @@ seconds once the answers are saved (``--cache``).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import itertools
 from dataclasses import replace
 from pathlib import Path
@@ -30,7 +31,7 @@ from benchmarks.common import header
 from uprightnet.data.images import load_image
 from uprightnet.data.manifest import read_manifest, resolve_image_path
 from uprightnet.inference import Estimator, EstimatorConfig, turn_decision
-from uprightnet.registry import DEFAULT_ORIENTATION_MODEL
+from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, resolve
 
 
 def answers(model: str, folder: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -48,10 +49,15 @@ def answers(model: str, folder: Path) -> tuple[np.ndarray, np.ndarray]:
 
 def cached_answers(model: str, folder: Path, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
     """:func:`answers`, read from or written to ``cache`` (a folder) when given, under the model's
-    file name (or registry name) and the set's folder name."""
+    file name (or registry name) and the set's folder name, and a digest of the model file's path,
+    size and time and the set's path: another file or set of the same name is asked anew."""
     if cache is None:
         return answers(model, folder)
-    path = cache / f"{Path(model).stem}--{folder.resolve().name}.npz"
+    weights = resolve(model)
+    stat = weights.stat()
+    identity = f"{weights.resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{folder.resolve()}"
+    digest = hashlib.sha256(identity.encode()).hexdigest()[:12]
+    path = cache / f"{Path(model).stem}--{folder.resolve().name}--{digest}.npz"
     if path.is_file():
         with np.load(path) as saved:
             return saved["centres"], saved["views"]
