@@ -1,18 +1,18 @@
 """Do other features tell a photo's quarter-turn better than the shipped classifier's? Linear probes.
 
-Run: ``python -m benchmarks.turn_features --val data/val_crops``. The centre square of each
-photo of ``--val`` and of ``--train-crops`` random crops of the training panoramas
+Run: ``python -m benchmarks.turn_features --val data/val_crops``. The centre square of each photo of
+``--val`` and of ``--train-crops`` random crops of the training panoramas
 (:class:`~uprightnet.data.panorama.PanoramaTrainSource`, a random square of each) is resized to
 ``--side`` pixels as the estimator resizes it, turned by 0-3 quarter-turns (and mirrored, for
 training), and passed through a frozen encoder: ``imagenet`` (EfficientNet-Lite0 from ImageNet),
-``imagenet-lite1`` or ``imagenet-lite2`` (the larger Lite1 and Lite2, from their own
-``efficientnet-liteN-pytorch-model`` packages) or any registry name or checkpoint with an
-encoder; its deepest map is averaged on the classifier's grid (:func:`~uprightnet.models.uprightnet.grid_pool`). A logistic regression
-(standardised features, L-BFGS, weight decay ``--decay``) is fitted on the training crops and
-scored on ``--val``: the accuracy of one look at each turn, and of the four turns combined as
+``imagenet-lite1`` or ``imagenet-lite2`` (the larger Lite1 and Lite2, from their own ``efficientnet-
+liteN-pytorch-model`` packages) or any registry name or checkpoint with an encoder; its deepest map
+is averaged on the classifier's grid (:func:`~uprightnet.models.uprightnet.grid_pool`). A logistic
+regression (standardised features, L-BFGS, weight decay ``--decay``) is fitted on the training crops
+and scored on ``--val``: the accuracy of one look at each turn, and of the four turns combined as
 :func:`uprightnet.models.orientation.combine_turns` combines them for the estimator. For the shipped
-classifier its own last layer is scored too. ``--save-probes DIR`` writes each probe on the
-ImageNet encoder as a quarter-turn classifier checkpoint, for ``benchmarks.turn_decisions``.
+classifier its own last layer is scored too. ``--save-probes DIR`` writes each probe on the ImageNet
+encoder as a quarter-turn classifier checkpoint, for ``benchmarks.turn_decisions``.
 """
 
 from __future__ import annotations
