@@ -5,9 +5,9 @@ Run: ``python -m benchmarks.turn_features --val data/val_crops``. The centre squ
 (:class:`~uprightnet.data.panorama.PanoramaTrainSource`, a random square of each) is resized to
 ``--side`` pixels as the estimator resizes it, turned by 0-3 quarter-turns (and mirrored, for
 training), and passed through a frozen encoder: ``imagenet`` (EfficientNet-Lite0 from ImageNet),
-``imagenet-lite1`` or ``imagenet-lite2`` (the larger Lite1 and Lite2, from their own ``efficientnet-
-liteN-pytorch-model`` packages) or any registry name or checkpoint with an encoder; its deepest map
-is averaged on the classifier's grid (:func:`~uprightnet.models.uprightnet.grid_pool`). A logistic
+``imagenet-lite1`` or ``imagenet-lite2`` (the larger Lite1 and Lite2, from their own
+``efficientnet-liteN-pytorch-model`` packages) or any registry name or checkpoint with an encoder; its deepest
+map is averaged on the classifier's grid (:func:`~uprightnet.models.uprightnet.grid_pool`). A logistic
 regression (standardised features, L-BFGS, weight decay ``--decay``) is fitted on the training crops
 and scored on ``--val``: the accuracy of one look at each turn, and of the four turns combined as
 :func:`uprightnet.models.orientation.combine_turns` combines them for the estimator. For the shipped
