@@ -34,10 +34,11 @@ from uprightnet.inference import Estimator, EstimatorConfig, turn_decision
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, resolve
 
 
-def answers(model: str, folder: Path) -> tuple[np.ndarray, np.ndarray]:
+def answers(model: str, folder: Path, side: int) -> tuple[np.ndarray, np.ndarray]:
     """``(N, 4)`` the classifier's answers for each upright photo's centre square and ``(N, 4)``
-    for all its views, as the estimator asks."""
-    estimator = Estimator(EstimatorConfig(method="network", orientation_model=model))
+    for all its views, as the estimator asks, its squares resized to ``side`` pixels."""
+    config = EstimatorConfig(method="network", orientation_model=model, orientation_side=side)
+    estimator = Estimator(config)
     centres, views = [], []
     for entry in read_manifest(folder)[1]:
         rgb = load_image(resolve_image_path(folder, entry)).rgb
@@ -47,21 +48,22 @@ def answers(model: str, folder: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.array(centres), np.array(views)
 
 
-def cached_answers(model: str, folder: Path, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
+def cached_answers(model: str, folder: Path, side: int, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
     """:func:`answers`, read from or written to ``cache`` (a folder) when given, under the model's
     file name (or registry name) and the set's folder name, and a digest of the model file's path,
-    size and time and the set's path: another file or set of the same name is asked anew."""
+    size and time and the set's path (and the side): another file or set of the same name is
+    asked anew."""
     if cache is None:
-        return answers(model, folder)
+        return answers(model, folder, side)
     weights = resolve(model)
     stat = weights.stat()
     identity = f"{weights.resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{folder.resolve()}"
     digest = hashlib.sha256(identity.encode()).hexdigest()[:12]
-    path = cache / f"{Path(model).stem}--{folder.resolve().name}--{digest}.npz"
+    path = cache / f"{Path(model).stem}--{folder.resolve().name}--{side}--{digest}.npz"
     if path.is_file():
         with np.load(path) as saved:
             return saved["centres"], saved["views"]
-    centres, views = answers(model, folder)
+    centres, views = answers(model, folder, side)
     cache.mkdir(parents=True, exist_ok=True)
     np.savez(path, centres=centres, views=views)
     return centres, views
@@ -98,12 +100,15 @@ def main() -> None:
     )
     parser.add_argument("--thresholds", type=float, nargs="+", default=[EstimatorConfig.turn_threshold])
     parser.add_argument("--cache", type=Path, default=None, help="a folder for the saved answers")
+    parser.add_argument(
+        "--side", type=int, default=EstimatorConfig.orientation_side, help="the classifier's squares, pixels"
+    )
     args = parser.parse_args()
     if len(args.models) > 2:
         parser.error("--models takes one or two classifiers")
     print(header("the quarter-turn decision over its settings"))
-    print(f"# models {' + '.join(args.models)}")
-    saved = {(m, s): cached_answers(m, s, args.cache) for m in args.models for s in args.sets}
+    print(f"# models {' + '.join(args.models)}, squares of {args.side} px")
+    saved = {(m, s): cached_answers(m, s, args.side, args.cache) for m in args.models for s in args.sets}
     print("| weight | second | threshold | set | n | upright kept | found 1 / 2 / 3 | turned wrongly |")
     print("|---|---|---|---|---|---|---|---|")
     second_weights = args.second_weights if len(args.models) == 2 else [0.0]
