@@ -1,7 +1,8 @@
 """Speed of one estimate on a 640x480 photo, split by stage: decode, resize, network, lines, solver.
 
 Run: ``python -m benchmarks.hybrid [--image PHOTO] [--method hybrid] [--repeats 20] [--no-k]
-[--mirror always|weak|never] [--checkpoint NAME] [--second-model NAME] [--lsd-strips N]``.
+[--mirror always|weak|never] [--checkpoint NAME] [--second-model NAME] [--lsd-strips N]
+[--upscale F] [--lines-max-pixels N]``.
 Without ``--image`` it uses the first photo of ``../shared/realdata/yud_train`` (640x480) when that
 folder exists, else a synthetic room rendered on the spot. Prints the median milliseconds of each
 stage (from :attr:`uprightnet.inference.Estimate.timings`, so the stages are exactly those of the
@@ -9,6 +10,8 @@ API and the CLI), the end-to-end median, and the images per second of a sequenti
 batch through :meth:`~uprightnet.inference.Estimator.estimate_iter` (decode and LSD of the next
 photo overlap the network), which is what ``uprightnet predict`` runs.
 Targets (line issue): end to end at most 120 ms, lines at most 25 ms, on this 2-core CPU.
+``--upscale 6.3`` times a 12-megapixel copy of the photo (``K`` scaled alike), as a phone takes;
+``--lines-max-pixels 0`` searches it at full resolution.
 """
 
 from __future__ import annotations
@@ -42,6 +45,22 @@ def default_image(tmp: Path) -> tuple[Path, np.ndarray]:
     return tmp / "room" / entries[0].image, entries[0].K
 
 
+def enlarged(image: Path, K: np.ndarray | None, factor: float, tmp: Path) -> tuple[Path, np.ndarray | None]:
+    """``image`` enlarged ``factor`` times (bicubic) as a JPEG in ``tmp``, and its ``K`` alike."""
+    from PIL import Image
+
+    with Image.open(image) as im:
+        size = (round(im.width * factor), round(im.height * factor))
+        big = im.convert("RGB").resize(size, Image.Resampling.BICUBIC)
+        sx, sy = size[0] / im.width, size[1] / im.height
+    path = tmp / f"enlarged-{image.stem}.jpg"
+    big.save(path, quality=92)
+    if K is None:
+        return path, None
+    S = np.array([[sx, 0, 0.5 * sx - 0.5], [0, sy, 0.5 * sy - 0.5], [0, 0, 1.0]])  # pixel centres
+    return path, S @ np.asarray(K)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--image", default=None)
@@ -54,6 +73,19 @@ def main() -> None:
     parser.add_argument(
         "--lsd-strips", type=int, default=EstimatorConfig.lsd_strips, help="LSD's strips, one thread each"
     )
+    parser.add_argument(
+        "--upscale",
+        type=float,
+        default=1.0,
+        help="the photo enlarged this many times (bicubic, K alike) and saved as a JPEG: 6.3 makes "
+        "the 640x480 photo a 12-megapixel one, as a phone's",
+    )
+    parser.add_argument(
+        "--lines-max-pixels",
+        type=int,
+        default=EstimatorConfig.lines_max_pixels,
+        help="the lines stage's pixel limit (0: none, full resolution)",
+    )
     args = parser.parse_args()
     given_k = "no K" if args.no_k else "with K"
     second = f" + {args.second_model}" if args.second_model else ""
@@ -65,12 +97,15 @@ def main() -> None:
             image, K = Path(args.image), None
         else:
             image, K = default_image(Path(tmp))
+        if args.upscale != 1.0:
+            image, K = enlarged(image, K, args.upscale, Path(tmp))
         config = EstimatorConfig(
             method=args.method,
             mirror=args.mirror,
             model=args.checkpoint,
             second_model=args.second_model,
             lsd_strips=args.lsd_strips,
+            lines_max_pixels=args.lines_max_pixels or None,
         )
         estimator = Estimator(config)
         given = None if args.no_k or K is None else np.asarray(K)

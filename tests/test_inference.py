@@ -566,3 +566,47 @@ def test_the_network_sees_the_centred_4_3_window_of_a_portrait_photo(monkeypatch
         config = EstimatorConfig(method="network", detect_turns=False, network_aspect=aspect)
         Estimator(config).estimate(photo)
         assert shapes and set(shapes) == {shape}
+
+
+def test_a_phone_sized_photo_is_estimated_as_its_smaller_copy():
+    """A photo four times the lines stage's pixel limit: its segments come from the photo shrunk
+    to the limit, in its own pixels, with their noise scaled (so the same sigmas as the small
+    copy), and the answer is the small copy's."""
+    from uprightnet.examples import example_path, example_truth
+
+    small = np.asarray(Image.open(example_path()).convert("RGB"))
+    h, w = small.shape[:2]
+    large = np.asarray(Image.fromarray(small).resize((2 * w, 2 * h), Image.Resampling.BICUBIC))
+    K = np.array(example_truth()["K"])
+    K2 = np.diag([2.0, 2.0, 1.0]) @ K
+    K2[:2, 2] += 0.5  # pixel centres: x = 2 (x' + 0.5) - 0.5
+    estimator = Estimator(method="lines", lines_max_pixels=w * h, detect_turns=False)
+    a, b = estimator.estimate(small, K=K), estimator.estimate(large, K=K2)
+    assert math.degrees(math.acos(min(1.0, float(a.up @ b.up)))) < 0.2
+    assert b.sigma_pitch == pytest.approx(a.sigma_pitch, rel=0.35)
+    assert b.sigma_roll == pytest.approx(a.sigma_roll, rel=0.35)
+    used = b.segments[:, :2] if b.segments is not None else np.zeros((0, 2))
+    assert used.max() > 1.5 * w  # in the large photo's pixels
+    # at full resolution its end points are taken as twice as accurate: sigmas well below
+    full = Estimator(method="lines", lines_max_pixels=None, detect_turns=False).estimate(large, K=K2)
+    assert full.sigma_roll < b.sigma_roll
+
+
+def test_a_large_photo_is_averaged_down_before_the_networks_window():
+    """Up to six times the window's size the network's input is Pillow's one-step resampling;
+    beyond, a box average first, within a few levels of it."""
+    from uprightnet.examples import example_path
+    from uprightnet.inference import prepare_image
+
+    def one_step(image: np.ndarray) -> np.ndarray:
+        h, w = image.shape[:2]
+        return np.asarray(
+            Image.fromarray(image).resize((256, 192), Image.Resampling.BILINEAR, box=(0, 0, w, h))
+        )
+
+    small = np.asarray(Image.open(example_path()).convert("RGB"))
+    np.testing.assert_array_equal(prepare_image(small), one_step(small))
+    for factor in (7, 8):  # a whole and a fractional box factor
+        large = np.kron(small, np.ones((factor, factor, 1), np.uint8))
+        difference = np.abs(prepare_image(large).astype(float) - one_step(large))
+        assert difference.max() <= 4 and difference.mean() < 0.3

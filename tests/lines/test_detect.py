@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from uprightnet.lines.detect import detect_segments, segment_lengths
+from uprightnet.lines.detect import detect_segments, segment_lengths, working_scale
 
 
 def _boxes() -> np.ndarray:
@@ -58,3 +58,20 @@ def test_strips_join_the_pieces_of_a_segment_across_a_cut() -> None:
     pieces = detect_segments(stepped, strips=2)
     long = pieces[segment_lengths(pieces) > 100]
     assert len(long) >= 2 and np.all(segment_lengths(long) < 170)  # two pieces, not joined
+
+
+def test_a_large_image_is_searched_shrunk_and_its_segments_come_back_in_its_pixels() -> None:
+    """The box drawn four times larger and shrunk to the small one's pixels before LSD: the same
+    edges, in the large image's pixels (x = 4 (x' + 0.5) - 0.5)."""
+    small = _boxes()
+    large = np.kron(small, np.ones((4, 4, 1), np.uint8))  # 960x1280, each pixel 4x4
+    h, w = small.shape[:2]
+    assert working_scale(4 * w, 4 * h, w * h) == pytest.approx(0.25)
+    assert working_scale(w, h, w * h) == 1.0 and working_scale(w, h, None) == 1.0
+    found = detect_segments(large, max_pixels=w * h)
+    expected = (detect_segments(small) + 0.5) * 4 - 0.5
+    assert len(found) == len(expected) and np.all(np.diff(segment_lengths(found)) <= 1e-9)
+    np.testing.assert_allclose(found[:4], expected[:4], atol=1e-6)
+    # and at full resolution the same edges, found on the large pixels themselves
+    full = detect_segments(large)
+    np.testing.assert_allclose(segment_lengths(full[:4]), segment_lengths(found[:4]), rtol=0.02)

@@ -69,6 +69,12 @@ class EstimatorConfig:
     point is 11 px below its centre: 0.93 deg of pitch)."""
     lsd_scale: float = 0.8
     """LSD's internal scale."""
+    lines_max_pixels: int | None = 1280 * 960
+    """A photo of more pixels is shrunk to this many before LSD, its segments put back into its
+    own pixels and their end-point noise (:attr:`LineConfig.sigma_px`) scaled alike: a
+    12-megapixel phone photo's lines stage takes about 0.06 s instead of 1 s or more. Four times
+    the pixels of the 640x480 photos every figure was measured on, which stay at full resolution.
+    ``None``: always full resolution."""
     lsd_strips: int = 1
     """LSD searches this many side-by-side strips of the photo, one thread each, and joins the
     pieces of a segment that crosses a cut (:func:`uprightnet.lines.detect.detect_segments`).
@@ -125,6 +131,8 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if self.lines_max_pixels is not None and self.lines_max_pixels < 64 * 64:
+            raise ValueError(f"lines_max_pixels must be at least 4096 or None, got {self.lines_max_pixels!r}")
         if self.orientation_side < 32:
             raise ValueError(f"orientation_side must be at least 32, got {self.orientation_side!r}")
         prior = tuple(self.turn_prior)

@@ -36,7 +36,8 @@ from uprightnet.inference.images import (
 )
 from uprightnet.inference.result import Estimate
 from uprightnet.inference.turns import square_views, turn_decision
-from uprightnet.lines.fit import fit_up
+from uprightnet.lines.detect import detect_segments, working_scale
+from uprightnet.lines.fit import LineConfig, fit_up
 from uprightnet.lines.focal import estimate_focal, focal_from_fov, intrinsics
 from uprightnet.methods import Method
 from uprightnet.models.fusion import fuse_for_inference
@@ -52,6 +53,7 @@ class _Prepared:
     loaded: LoadedImage | None
     segments: np.ndarray | None
     times: dict[str, float]
+    lines: LineConfig  # the line fit's settings for these segments (their noise at LSD's scale)
 
 
 class Estimator:
@@ -301,15 +303,20 @@ class Estimator:
         return focal_from_fov(self.config.default_fov_deg, width, height)
 
     def _estimated_intrinsics(
-        self, segments: np.ndarray, size: tuple[int, int], prior: np.ndarray | None, prior_sigma_deg: float
+        self,
+        prepared: _Prepared,
+        segments: np.ndarray,
+        size: tuple[int, int],
+        prior: np.ndarray | None,
+        prior_sigma_deg: float,
     ) -> np.ndarray | None:
         """``(3, 3)`` centred ``K`` at the focal length the ``(N, 4)`` segments of a ``size = (w, h)``
         photo give (:func:`~uprightnet.lines.focal.estimate_focal`, with an up-vector ``prior`` of
-        ``prior_sigma_deg`` or none), or ``None`` where they give none."""
+        ``prior_sigma_deg`` or none, and ``prepared``'s line settings), or ``None`` where they give none."""
         w, h = size
         config = self.config
         f = estimate_focal(
-            segments, size, prior, prior_sigma_deg, config.lines, config.focal, self.default_focal(w, h)
+            segments, size, prior, prior_sigma_deg, prepared.lines, config.focal, self.default_focal(w, h)
         )
         return intrinsics(f, w, h) if f is not None and math.isfinite(f) and f > 0 else None
 
@@ -421,14 +428,19 @@ class Estimator:
         rgb, loaded = as_rgb8(image, self.config.max_pixels)
         times["decode"] = time.perf_counter() - t
         h, w = rgb.shape[:2]
+        config = self.config
         segments = None
-        if self.config.method != "network" and min(w, h) >= 8:
-            from uprightnet.lines.detect import detect_segments
-
+        lines = config.lines
+        if config.method != "network" and min(w, h) >= 8:
             t = time.perf_counter()
-            segments = detect_segments(rgb, scale=self.config.lsd_scale, strips=self.config.lsd_strips)
+            segments = detect_segments(
+                rgb, scale=config.lsd_scale, strips=config.lsd_strips, max_pixels=config.lines_max_pixels
+            )
             times["lines"] = time.perf_counter() - t
-        return _Prepared(rgb, loaded, segments, times)
+            r = working_scale(w, h, config.lines_max_pixels)
+            if r < 1:  # end points found on the photo shrunk by r: r times less accurate in its pixels
+                lines = replace(lines, sigma_px=lines.sigma_px / r)
+        return _Prepared(rgb, loaded, segments, times, lines)
 
     def _finish(
         self,
@@ -448,7 +460,9 @@ class Estimator:
             model = self.model
             if getattr(model, "takes_intrinsics", False) and not getattr(model, "predicts_fov", False):
                 # a camera-aware network sees K: estimate the focal first, from the segments alone
-                Kp = self._estimated_intrinsics(segments, (w, h), None, config.level_prior_sigma_deg)
+                Kp = self._estimated_intrinsics(
+                    prepared, segments, (w, h), None, config.level_prior_sigma_deg
+                )
                 source = "estimated" if Kp is not None else source
         turned = 0
         probs: np.ndarray | None = None  # the turn decision's (4,) probabilities
@@ -502,7 +516,11 @@ class Estimator:
         )
         segments = None if prepared.segments is None else _map_segments(prepared.segments, A)
         upright = _Prepared(
-            np.ascontiguousarray(np.rot90(prepared.rgb, -turned)), prepared.loaded, segments, {}
+            np.ascontiguousarray(np.rot90(prepared.rgb, -turned)),
+            prepared.loaded,
+            segments,
+            {},
+            prepared.lines,
         )
         K_upright = K_up if Kp is not None else None
         net = self._network(upright.rgb, return_maps, times, K_upright, self._first_looks())
@@ -547,7 +565,7 @@ class Estimator:
         rests_on_network = config.mirror == "weak" and config.method == "hybrid"
         if Kp is None:
             if segments is not None and config.estimate_focal:
-                Kp = self._estimated_intrinsics(segments, (w, h), prior, prior_sigma)
+                Kp = self._estimated_intrinsics(prepared, segments, (w, h), prior, prior_sigma)
             if Kp is not None:
                 source = "estimated"
             else:
@@ -561,11 +579,11 @@ class Estimator:
             weak, reason = config.method != "network", "" if config.method == "network" else "image too small"
             n_vert, n_vp, used, vertical = 0, 0, None, None
         else:
-            fit, used_t = fit_up(segments, Kp, (w, h), prior, prior_sigma, config.lines)
+            fit, used_t = fit_up(segments, Kp, (w, h), prior, prior_sigma, prepared.lines)
             if fit.weak and rests_on_network and net_up is not None:
                 # the estimate rests on the network: ask it about the mirror image too, fit again
                 net_up = prior = self._mirrored_mean(rgb, net_up, K_network, times)
-                fit, used_t = fit_up(segments, Kp, (w, h), prior, prior_sigma, config.lines)
+                fit, used_t = fit_up(segments, Kp, (w, h), prior, prior_sigma, prepared.lines)
             up = fit.up.numpy()
             sigma = (float(fit.sigma[0]), float(fit.sigma[1]))
             weak, reason = fit.weak, fit.reason

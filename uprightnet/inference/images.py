@@ -19,6 +19,13 @@ ImageLike = str | Path | Image.Image | np.ndarray | torch.Tensor | LoadedImage
 """What :meth:`~uprightnet.inference.Estimator.estimate` accepts as an image."""
 
 
+REDUCING_GAP = 3.0
+"""A photo more than twice this many times larger than :func:`prepare_image`'s output is first
+box-averaged by a whole factor (as Pillow's ``reducing_gap``, without copying every pixel of a
+phone photo into Pillow): 12 megapixels to 256 x 192 in about 10 ms instead of 60. Smaller photos,
+every photo the figures were measured on among them, are resampled in one step as before."""
+
+
 def _input_geometry(
     h: int, w: int, area: int, multiple: int, aspect: float | None = None
 ) -> tuple[int, int, int, int, int, int]:
@@ -50,6 +57,14 @@ def prepare_image(
     nw, nh, x0, y0, cw, ch = _input_geometry(h, w, area, multiple, aspect)
     sx, sy = nw / w, nh / h  # the window of the photo scaled by (sx, sy): only it is resampled
     box = (x0 / sx, y0 / sy, (x0 + cw) / sx, (y0 + ch) / sy)
+    k = int(min(1 / sx, 1 / sy) / REDUCING_GAP)
+    if k >= 2:  # far larger than the output (a phone photo): box-averaged by k first
+        import cv2
+
+        wk, hk = round(w / k), round(h / k)
+        image = cv2.resize(image, (wk, hk), interpolation=cv2.INTER_AREA)
+        fx, fy = wk / w, hk / h  # pixel edges scale as the photo: the box maps exactly
+        box = (box[0] * fx, box[1] * fy, box[2] * fx, box[3] * fy)
     return np.asarray(Image.fromarray(image).resize((cw, ch), Image.Resampling.BILINEAR, box=box))
 
 

@@ -1,4 +1,5 @@
-"""Line segments from a photo: OpenCV's LSD (von Gioi et al. 2012) at full resolution.
+"""Line segments from a photo: OpenCV's LSD (von Gioi et al. 2012) at full resolution, or shrunk
+to a number of pixels first where the photo is larger.
 
 Segments come back as ``(N, 4)`` float64 ``(x1, y1, x2, y2)`` in the input's pixels (the centre of
 the top-left pixel at ``(0, 0)``), sorted from longest to shortest, with at most ``max_segments``.
@@ -9,11 +10,12 @@ pieces of a segment that crosses a cut joined again.
 from __future__ import annotations
 
 import itertools
+import math
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-__all__ = ["detect_segments", "segment_lengths"]
+__all__ = ["detect_segments", "segment_lengths", "working_scale"]
 
 
 def segment_lengths(segments: np.ndarray) -> np.ndarray:
@@ -102,32 +104,56 @@ def _join_at_cut(left: np.ndarray, right: np.ndarray, cut: float, tol: float = 1
     return np.concatenate([left[keep_l], right[keep_r], np.reshape(joined, (-1, 4))])
 
 
+def working_scale(width: int, height: int, max_pixels: int | None) -> float:
+    """The factor (at most 1) by which :func:`detect_segments` shrinks a ``width x height`` image
+    before LSD so that it has at most ``max_pixels`` pixels (``None``: no limit, 1)."""
+    if max_pixels is None or width * height <= max_pixels:
+        return 1.0
+    return math.sqrt(max_pixels / (width * height))
+
+
 def detect_segments(
     image: np.ndarray,
     min_length: float = 0.0,
     max_segments: int = 600,
     scale: float = 0.8,
     strips: int = 1,
+    max_pixels: int | None = None,
 ) -> np.ndarray:
     """LSD line segments of an RGB or grayscale uint8 image.
 
     Args:
         image: ``(H, W, 3)`` or ``(H, W)`` uint8.
-        min_length: drop segments shorter than this (pixels).
+        min_length: drop segments shorter than this (pixels of ``image``).
         max_segments: keep at most this many, the longest.
         scale: LSD's internal Gaussian down-scaling (0.8 is LSD's default).
         strips: cut the image into this many side-by-side strips, each searched in its own
             thread (OpenCV releases the GIL); the pieces of a segment crossing a cut are joined
             again (:func:`_join_at_cut`).
+        max_pixels: a larger image is first shrunk by :func:`working_scale` (area averaging) and
+            its segments put back into ``image``'s pixels: LSD's time grows with the pixels (about
+            1 s for a 12-megapixel photo here, 0.06 s at 1.2 megapixels), and a phone photo's
+            detail does not need them all. ``None``: full resolution.
 
     Returns:
-        ``(N, 4)`` float64 end points, longest first; ``(0, 4)`` where none is found or the image
-        is too small for LSD.
+        ``(N, 4)`` float64 end points in ``image``'s pixels, longest first; ``(0, 4)`` where none
+        is found or the image is too small for LSD.
     """
     gray = _to_gray(image)
     h, w = gray.shape
     if min(h, w) < 8:
         return np.zeros((0, 4))
+    r = working_scale(w, h, max_pixels)
+    if r < 1:
+        import cv2
+
+        small = (max(8, round(w * r)), max(8, round(h * r)))
+        gray = cv2.resize(gray, small, interpolation=cv2.INTER_AREA)
+        found = detect_segments(gray, 0.0, max_segments, scale, strips)
+        sx, sy = small[0] / w, small[1] / h  # pixel centres: x = (x' + 0.5) / sx - 0.5
+        found = (found + 0.5) / np.array([sx, sy, sx, sy]) - 0.5
+        found = found[np.argsort(-segment_lengths(found), kind="stable")]
+        return found[segment_lengths(found) >= max(min_length, 1e-6)]
     cuts = np.linspace(0, w, max(1, min(strips, w // 32)) + 1).round().astype(int)
     if len(cuts) == 2:
         segments = _lsd(gray, scale)
