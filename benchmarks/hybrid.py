@@ -121,6 +121,12 @@ def main() -> None:
             for k, seconds in est.timings.items():
                 stages.setdefault(k, []).append(seconds)
         elapsed = time.perf_counter() - start_all
+        start = time.perf_counter()  # while the photo is still there (a rendered one is in tmp)
+        results = list(estimator.estimate_iter([image] * args.repeats, K=given))
+        rate = len(results) / (time.perf_counter() - start)
+        failed = [r for r in results if isinstance(r, Exception)]
+        if failed:
+            raise SystemExit(f"estimate_iter failed: {failed[0]}")
     print(f"# image {image.name} {est.width}x{est.height}, focal {est.focal_px:.1f} px ({est.focal_source})")
     print("| stage | median ms |")
     print("|---|---|")
@@ -128,9 +134,6 @@ def main() -> None:
         print(f"| {k} | {1000 * statistics.median(values):.1f} |")
     print(f"| end to end | {1000 * statistics.median(totals):.1f} |")
     print(f"images per second, one after another: {args.repeats / elapsed:.1f}")
-    start = time.perf_counter()
-    done = sum(1 for _ in estimator.estimate_iter([image] * args.repeats, K=given))
-    rate = done / (time.perf_counter() - start)
     print(f"images per second, a batch through estimate_iter (both cores): {rate:.1f}")
 
 
