@@ -72,7 +72,7 @@ class EstimatorConfig:
     lines_max_pixels: int | None = 1280 * 960
     """A photo of more pixels is shrunk to this many before LSD, its segments put back into its
     own pixels and their end-point noise (:attr:`LineConfig.sigma_px`) scaled alike: a
-    12-megapixel phone photo's lines stage takes about 0.06 s instead of 1 s or more. Four times
+    12-megapixel phone photo's lines stage takes about 0.1 s instead of 1.3 s. Four times
     the pixels of the 640x480 photos every figure was measured on, which stay at full resolution.
     ``None``: always full resolution."""
     lsd_strips: int = 1
