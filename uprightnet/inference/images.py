@@ -62,7 +62,7 @@ def prepare_image(
         import cv2
 
         wk, hk = round(w / k), round(h / k)
-        image = cv2.resize(image, (wk, hk), interpolation=cv2.INTER_AREA)
+        image = cv2.resize(np.ascontiguousarray(image), (wk, hk), interpolation=cv2.INTER_AREA)
         fx, fy = wk / w, hk / h  # pixel edges scale as the photo: the box maps exactly
         box = (box[0] * fx, box[1] * fy, box[2] * fx, box[3] * fy)
     return np.asarray(Image.fromarray(image).resize((cw, ch), Image.Resampling.BILINEAR, box=box))
