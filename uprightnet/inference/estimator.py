@@ -303,20 +303,22 @@ class Estimator:
         return focal_from_fov(self.config.default_fov_deg, width, height)
 
     def _estimated_intrinsics(
-        self,
-        prepared: _Prepared,
-        segments: np.ndarray,
-        size: tuple[int, int],
-        prior: np.ndarray | None,
-        prior_sigma_deg: float,
+        self, prepared: _Prepared, prior: np.ndarray | None, prior_sigma_deg: float
     ) -> np.ndarray | None:
-        """``(3, 3)`` centred ``K`` at the focal length the ``(N, 4)`` segments of a ``size = (w, h)``
-        photo give (:func:`~uprightnet.lines.focal.estimate_focal`, with an up-vector ``prior`` of
-        ``prior_sigma_deg`` or none, and ``prepared``'s line settings), or ``None`` where they give none."""
-        w, h = size
+        """``(3, 3)`` centred ``K`` at the focal length the segments of a prepared photo give
+        (:func:`~uprightnet.lines.focal.estimate_focal`, with its line settings and an up-vector
+        ``prior`` of ``prior_sigma_deg`` or none), or ``None`` where they give none."""
+        assert prepared.segments is not None
+        h, w = prepared.rgb.shape[:2]
         config = self.config
         f = estimate_focal(
-            segments, size, prior, prior_sigma_deg, prepared.lines, config.focal, self.default_focal(w, h)
+            prepared.segments,
+            (w, h),
+            prior,
+            prior_sigma_deg,
+            prepared.lines,
+            config.focal,
+            self.default_focal(w, h),
         )
         return intrinsics(f, w, h) if f is not None and math.isfinite(f) and f > 0 else None
 
@@ -460,9 +462,7 @@ class Estimator:
             model = self.model
             if getattr(model, "takes_intrinsics", False) and not getattr(model, "predicts_fov", False):
                 # a camera-aware network sees K: estimate the focal first, from the segments alone
-                Kp = self._estimated_intrinsics(
-                    prepared, segments, (w, h), None, config.level_prior_sigma_deg
-                )
+                Kp = self._estimated_intrinsics(prepared, None, config.level_prior_sigma_deg)
                 source = "estimated" if Kp is not None else source
         turned = 0
         probs: np.ndarray | None = None  # the turn decision's (4,) probabilities
@@ -565,7 +565,7 @@ class Estimator:
         rests_on_network = config.mirror == "weak" and config.method == "hybrid"
         if Kp is None:
             if segments is not None and config.estimate_focal:
-                Kp = self._estimated_intrinsics(prepared, segments, (w, h), prior, prior_sigma)
+                Kp = self._estimated_intrinsics(prepared, prior, prior_sigma)
             if Kp is not None:
                 source = "estimated"
             else:
