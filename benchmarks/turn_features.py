@@ -33,25 +33,24 @@ from uprightnet.data.panorama import PanoramaTrainSource
 from uprightnet.inference import EstimatorConfig, prepare_image, square_views
 from uprightnet.models import ModelConfig
 from uprightnet.models.orientation import OrientationNet, combine_turns
-from uprightnet.models.uprightnet import LITE_MEAN, LITE_STD, LiteEncoder, grid_pool, make_encoder
+from uprightnet.models.uprightnet import LITE_MEAN, LITE_STD, LiteEncoder, grid_pool
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, load_model
 from uprightnet.training.checkpoint import save_checkpoint
+
+IMAGENET_ENCODERS = {
+    "imagenet": "efficientnet-lite0",
+    "imagenet-lite1": "efficientnet-lite1",  # the larger ones, from their own weight packages
+    "imagenet-lite2": "efficientnet-lite2",
+}
 
 
 def frozen_encoder(name: str) -> tuple[nn.Module, Tensor, Tensor, nn.Module | None]:
     """The encoder of ``name``, its input mean and std ``(1, 3, 1, 1)``, and the model's own
     quarter-turn layer where it has one."""
-    if name == "imagenet":
-        encoder, mean, std = make_encoder(ModelConfig(encoder="efficientnet-lite0", pretrained=True))
-        return encoder.eval(), torch.tensor(mean).view(1, 3, 1, 1), torch.tensor(std).view(1, 3, 1, 1), None
-    if name in ("imagenet-lite1", "imagenet-lite2"):  # larger ImageNet encoders (their own packages)
-        encoder = LiteEncoder("efficientnet-" + name.split("-")[1], pretrained=True)
-        return (
-            encoder.eval(),
-            torch.tensor(LITE_MEAN).view(1, 3, 1, 1),
-            torch.tensor(LITE_STD).view(1, 3, 1, 1),
-            None,
-        )
+    if name in IMAGENET_ENCODERS:
+        encoder = LiteEncoder(IMAGENET_ENCODERS[name], pretrained=True).eval()
+        mean, std = (torch.tensor(v).view(1, 3, 1, 1) for v in (LITE_MEAN, LITE_STD))
+        return encoder, mean, std, None
     model = load_model(name)
     own = model.orientation if isinstance(getattr(model, "orientation", None), nn.Linear) else None
     return model.encoder, model.mean, model.std, own  # type: ignore[return-value]
