@@ -610,3 +610,32 @@ def test_a_large_photo_is_averaged_down_before_the_networks_window():
         large = np.kron(small, np.ones((factor, factor, 1), np.uint8))
         difference = np.abs(prepare_image(large).astype(float) - one_step(large))
         assert difference.max() <= 4 and difference.mean() < 0.3
+
+
+@pytest.mark.parametrize("tag", [1, 6, 3])
+def test_a_photo_turned_by_its_exif_tag_is_not_asked_about_turns(monkeypatch, tmp_path, tag):
+    K = intrinsics(520.0, 640, 480)
+    upright = draw_room(up_deg(8.0, 5.0), K)
+    # stored so that the tag's transpose gives the upright photo back
+    stored = {1: upright, 6: np.rot90(upright, 1), 3: np.rot90(upright, 2)}[tag]
+    exif = Image.Exif()
+    exif[0x0112] = tag
+    path = tmp_path / f"tag{tag}.jpg"
+    Image.fromarray(np.ascontiguousarray(stored)).save(path, exif=exif.tobytes(), quality=95)
+    asked = []
+
+    def says_upside_down(self, rgb, times=None, views=None, centre=None):
+        asked.append(rgb.shape)
+        return np.array([0.0005, 0.0005, 0.9985, 0.0005])
+
+    monkeypatch.setattr(Estimator, "turn_probabilities", says_upside_down)
+    alone = {**CLASSIFIER_ALONE, "orientation_views": 1}
+    est = Estimator(EstimatorConfig(**alone)).estimate(path, K=K)
+    assert est.exif_orientation == tag and est.to_json()["exif_orientation"] == tag
+    if tag == 1:  # no word from the camera: the classifier is asked, and believed
+        assert asked and est.turned == 2 and est.turn_probabilities is not None
+    else:
+        assert not asked and est.turned == 0 and est.turn_probabilities is None
+        assert abs(est.roll_deg - 5.0) < 0.5 and abs(est.pitch_deg - 8.0) < 0.5
+    doubting = Estimator(EstimatorConfig(**alone, trust_exif_orientation=False)).estimate(path, K=K)
+    assert doubting.turned == 2

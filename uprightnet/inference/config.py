@@ -86,6 +86,10 @@ class EstimatorConfig:
     detect_turns: bool = True
     """``network`` and ``hybrid``: tell a photo taken sideways or upside down (no EXIF orientation)
     and estimate on the photo turned upright."""
+    trust_exif_orientation: bool = True
+    """A photo file whose EXIF orientation tag says it was stored turned or mirrored (2-8) was
+    turned upright by that tag, which the camera set from its own sensor: turns are not looked
+    for (``Estimate.exif_orientation``). With the tag 1 or none they are."""
     orientation_model: str | None = DEFAULT_ORIENTATION_MODEL
     """The quarter-turn classifier (registry name or checkpoint of a ``model.head=orientation``
     network), asked about all four turns of squares of the photo (``orientation_views``);

@@ -468,7 +468,8 @@ class Estimator:
         probs: np.ndarray | None = None  # the turn decision's (4,) probabilities
         if config.method != "lines" or return_maps:
             net = self._network(rgb, return_maps, times, Kp, self._first_looks())
-            if config.method != "lines" and config.detect_turns:
+            exif_turned = loaded is not None and loaded.orientation != 1 and config.trust_exif_orientation
+            if config.method != "lines" and config.detect_turns and not exif_turned:
                 turned, probs = self._turn_decision(rgb, net[2], times)
         if turned:
             est = self._turned(prepared, turned, Kp, source, return_maps, times)
@@ -479,6 +480,7 @@ class Estimator:
             est.turn_probabilities = probs
             est.orientation_doubt = bool(probs[turned] < config.turn_doubt)
         est.pixels = prepared.rgb if return_maps else None
+        est.exif_orientation = loaded.orientation if loaded is not None else 1
         return est
 
     def _turn_decision(

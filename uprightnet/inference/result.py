@@ -49,6 +49,7 @@ class Estimate:
     """``(4,)`` how likely the photo is turned by 0-3 quarter-turns counter-clockwise (the turn
     decision's combined answer; ``None`` where turns are not looked for)."""
     orientation_doubt: bool = False  # the orientation reported is less likely than ``turn_doubt``
+    exif_orientation: int = 1  # the file's EXIF orientation tag, applied before anything else (1: none)
 
     @property
     def pitch_deg(self) -> float:
@@ -133,6 +134,7 @@ class Estimate:
             if self.turn_probabilities is None
             else [num(p, 4) for p in self.turn_probabilities],
             "orientation_doubt": self.orientation_doubt,
+            "exif_orientation": self.exif_orientation,
             "width": self.width,
             "height": self.height,
         }
