@@ -42,6 +42,31 @@ def test_predict_folder_json_goes_on_past_bad_files(tmp_path, capsys):
     assert "1 of 3 images failed" in captured.err
 
 
+def test_viz_outputs_of_files_with_one_stem_do_not_overwrite_each_other(tmp_path, capsys):
+    from pathlib import Path
+
+    from uprightnet.cli.predict import viz_names
+
+    names = viz_names([Path("a/x.jpg"), Path("a/x.png"), Path("a/b/x.jpg"), Path("a/y.jpg"), Path("a/x.jpg")])
+    assert names == {
+        Path("a/x.jpg"): "a__x.jpg",
+        Path("a/x.png"): "a__x.png",
+        Path("a/b/x.jpg"): "a__b__x.jpg",
+        Path("a/y.jpg"): "y",
+    }
+    flat_alike = viz_names([Path("a__b/x.jpg"), Path("a/b/x.jpg")])  # both a__b__x.jpg written flat
+    assert list(flat_alike.values()) == ["a__b__x.jpg", "a__b__x.jpg-2"]
+    folder = tmp_path / "photos"
+    (folder / "sub").mkdir(parents=True)
+    for path in (folder / "room.jpg", folder / "sub" / "room.jpg"):
+        path.write_bytes(example_path().read_bytes())
+    viz = tmp_path / "viz"
+    assert main(["predict", str(folder), "--viz", str(viz), "--no-progress", "--method", "network"]) == 0
+    overlays = sorted(p.name for p in viz.glob("*.overlay.jpg"))
+    assert len(overlays) == 2 and overlays[0].endswith("photos__room.jpg.overlay.jpg")
+    assert overlays[1].endswith("photos__sub__room.jpg.overlay.jpg")
+
+
 def test_predict_reports_a_sideways_photo_unless_told_not_to_look(tmp_path, capsys, monkeypatch):
     photo = tmp_path / "sideways.png"
     Image.fromarray(np.rot90(np.asarray(Image.open(example_path())), 1).copy()).save(photo)
@@ -112,8 +137,12 @@ def test_straighten_bad_output_is_one_line(tmp_path, capsys):
     assert main(["straighten", str(example_path()), "-o", str(tmp_path / "nope" / "x.jpg")]) == 2
     assert main(["straighten", str(example_path()), "-o", str(tmp_path / "x.unknown")]) == 2
     assert main(["straighten", str(tmp_path / "missing.jpg"), "-o", str(tmp_path / "x.jpg")]) == 2
+    photo = tmp_path / "photo.jpg"
+    photo.write_bytes(example_path().read_bytes())
+    assert main(["straighten", str(photo), "-o", str(tmp_path / "." / "photo.jpg")]) == 2
+    assert photo.read_bytes() == example_path().read_bytes()  # the original is kept
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 3 and all(line.startswith("uprightnet straighten: error:") for line in err)
+    assert len(err) == 4 and all(line.startswith("uprightnet straighten: error:") for line in err)
 
 
 @pytest.mark.parametrize("checkpoint", [None, "real-lite0-turns"])

@@ -112,7 +112,7 @@ def test_unicode_and_spaces_in_paths(tmp_path, photo):
     [
         (lambda p: p, "no such file"),
         (lambda p: (p.mkdir(), p)[1], "directory"),
-        (lambda p: (p.write_bytes(b""), p)[1], "not an image"),
+        (lambda p: (p.write_bytes(b""), p)[1], "empty file"),
         (lambda p: (p.write_text("hello, I am text"), p)[1], "not an image"),
     ],
     ids=["missing", "directory", "empty", "text"],

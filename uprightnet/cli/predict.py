@@ -13,7 +13,8 @@ segments, else a default field of view; each answer says which (``focal_source``
 cannot be read is reported (``{"image", "error"}`` with ``--json``) and the run goes on; the exit
 code is then 1. ``--viz DIR`` writes ``NAME.overlay.jpg`` (the horizon, the vertical segments) and
 ``NAME.maps.png`` (UprightNet's normals, layout and weights: the network's own, or, for the default
-regression network, those of ``EstimatorConfig.maps_model``).
+regression network, those of ``EstimatorConfig.maps_model``); ``NAME`` is the file's stem, or where
+two files of the run share it, its path as given with ``__`` for each ``/`` (``photos__a.jpg``).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import argparse
 import csv
 import json
 import sys
+from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -116,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
     files = list(walk(inputs))
     if not files:
         raise CliError("no images found in " + ", ".join(inputs))
+    names = viz_names(files)
     writer = csv.DictWriter(sys.stdout, CSV_FIELDS) if args.csv else None
     if writer:
         writer.writeheader()
@@ -148,16 +151,33 @@ def run(args: argparse.Namespace) -> int:
             pitch, roll = truth["pitch_deg"], truth["roll_deg"]
             print(f"  (the example's true pitch {pitch:+.2f}, roll {roll:+.2f} deg)")
         if viz is not None:
-            _write_viz(viz, path, est)
+            _write_viz(viz, names[path], est)
     if failed:
         print(f"uprightnet predict: {failed} of {len(files)} images failed", file=sys.stderr)
     return 1 if failed else 0
 
 
-def _write_viz(folder: Path, path: Path, est: Any) -> None:
+def viz_names(files: list[Path]) -> dict[Path, str]:
+    """The name of each file's ``--viz`` outputs: its stem, unless another file of the run has the
+    same stem; then its path as given, ``/`` written ``__`` (distinct files, distinct names)."""
+    stems = Counter(path.stem for path in set(files))
+    names: dict[Path, str] = {}
+    taken: set[str] = set()
+    for path in dict.fromkeys(files):
+        flat = "__".join(part for part in path.parts if part not in ("/", ".."))
+        name = path.stem if stems[path.stem] == 1 else flat
+        base, k = name, 1
+        while name in taken:  # paths that read alike once written flat
+            k += 1
+            name = f"{base}-{k}"
+        taken.add(name)
+        names[path] = name
+    return names
+
+
+def _write_viz(folder: Path, stem: str, est: Any) -> None:
     from uprightnet.visualize import maps_panel, overlay
 
-    stem = path.stem
     overlay(est.pixels, est).save(folder / f"{stem}.overlay.jpg", quality=90)  # decoded once, by the estimate
     if est.maps is not None:
         maps_panel(est.maps).save(folder / f"{stem}.maps.png")

@@ -56,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"cannot tell the image format of {out} from its suffix (use .jpg, .png, .tif, ...)")
     if not out.parent.is_dir():
         raise CliError(f"the folder of {out} does not exist")
+    if out.exists() and Path(args.image).exists() and out.samefile(args.image):
+        raise CliError(f"{out} is the photo itself: give another -o (the original is kept)")
     estimator = build_estimator(args)
     try:
         loaded = load_image(args.image, max_pixels=args.max_pixels or DEFAULT_MAX_PIXELS)

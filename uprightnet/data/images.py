@@ -90,6 +90,8 @@ def load_image(path: str | Path, max_pixels: int | None = DEFAULT_MAX_PIXELS) ->
         raise ImageError(f"{name}: is a directory, not an image")
     if not path.exists():
         raise ImageError(f"{name}: no such file")
+    if path.is_file() and path.stat().st_size == 0:
+        raise ImageError(f"{name}: empty file (0 bytes), not an image")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # Pillow's notes on odd metadata
