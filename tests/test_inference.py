@@ -105,6 +105,34 @@ def test_bad_intrinsics_are_clear_errors(estimator, kwargs):
         estimator.estimate(np.zeros((48, 64, 3), np.uint8), **kwargs)
 
 
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"K": np.eye(2)}, "3x3"),
+        ({"K": np.full((3, 3), np.nan)}, "finite"),
+        ({"K": np.diag([1.0, -1, 1])}, "positive"),
+    ],
+)
+def test_a_bad_K_says_what_is_wrong(estimator, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        estimator.estimate(np.zeros((48, 64, 3), np.uint8), **kwargs)
+
+
+@pytest.mark.parametrize(
+    "image, message",
+    [
+        (np.zeros((0, 10, 3), np.uint8), r"empty image \(10x0"),
+        (torch.zeros(3, 5, 0), r"empty image \(0x5"),
+        (Image.new("RGB", (0, 4)), "empty image"),
+        (torch.zeros(2, 3, 8, 8), "estimate_many"),
+        (np.zeros((3, 8, 8), np.uint8), r"\(H, W, 3\)"),
+    ],
+)
+def test_an_unusable_image_in_memory_is_a_clear_error(estimator, image, message):
+    with pytest.raises(ValueError, match=message):
+        estimator.estimate(image)
+
+
 def test_image_kinds_agree(estimator):
     K = intrinsics(500.0, 320, 240)
     img = draw_room(up_deg(5.0, 3.0), K, size=(320, 240), seed=3)

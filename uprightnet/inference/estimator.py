@@ -346,8 +346,10 @@ class Estimator:
             raise ValueError("give at most one of K, focal_px and fov_deg")
         if K is not None:
             Km = np.asarray(K.detach().cpu() if isinstance(K, torch.Tensor) else K, dtype=np.float64)
-            if Km.shape != (3, 3) or not np.isfinite(Km).all():
-                raise ValueError(f"K must be a finite 3x3 matrix, got shape {Km.shape}")
+            if Km.shape != (3, 3):
+                raise ValueError(f"K must be a 3x3 matrix, got shape {Km.shape}")
+            if not np.isfinite(Km).all():
+                raise ValueError("K must be finite, got NaN or infinite entries")
             if not (Km[0, 0] > 0 and Km[1, 1] > 0) or abs(np.linalg.det(Km)) < 1e-12:
                 raise ValueError("K must have positive focal lengths")
             return Km, "given"

@@ -103,6 +103,13 @@ def as_rgb8(
     image: ImageLike, max_pixels: int | None = DEFAULT_MAX_PIXELS
 ) -> tuple[np.ndarray, LoadedImage | None]:
     """Any accepted image -> ``(H, W, 3)`` uint8 RGB (and the loaded file's metadata)."""
+    rgb, loaded = _as_rgb8(image, max_pixels)
+    if rgb.shape[0] == 0 or rgb.shape[1] == 0:
+        raise ValueError(f"empty image ({rgb.shape[1]}x{rgb.shape[0]} pixels)")
+    return rgb, loaded
+
+
+def _as_rgb8(image: ImageLike, max_pixels: int | None) -> tuple[np.ndarray, LoadedImage | None]:
     if isinstance(image, str | Path):
         loaded = load_image(image, max_pixels)
         return loaded.rgb, loaded
@@ -112,7 +119,9 @@ def as_rgb8(
         return to_rgb8(image), None
     if isinstance(image, torch.Tensor):
         if image.ndim != 3 or image.shape[0] not in (1, 3):
-            raise ValueError(f"an image tensor must be (3, H, W) (or (B, 3, H, W)), got {tuple(image.shape)}")
+            batch = " (a batch: Estimator.estimate_many or uprightnet.estimate)" if image.ndim == 4 else ""
+            shape = tuple(image.shape)
+            raise ValueError(f"an image tensor must be (3, H, W) or (1, H, W), got {shape}{batch}")
         image = image.detach().cpu().permute(1, 2, 0).numpy()
     if isinstance(image, np.ndarray):
         a = image
@@ -121,6 +130,8 @@ def as_rgb8(
         if a.ndim != 3 or a.shape[2] not in (1, 3, 4):
             raise ValueError(f"an image array must be (H, W), (H, W, 3) or (H, W, 4), got {image.shape}")
         a = a[..., :3]
+        if a.size == 0:  # refused by the caller, with its size
+            return np.zeros((*a.shape[:2], 3), np.uint8), None
         if a.shape[2] == 1:
             a = np.repeat(a, 3, axis=2)
         if a.dtype == np.uint8:
