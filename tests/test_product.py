@@ -45,16 +45,18 @@ def test_predict_folder_json_goes_on_past_bad_files(tmp_path, capsys):
 def test_viz_outputs_of_files_with_one_stem_do_not_overwrite_each_other(tmp_path, capsys):
     from pathlib import Path
 
-    from uprightnet.cli.predict import viz_names
+    from uprightnet.cli.common import output_names
 
-    names = viz_names([Path("a/x.jpg"), Path("a/x.png"), Path("a/b/x.jpg"), Path("a/y.jpg"), Path("a/x.jpg")])
+    names = output_names(
+        [Path("a/x.jpg"), Path("a/x.png"), Path("a/b/x.jpg"), Path("a/y.jpg"), Path("a/x.jpg")]
+    )
     assert names == {
-        Path("a/x.jpg"): "a__x.jpg",
-        Path("a/x.png"): "a__x.png",
-        Path("a/b/x.jpg"): "a__b__x.jpg",
+        Path("a/x.jpg"): "x.jpg",
+        Path("a/x.png"): "x.png",
+        Path("a/b/x.jpg"): "b__x.jpg",
         Path("a/y.jpg"): "y",
     }
-    flat_alike = viz_names([Path("a__b/x.jpg"), Path("a/b/x.jpg")])  # both a__b__x.jpg written flat
+    flat_alike = output_names([Path("a__b/x.jpg"), Path("a/b/x.jpg")])  # both a__b__x.jpg written flat
     assert list(flat_alike.values()) == ["a__b__x.jpg", "a__b__x.jpg-2"]
     folder = tmp_path / "photos"
     (folder / "sub").mkdir(parents=True)
@@ -63,8 +65,7 @@ def test_viz_outputs_of_files_with_one_stem_do_not_overwrite_each_other(tmp_path
     viz = tmp_path / "viz"
     assert main(["predict", str(folder), "--viz", str(viz), "--no-progress", "--method", "network"]) == 0
     overlays = sorted(p.name for p in viz.glob("*.overlay.jpg"))
-    assert len(overlays) == 2 and overlays[0].endswith("photos__room.jpg.overlay.jpg")
-    assert overlays[1].endswith("photos__sub__room.jpg.overlay.jpg")
+    assert overlays == ["room.jpg.overlay.jpg", "sub__room.jpg.overlay.jpg"]
 
 
 def test_predict_reports_a_sideways_photo_unless_told_not_to_look(tmp_path, capsys, monkeypatch):
@@ -143,6 +144,33 @@ def test_straighten_bad_output_is_one_line(tmp_path, capsys):
     assert photo.read_bytes() == example_path().read_bytes()  # the original is kept
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 4 and all(line.startswith("uprightnet straighten: error:") for line in err)
+
+
+def test_straighten_many_photos_into_a_folder_goes_on_past_a_bad_one(tmp_path, capsys):
+    folder = tmp_path / "photos"
+    (folder / "sub").mkdir(parents=True)
+    for path in (folder / "room.jpg", folder / "sub" / "room.jpg"):
+        path.write_bytes(example_path().read_bytes())
+    Image.open(example_path()).save(folder / "other.png")
+    (folder / "broken.jpg").write_bytes(b"\xff\xd8 not really")
+    out = tmp_path / "level"  # made by the verb
+    args = ["straighten", str(folder), "-o", str(out), "--no-progress", "--method", "network"]
+    assert main(args) == 1
+    captured = capsys.readouterr()
+    written = sorted(p.name for p in out.iterdir())
+    assert written == ["other.png", "room.jpg", "sub__room.jpg"], written
+    assert all(Image.open(out / name).size[0] < 640 for name in written)  # levelled and cropped
+    assert "broken.jpg" in captured.err and "1 of 4 images failed" in captured.err
+    assert len(captured.out.splitlines()) == 3
+    # one photo into an existing folder: under its own name; several into one image: refused
+    assert main(["straighten", str(folder / "other.png"), "-o", str(out), "--method", "network"]) == 0
+    assert (
+        main(
+            ["straighten", str(folder / "other.png"), str(folder / "room.jpg"), "-o", str(tmp_path / "x.jpg")]
+        )
+        == 2
+    )
+    assert "give a folder" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("checkpoint", [None, "real-lite0-turns"])

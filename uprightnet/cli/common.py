@@ -1,18 +1,24 @@
-"""What every verb shares: the one-line error type, the parser factory, argument types, progress."""
+"""What every verb shares: the one-line error type, the parser factory, argument types, progress,
+the walk over images given as files and folders and the names of their outputs."""
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
+from collections import Counter
 from collections.abc import Iterable, Iterator, Sized
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
 if TYPE_CHECKING:
     from uprightnet.inference import Estimator
 
 T = TypeVar("T")
+
+IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".webp", ".gif"}
 
 
 class CliError(Exception):
@@ -143,3 +149,39 @@ def _plain_progress(items: Iterable[T], total: int | None, desc: str, every: flo
             last = now
             of = f"/{total}" if total else ""
             print(f"{desc}: {done}{of} images, {now - start:.0f} s", file=sys.stderr, flush=True)
+
+
+def walk(paths: list[str]) -> Iterator[Path]:
+    """Files as given; folders walked (sorted) for files with an image suffix."""
+    for text in paths:
+        path = Path(text)
+        if path.is_dir():
+            for child in sorted(path.rglob("*")):
+                if child.is_file() and child.suffix.lower() in IMAGE_SUFFIXES:
+                    yield child
+        else:
+            yield path
+
+
+def output_names(files: list[Path]) -> dict[Path, str]:
+    """The name of each file's outputs in one folder (``predict --viz``, ``straighten`` of many
+    photos): its stem, unless another file of the run has the same stem; then its path below the
+    run's common folder, ``/`` written ``__`` (``sub__a.jpg``; distinct files, distinct names)."""
+    stems = Counter(path.stem for path in set(files))
+    try:
+        common = Path(os.path.commonpath([path.parent for path in files])) if files else Path()
+    except ValueError:  # absolute and relative paths mixed
+        common = Path()
+    names: dict[Path, str] = {}
+    taken: set[str] = set()
+    for path in dict.fromkeys(files):
+        below = path.relative_to(common) if path.is_relative_to(common) else path
+        flat = "__".join(part for part in below.parts if part not in ("/", ".."))
+        name = path.stem if stems[path.stem] == 1 else flat
+        base, k = name, 1
+        while name in taken:  # paths that read alike once written flat
+            k += 1
+            name = f"{base}-{k}"
+        taken.add(name)
+        names[path] = name
+    return names

@@ -14,7 +14,7 @@ cannot be read is reported (``{"image", "error"}`` with ``--json``) and the run 
 code is then 1. ``--viz DIR`` writes ``NAME.overlay.jpg`` (the horizon, the vertical segments) and
 ``NAME.maps.png`` (UprightNet's normals, layout and weights: the network's own, or, for the default
 regression network, those of ``EstimatorConfig.maps_model``); ``NAME`` is the file's stem, or where
-two files of the run share it, its path as given with ``__`` for each ``/`` (``photos__a.jpg``).
+two files of the run share it, its path below the run's common folder, ``/`` written ``__`` (``sub__a.jpg``).
 """
 
 from __future__ import annotations
@@ -23,8 +23,6 @@ import argparse
 import csv
 import json
 import sys
-from collections import Counter
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -33,11 +31,12 @@ from uprightnet.cli.common import (
     add_intrinsics_arguments,
     add_look_arguments,
     build_estimator,
+    output_names,
     progress,
     verb_parser,
+    walk,
 )
 
-IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".webp", ".gif"}
 CSV_FIELDS = (
     "image",
     "pitch_deg",
@@ -76,18 +75,6 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(run=run)
 
 
-def walk(paths: list[str]) -> Iterator[Path]:
-    """Files as given; folders walked (sorted) for files with an image suffix."""
-    for text in paths:
-        path = Path(text)
-        if path.is_dir():
-            for child in sorted(path.rglob("*")):
-                if child.is_file() and child.suffix.lower() in IMAGE_SUFFIXES:
-                    yield child
-        else:
-            yield path
-
-
 def _table_row(name: str, est: Any) -> str:
     sp, sr = est.sigma_deg
     notes = [est.reason] if est.reason and not est.weak else []
@@ -118,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
     files = list(walk(inputs))
     if not files:
         raise CliError("no images found in " + ", ".join(inputs))
-    names = viz_names(files)
+    names = output_names(files)
     writer = csv.DictWriter(sys.stdout, CSV_FIELDS) if args.csv else None
     if writer:
         writer.writeheader()
@@ -155,24 +142,6 @@ def run(args: argparse.Namespace) -> int:
     if failed:
         print(f"uprightnet predict: {failed} of {len(files)} images failed", file=sys.stderr)
     return 1 if failed else 0
-
-
-def viz_names(files: list[Path]) -> dict[Path, str]:
-    """The name of each file's ``--viz`` outputs: its stem, unless another file of the run has the
-    same stem; then its path as given, ``/`` written ``__`` (distinct files, distinct names)."""
-    stems = Counter(path.stem for path in set(files))
-    names: dict[Path, str] = {}
-    taken: set[str] = set()
-    for path in dict.fromkeys(files):
-        flat = "__".join(part for part in path.parts if part not in ("/", ".."))
-        name = path.stem if stems[path.stem] == 1 else flat
-        base, k = name, 1
-        while name in taken:  # paths that read alike once written flat
-            k += 1
-            name = f"{base}-{k}"
-        taken.add(name)
-        names[path] = name
-    return names
 
 
 def _write_viz(folder: Path, stem: str, est: Any) -> None:

@@ -1,4 +1,4 @@
-"""``uprightnet straighten IMAGE -o OUT``: the photo rectified to a level camera.
+"""``uprightnet straighten IMAGE... -o OUT``: photos rectified to a level camera.
 
 The camera's up vector is estimated (``--method``, default ``hybrid``), then the photo is warped by
 the homography ``K R K^-1`` (``R`` levels the camera; ``--roll-only`` removes only the roll) and
@@ -6,30 +6,46 @@ cropped to the largest axis-aligned rectangle of valid pixels (``--crop none`` k
 EXIF (with the orientation reset, since the pixels are upright) and the ICC profile are kept.
 Intrinsics as for ``predict``: ``--focal-px`` / ``--fov-deg``, else EXIF, else estimated.
 
-Example: ``uprightnet straighten photo.jpg -o level.jpg``.
+One photo and an ``OUT`` with an image suffix: that file. Several photos, a folder (walked as
+``predict`` walks it) or an ``OUT`` without an image suffix: ``OUT`` is a folder (made if need be)
+and each photo is written there in its own format, named as ``predict --viz`` names its files: the
+stem, or where two photos share it, the path below the run's common folder with ``__`` for ``/``.
+A photo that cannot be read is reported and the rest go on; the exit code is then 1. A photo is
+never written over.
+
+Examples: ``uprightnet straighten photo.jpg -o level.jpg``; ``uprightnet straighten photos/ -o level/``.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from uprightnet.cli.common import (
     CliError,
     add_intrinsics_arguments,
     add_look_arguments,
     build_estimator,
+    output_names,
+    progress,
     verb_parser,
+    walk,
 )
+
+if TYPE_CHECKING:
+    from uprightnet.inference import Estimator
 
 
 def add_parser(sub: Any) -> None:
     from uprightnet.methods import METHODS
 
-    p = verb_parser(sub, "straighten", "rectify a photo to a level camera", __doc__)
-    p.add_argument("image", help="the photo")
-    p.add_argument("-o", "--out", required=True, help="output image (format from the suffix)")
+    p = verb_parser(sub, "straighten", "rectify photos to a level camera", __doc__)
+    p.add_argument("images", nargs="+", help="photos or folders")
+    p.add_argument(
+        "-o", "--out", required=True, help="output image (format from the suffix), or folder for several"
+    )
     add_intrinsics_arguments(p)
     p.add_argument("--roll-only", action="store_true", help="remove only the roll, keep the pitch")
     p.add_argument(
@@ -41,31 +57,70 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--max-pixels", type=int, default=None, help="refuse larger images (default Pillow's limit)"
     )
+    p.add_argument("--no-progress", action="store_true", help="no progress output")
     p.set_defaults(run=run)
 
 
+def _writable_suffix(path: Path) -> bool:
+    from PIL import Image
+
+    return path.suffix.lower() in Image.registered_extensions()
+
+
 def run(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    if out.suffix and not _writable_suffix(out) and not out.is_dir():
+        raise CliError(f"cannot tell the image format of {out} from its suffix (use .jpg, .png, .tif, ...)")
+    one = len(args.images) == 1 and not Path(args.images[0]).is_dir() and _writable_suffix(out)
+    if one:
+        if not out.parent.is_dir():
+            raise CliError(f"the folder of {out} does not exist")
+        estimator = build_estimator(args)
+        print(_straighten_one(estimator, Path(args.images[0]), out, args))
+        return 0
+    if _writable_suffix(out) and not out.is_dir():
+        raise CliError(f"{out} is one image: give a folder as -o for several photos")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise CliError(f"cannot create the folder {out}: {error.strerror or error}") from None
+    files = list(dict.fromkeys(walk(args.images)))
+    if not files:
+        raise CliError("no images found in " + ", ".join(args.images))
+    names = output_names(files)
+    estimator = build_estimator(args)
+    failed = 0
+    for path in progress(files, not args.no_progress and len(files) > 3, total=len(files), desc="straighten"):
+        suffix = path.suffix if _writable_suffix(path) else ".jpg"
+        name = names[path]
+        target = out / (name if name.endswith(suffix) else name + suffix)
+        try:
+            print(_straighten_one(estimator, path, target, args), flush=True)
+        except CliError as error:
+            failed += 1
+            print(f"{path}: error: {error}", file=sys.stderr, flush=True)
+    if failed:
+        print(f"uprightnet straighten: {failed} of {len(files)} images failed", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def _straighten_one(estimator: Estimator, image: Path, out: Path, args: argparse.Namespace) -> str:
+    """Estimate, warp and write one photo (atomically); the line to print. Raises :class:`CliError`."""
     from PIL import Image
 
     from uprightnet.data.images import DEFAULT_MAX_PIXELS, ImageError, load_image
     from uprightnet.io import atomic_write
     from uprightnet.straighten import straighten
 
-    out = Path(args.out)
-    if out.suffix.lower() not in Image.registered_extensions():
-        raise CliError(f"cannot tell the image format of {out} from its suffix (use .jpg, .png, .tif, ...)")
-    if not out.parent.is_dir():
-        raise CliError(f"the folder of {out} does not exist")
-    if out.exists() and Path(args.image).exists() and out.samefile(args.image):
+    if out.exists() and image.exists() and out.samefile(image):
         raise CliError(f"{out} is the photo itself: give another -o (the original is kept)")
-    estimator = build_estimator(args)
     try:
-        loaded = load_image(args.image, max_pixels=args.max_pixels or DEFAULT_MAX_PIXELS)
+        loaded = load_image(image, max_pixels=args.max_pixels or DEFAULT_MAX_PIXELS)
         est = estimator.estimate(loaded, focal_px=args.focal_px, fov_deg=args.fov_deg)
         result = straighten(loaded.rgb, est.K, est.up, roll_only=args.roll_only, crop=args.crop)
     except (ImageError, ValueError, FileNotFoundError) as error:
         raise CliError(str(error)) from None
-    image = Image.fromarray(result.image)
+    picture = Image.fromarray(result.image)
     options: dict[str, Any] = {}
     if loaded.exif:
         options["exif"] = loaded.exif
@@ -74,15 +129,14 @@ def run(args: argparse.Namespace) -> int:
     if out.suffix.lower() in (".jpg", ".jpeg"):
         options["quality"] = 95
     try:
-        atomic_write(out, lambda tmp: image.save(tmp, **options))
+        atomic_write(out, lambda tmp: picture.save(tmp, **options))
     except (OSError, ValueError) as error:
         raise CliError(f"cannot write {out}: {error}") from None
     sp, sr = est.sigma_deg
-    print(
-        f"{args.image}: pitch {est.pitch_deg:+.2f} +- {sp:.2f} deg, "
+    return (
+        f"{image}: pitch {est.pitch_deg:+.2f} +- {sp:.2f} deg, "
         f"roll {est.roll_deg:+.2f} +- {sr:.2f} deg, "
-        f"focal {est.focal_px:.0f} px ({est.focal_source}) -> {out} ({image.width}x{image.height}"
+        f"focal {est.focal_px:.0f} px ({est.focal_source}) -> {out} ({picture.width}x{picture.height}"
         f"{', roll only' if args.roll_only else ''})"
         + (f"  note: {est.orientation_note}" if est.orientation_doubt else "")
     )
-    return 0
