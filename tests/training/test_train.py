@@ -12,7 +12,7 @@ from tests.helpers import tiny_train_config
 from uprightnet.cli.train import load_train_config
 from uprightnet.config import ConfigError, apply_overrides, from_dict, to_dict
 from uprightnet.models import ModelConfig
-from uprightnet.training.config import TrainConfig
+from uprightnet.training.config import DataConfig, TrainConfig
 from uprightnet.training.loop import EpochBatches, Trainer
 from uprightnet.training.turns import turned_squares
 
@@ -239,3 +239,23 @@ def test_init_adds_a_spatial_head_that_starts_at_zero(tmp_path):
     image = torch.rand(2, 3, 32, 64)
     with torch.no_grad():
         torch.testing.assert_close(started.model.eval()(image).up, source.model.eval()(image).up)
+
+
+def test_mixed_squares_are_two_upright_scenes_side_by_side_then_turned():
+    # each image one grey level, brighter towards its top (a gravity cue of its own)
+    levels = torch.tensor([0.1, 0.4, 0.7])
+    ramp = torch.linspace(0.2, 0.0, 10).view(1, 10, 1)
+    images = (levels.view(3, 1, 1, 1) + ramp).expand(3, 3, 10, 10).clone()
+    squares, turns = turned_squares(images, generator=torch.Generator().manual_seed(2), mix=1.0)
+    for i in range(3):
+        upright = torch.rot90(squares[i], -int(turns[i]), dims=(1, 2))
+        torch.testing.assert_close(upright[:, :, -1], images[i, :, :, -1])  # its own right side
+        left = upright[:, :, 0]
+        other = [j for j in range(3) if torch.allclose(left, images[j, :, :, 0])]
+        assert other and other[0] != i  # another scene on the left, standing as upright
+        cut = int((upright[0, 0] == images[other[0], 0, 0, 0]).sum())
+        assert 3 <= cut <= 7
+    kept, _ = turned_squares(images, torch.zeros(3, dtype=torch.long), mix=0.0)
+    torch.testing.assert_close(kept, images)
+    with pytest.raises(ValueError, match="turn_mix"):
+        DataConfig(turn_mix=1.5)

@@ -36,6 +36,9 @@ class DataConfig:
     """The probability that a training sample's colours, tone, sharpness, noise and JPEG
     compression are jittered (:func:`uprightnet.data.photometric.photometric_jitter`; no pixel
     moves, the truth stays exact). Validation never is."""
+    turn_mix: float = 0.0
+    """``loss.turns``: the probability that a training square is two upright scenes side by side
+    before it is turned (:func:`uprightnet.training.turns.turned_squares`' ``mix``)."""
     workers: int = 2
     val_limit: int = 200
     """Validate on at most this many samples."""
@@ -50,6 +53,8 @@ class DataConfig:
         _at_least(self, ("workers",), 0)
         if not 0 <= self.mirror <= 1:
             raise ValueError(f"data.mirror must be a probability in [0, 1], got {self.mirror!r}")
+        if not 0 <= self.turn_mix <= 1:
+            raise ValueError(f"data.turn_mix must be a probability in [0, 1], got {self.turn_mix!r}")
         if not 0 <= self.photometric <= 1:
             raise ValueError(f"data.photometric must be a probability in [0, 1], got {self.photometric!r}")
         if self.fov_crop is not None:

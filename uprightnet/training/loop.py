@@ -225,7 +225,7 @@ class Trainer:
         if self.config.loss.turns > 0:
             # the same graph and one backward: every weight's gradient is accumulated once (DDP-safe)
             images = batch["image"] if classifier else batch["image"][: max(1, batch["image"].shape[0] // 2)]
-            squares, turns = turned_squares(images, augment=classifier)
+            squares, turns = turned_squares(images, augment=classifier, mix=self.config.data.turn_mix)
             with self.autocast():  # the classifier through its (DDP) wrapper: a square is its centre
                 logits = self.net(squares).orientation if classifier else self.model.turn_logits(squares)  # type: ignore[operator]
             turns = turns.to(logits.device)
