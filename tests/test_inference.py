@@ -51,6 +51,19 @@ def up_deg(pitch, roll):
     ).numpy()
 
 
+def classifier_says(monkeypatch, probs) -> list:
+    """The quarter-turn classifier replaced by one that answers ``probs`` about every photo; the
+    shapes of the photos it was asked about."""
+    asked = []
+
+    def says(self, rgb, times=None, views=None, centre=None):
+        asked.append(rgb.shape)
+        return np.array(probs)
+
+    monkeypatch.setattr(Estimator, "turn_probabilities", says)
+    return asked
+
+
 @pytest.fixture(scope="module")
 def estimator():
     return Estimator(EstimatorConfig(method="hybrid"))
@@ -357,13 +370,7 @@ def test_a_turned_photo_is_estimated_upright_and_reported_in_its_own_frame(tmp_p
 def test_the_quarter_turn_classifier_decides_when_there_is_one(monkeypatch):
     K = intrinsics(520.0, 640, 480)
     photo = np.ascontiguousarray(np.rot90(draw_room(up_deg(8.0, 5.0), K), 1))
-    asked = []
-
-    def says_one_turn(self, rgb, times=None, views=None, centre=None):
-        asked.append(rgb.shape)
-        return np.array([0.004, 0.99, 0.003, 0.003])
-
-    monkeypatch.setattr(Estimator, "turn_probabilities", says_one_turn)
+    asked = classifier_says(monkeypatch, [0.004, 0.99, 0.003, 0.003])
     # the classifier alone (head weight 0): the shipped network's own head has no say
     alone = {**CLASSIFIER_ALONE, "orientation_views": 1}
     est = Estimator(EstimatorConfig(**alone)).estimate(photo)
@@ -650,13 +657,7 @@ def test_a_photo_turned_by_its_exif_tag_is_not_asked_about_turns(monkeypatch, tm
     exif[0x0112] = tag
     path = tmp_path / f"tag{tag}.jpg"
     Image.fromarray(np.ascontiguousarray(stored)).save(path, exif=exif.tobytes(), quality=95)
-    asked = []
-
-    def says_upside_down(self, rgb, times=None, views=None, centre=None):
-        asked.append(rgb.shape)
-        return np.array([0.0005, 0.0005, 0.9985, 0.0005])
-
-    monkeypatch.setattr(Estimator, "turn_probabilities", says_upside_down)
+    asked = classifier_says(monkeypatch, [0.0005, 0.0005, 0.9985, 0.0005])  # upside down
     alone = {**CLASSIFIER_ALONE, "orientation_views": 1}
     est = Estimator(EstimatorConfig(**alone)).estimate(path, K=K)
     assert est.exif_orientation == tag and est.to_json()["exif_orientation"] == tag
