@@ -2,7 +2,7 @@
 
 Run: ``python -m benchmarks.hybrid [--image PHOTO] [--method hybrid] [--repeats 20] [--no-k]
 [--mirror always|weak|never] [--checkpoint NAME] [--second-model NAME] [--lsd-strips N]
-[--upscale F] [--lines-max-pixels N]``.
+[--upscale F] [--lines-max-pixels N] [--exif-turned]``.
 Without ``--image`` it uses the first photo of ``../shared/realdata/yud_train`` (640x480) when that
 folder exists, else a synthetic room rendered on the spot. Prints the median milliseconds of each
 stage (from :attr:`uprightnet.inference.Estimate.timings`, so the stages are exactly those of the
@@ -11,7 +11,9 @@ batch through :meth:`~uprightnet.inference.Estimator.estimate_iter` (decode and 
 photo overlap the network), which is what ``uprightnet predict`` runs.
 Targets (line issue): end to end at most 120 ms, lines at most 25 ms, on this 2-core CPU.
 ``--upscale 6.3`` times a 12-megapixel copy of the photo (``K`` scaled alike), as a phone takes;
-``--lines-max-pixels 0`` searches it at full resolution.
+``--lines-max-pixels 0`` searches it at full resolution. ``--exif-turned`` stores the photo turned
+by a quarter-turn with the EXIF orientation tag (6) that turns it back, as a phone held upright
+writes it: the estimator takes the tag's word and does not ask the quarter-turn classifier.
 """
 
 from __future__ import annotations
@@ -61,6 +63,20 @@ def enlarged(image: Path, K: np.ndarray | None, factor: float, tmp: Path) -> tup
     return path, S @ np.asarray(K)
 
 
+def exif_turned(image: Path, tmp: Path) -> Path:
+    """``image`` stored turned a quarter counter-clockwise with the EXIF orientation tag 6, which
+    turns it back on reading (the same pixels and ``K`` once read)."""
+    from PIL import Image
+
+    with Image.open(image) as im:
+        stored = im.convert("RGB").transpose(Image.Transpose.ROTATE_90)  # counter-clockwise
+    exif = Image.Exif()
+    exif[0x0112] = 6  # "rotate 90 clockwise to view"
+    path = tmp / f"exif6-{image.stem}.jpg"
+    stored.save(path, quality=95, exif=exif.tobytes())
+    return path
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--image", default=None)
@@ -86,6 +102,11 @@ def main() -> None:
         default=EstimatorConfig.lines_max_pixels,
         help="the lines stage's pixel limit (0: none, full resolution)",
     )
+    parser.add_argument(
+        "--exif-turned",
+        action="store_true",
+        help="the photo stored turned, with the EXIF orientation tag that turns it back",
+    )
     args = parser.parse_args()
     given_k = "no K" if args.no_k else "with K"
     second = f" + {args.second_model}" if args.second_model else ""
@@ -99,6 +120,8 @@ def main() -> None:
             image, K = default_image(Path(tmp))
         if args.upscale != 1.0:
             image, K = enlarged(image, K, args.upscale, Path(tmp))
+        if args.exif_turned:
+            image = exif_turned(image, Path(tmp))
         config = EstimatorConfig(
             method=args.method,
             mirror=args.mirror,
