@@ -13,8 +13,9 @@ segments, else a default field of view; each answer says which (``focal_source``
 cannot be read is reported (``{"image", "error"}`` with ``--json``) and the run goes on; the exit
 code is then 1. ``--viz DIR`` writes ``NAME.overlay.jpg`` (the horizon, the vertical segments) and
 ``NAME.maps.png`` (UprightNet's normals, layout and weights: the network's own, or, for the default
-regression network, those of ``EstimatorConfig.maps_model``); ``NAME`` is the file's stem, or where
-two files of the run share it, its path below the run's common folder, ``/`` written ``__`` (``sub__a.jpg``).
+regression network, those of ``EstimatorConfig.maps_model``); ``NAME`` is the file's stem, or
+where two files of the run share it, its path below the run's common folder with ``__`` for ``/``
+(``sub__a.jpg``).
 """
 
 from __future__ import annotations

@@ -10,8 +10,8 @@ One photo and an ``OUT`` with an image suffix: that file. Several photos, a fold
 ``predict`` walks it) or an ``OUT`` without an image suffix: ``OUT`` is a folder (made if need be)
 and each photo is written there in its own format, named as ``predict --viz`` names its files: the
 stem, or where two photos share it, the path below the run's common folder with ``__`` for ``/``.
-A photo that cannot be read is reported and the rest go on; the exit code is then 1. A photo is
-never written over.
+A photo that cannot be read is reported and the rest go on; the exit code is then 1. No photo it
+reads is ever written over.
 
 Examples: ``uprightnet straighten photo.jpg -o level.jpg``; ``uprightnet straighten photos/ -o level/``.
 """
