@@ -7,8 +7,9 @@ Without ``--image`` it uses the first photo of ``../shared/realdata/yud_train`` 
 folder exists, else a synthetic room rendered on the spot. Prints the median milliseconds of each
 stage (from :attr:`uprightnet.inference.Estimate.timings`, so the stages are exactly those of the
 API and the CLI), the end-to-end median, and the images per second of a sequential run and of a
-batch through :meth:`~uprightnet.inference.Estimator.estimate_iter` (decode and LSD of the next
-photo overlap the network), which is what ``uprightnet predict`` runs.
+batch through :meth:`~uprightnet.inference.Estimator.estimate_iter` in one process (decode and
+LSD of the next photo overlap the network) and in one worker process a core (``workers``), which
+is what ``uprightnet predict`` runs.
 Targets (line issue): end to end at most 120 ms, lines at most 25 ms, on this 2-core CPU.
 ``--upscale 6.3`` times a 12-megapixel copy of the photo (``K`` scaled alike), as a phone takes;
 ``--lines-max-pixels 0`` searches it at full resolution. ``--exif-turned`` stores the photo turned
@@ -28,6 +29,7 @@ import numpy as np
 
 from benchmarks.common import header
 from uprightnet.inference import Estimator, EstimatorConfig
+from uprightnet.inference.parallel import usable_cores
 from uprightnet.methods import MIRRORS
 
 REAL = Path(__file__).resolve().parents[1].parent / "shared" / "realdata" / "yud_train"
@@ -108,6 +110,7 @@ def main() -> None:
         help="the photo stored turned, with the EXIF orientation tag that turns it back",
     )
     args = parser.parse_args()
+    cores = usable_cores()
     given_k = "no K" if args.no_k else "with K"
     second = f" + {args.second_model}" if args.second_model else ""
     nets = f"network {args.checkpoint or 'default'}{second}"
@@ -147,6 +150,9 @@ def main() -> None:
         start = time.perf_counter()  # while the photo is still there (a rendered one is in tmp)
         results = list(estimator.estimate_iter([image] * args.repeats, K=given))
         rate = len(results) / (time.perf_counter() - start)
+        start = time.perf_counter()
+        results += list(estimator.estimate_iter([image] * args.repeats, K=given, workers=cores))
+        rate_processes = args.repeats / (time.perf_counter() - start)
         failed = [r for r in results if isinstance(r, Exception)]
         if failed:
             raise SystemExit(f"estimate_iter failed: {failed[0]}")
@@ -157,7 +163,8 @@ def main() -> None:
         print(f"| {k} | {1000 * statistics.median(values):.1f} |")
     print(f"| end to end | {1000 * statistics.median(totals):.1f} |")
     print(f"images per second, one after another: {args.repeats / elapsed:.1f}")
-    print(f"images per second, a batch through estimate_iter (both cores): {rate:.1f}")
+    print(f"images per second, a batch through estimate_iter (one process, both cores): {rate:.1f}")
+    print(f"images per second, a batch in {cores} worker processes (what predict runs): {rate_processes:.1f}")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ from uprightnet.inference import (
     square_views,
     turn_decision,
 )
+from uprightnet.inference.parallel import can_fork
 from uprightnet.lines.focal import intrinsics
 
 # the turn decision from a (monkeypatched) classifier's answer as it is: weight 1, no network head,
@@ -263,6 +264,27 @@ def test_one_photo_and_a_batch_give_the_same_estimate(estimator, tmp_path):
         assert est.n_vertical == one.n_vertical > 10
     assert {"decode", "resize", "network", "lines", "solver"} <= set(one.timings)
     assert all(v >= 0 for v in one.timings.values())
+
+
+@pytest.mark.skipif(not can_fork(), reason="worker processes are forked (Linux)")
+def test_a_batch_in_worker_processes_is_the_same_estimates_in_order(estimator, tmp_path):
+    K = intrinsics(400.0, 320, 240)
+    photos = []
+    for i, (pitch, roll) in enumerate([(-4.0, 6.0), (7.0, -3.0), (2.0, 1.0)]):
+        path = tmp_path / f"room{i}.png"
+        Image.fromarray(draw_room(up_deg(pitch, roll), K, size=(320, 240), seed=i)).save(path)
+        photos.append(path)
+    bad = tmp_path / "bad.jpg"
+    bad.write_text("not a photo")
+    images = [photos[0], bad, photos[1], photos[2]]
+    here = list(estimator.estimate_iter(images, K=K))
+    apart = list(estimator.estimate_iter(images, K=K, workers=2))
+    assert isinstance(apart[1], ImageError) and "bad.jpg" in str(apart[1])
+    for a, b in zip(here[::2] + here[3:], apart[::2] + apart[3:], strict=True):
+        assert a.image == b.image and a.n_vertical == b.n_vertical > 10
+        assert float(a.up @ b.up) > math.cos(math.radians(0.01))  # one thread or two: the same answer
+    with pytest.raises(ValueError, match="workers"):
+        next(estimator.estimate_iter(images, workers=0))
 
 
 def test_lines_method_needs_no_network():

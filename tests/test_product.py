@@ -106,6 +106,8 @@ def test_predict_csv_and_bad_arguments(tmp_path, capsys):
         with pytest.raises(SystemExit) as info:
             main(["predict", str(example_path()), *bad])
         assert info.value.code == 2
+    assert main(["predict", str(example_path()), "--workers", "0"]) == 2
+    assert "--workers must be at least 1" in capsys.readouterr().err
     assert main(["predict", str(tmp_path / "missing.jpg")]) == 1
     assert "no such file" in capsys.readouterr().err
     assert main(["predict"]) == 2

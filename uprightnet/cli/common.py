@@ -115,9 +115,7 @@ def build_estimator(args: argparse.Namespace) -> Estimator:
         if getattr(args, "max_pixels", None):
             config = replace(config, max_pixels=args.max_pixels)
         estimator = Estimator(config)
-        if args.method != "lines":
-            estimator.model  # noqa: B018
-            estimator.second_model  # noqa: B018
+        estimator.load_networks()
     except (FileNotFoundError, ValueError, RuntimeError) as error:
         raise CliError(str(error).splitlines()[0]) from None
     return estimator

@@ -7,7 +7,9 @@ Examples::
     uprightnet predict photos/ --json         # one JSON object per line per image
     uprightnet predict a.jpg --fov-deg 65 --viz out/
 
-Directories are walked for images (jpg, png, tif, bmp, webp, gif). Intrinsics: ``--focal-px`` or
+Directories are walked for images (jpg, png, tif, bmp, webp, gif); several photos are estimated
+in ``--workers`` processes of one thread each (default one per core, where processes can be
+forked: :mod:`uprightnet.inference.parallel`), their answers printed in order. Intrinsics: ``--focal-px`` or
 ``--fov-deg`` if given, else the EXIF focal length (35 mm equivalent), else estimated from the line
 segments, else a default field of view; each answer says which (``focal_source``). A file that
 cannot be read is reported (``{"image", "error"}`` with ``--json``) and the run goes on; the exit
@@ -72,6 +74,12 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--max-pixels", type=int, default=None, help="refuse larger images (default Pillow's limit)"
     )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="processes for several photos, one thread each (default: one per core; 1: one process)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress output")
     p.set_defaults(run=run)
 
@@ -90,7 +98,10 @@ def _table_row(name: str, est: Any) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from uprightnet.examples import example_path, example_truth
+    from uprightnet.inference.parallel import usable_cores
 
+    if args.workers is not None and args.workers < 1:
+        raise CliError(f"--workers must be at least 1, got {args.workers}")
     inputs = list(args.images)
     if args.example:
         inputs.insert(0, str(example_path()))
@@ -111,8 +122,9 @@ def run(args: argparse.Namespace) -> int:
     if writer:
         writer.writeheader()
     failed = 0
+    workers = min(args.workers or usable_cores(), len(files))
     results = estimator.estimate_iter(
-        files, focal_px=args.focal_px, fov_deg=args.fov_deg, return_maps=viz is not None
+        files, focal_px=args.focal_px, fov_deg=args.fov_deg, return_maps=viz is not None, workers=workers
     )
     shown = progress(results, not args.no_progress and len(files) > 3, total=len(files), desc="predict")
     for path, est in zip(files, shown, strict=True):

@@ -141,6 +141,19 @@ class Estimator:
             self._orientation_model = fuse_for_inference(model)
         return self._orientation_model
 
+    def load_networks(self, return_maps: bool = False) -> None:
+        """Load now every network an estimate asks (each loads on first use otherwise): before
+        worker processes are forked to share them."""
+        config = self.config
+        if config.method != "lines" or return_maps:
+            _ = self.model
+        if return_maps:
+            _ = self.maps_model
+        if config.method != "lines":
+            _ = self.second_model
+            if config.detect_turns:
+                _ = self.orientation_model
+
     def turn_probabilities(
         self,
         rgb: np.ndarray,
@@ -394,12 +407,26 @@ class Estimator:
         focal_px: float | None = None,
         fov_deg: float | None = None,
         return_maps: bool = False,
+        workers: int = 1,
     ) -> Iterator[Estimate | Exception]:
-        """:meth:`estimate` over many images, with both cores busy: while the network and the fit
-        run on one image (torch's threads), a background thread decodes the next one and finds its
-        segments (OpenCV releases the GIL). Yields, in order, an :class:`Estimate` or the
-        :class:`ImageError` / ``ValueError`` of an image that could not be used."""
+        """:meth:`estimate` over many images. Yields, in order, an :class:`Estimate` or the
+        :class:`ImageError` / ``ValueError`` of an image that could not be used.
+
+        ``workers`` 1: in this process; while the network and the fit run on one image (torch's
+        threads), a background thread decodes the next one and finds its segments (OpenCV
+        releases the GIL). More: that many forked processes of one thread each
+        (:mod:`uprightnet.inference.parallel`; 1.5-2 times the photos a second on two cores),
+        where processes can be forked (Linux) and the networks run on the CPU; elsewhere as for 1."""
         from concurrent.futures import Future, ThreadPoolExecutor
+
+        from uprightnet.inference.parallel import can_fork, estimate_in_processes
+
+        if workers < 1:
+            raise ValueError(f"workers must be at least 1, got {workers!r}")
+        if workers > 1 and can_fork() and torch.device(self.config.device).type == "cpu":
+            kwargs = {"K": K, "focal_px": focal_px, "fov_deg": fov_deg, "return_maps": return_maps}
+            yield from estimate_in_processes(self, images, workers, **kwargs)
+            return
 
         def safe_prepare(image: ImageLike) -> _Prepared | Exception:
             try:
