@@ -34,8 +34,10 @@ caller's image, after EXIF orientation, with the centre of the top-left pixel at
 The pieces: :mod:`~uprightnet.inference.config` (:class:`EstimatorConfig`, the single source of
 the defaults), :mod:`~uprightnet.inference.result` (:class:`Estimate`),
 :mod:`~uprightnet.inference.images` (any accepted image to RGB, and the network's view of it),
-:mod:`~uprightnet.inference.turns` (the quarter-turn decision, apart from any network) and
-:mod:`~uprightnet.inference.estimator` (:class:`Estimator`, :func:`estimate`).
+:mod:`~uprightnet.inference.turns` (the quarter-turn decision, apart from any network),
+:mod:`~uprightnet.inference.estimator` (:class:`Estimator`, :func:`estimate`) and
+:mod:`~uprightnet.inference.parallel` (many photos in worker processes, each running
+:meth:`Estimator.estimate`).
 """
 
 from uprightnet.data.images import ImageError
