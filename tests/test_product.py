@@ -68,6 +68,31 @@ def test_viz_outputs_of_files_with_one_stem_do_not_overwrite_each_other(tmp_path
     assert overlays == ["room.jpg.overlay.jpg", "sub__room.jpg.overlay.jpg"]
 
 
+def test_predict_stops_quietly_when_its_reader_goes_away(tmp_path):
+    import subprocess
+    import sys
+
+    folder = tmp_path / "photos"
+    folder.mkdir()
+    for i in range(8):
+        (folder / f"room{i}.jpg").write_bytes(example_path().read_bytes())
+    command = [
+        sys.executable,
+        "-m",
+        "uprightnet.cli.main",
+        "predict",
+        str(folder),
+        "--no-progress",
+        "--workers",
+        "2",
+    ]
+    run = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert run.stdout is not None and run.stdout.readline().startswith(str(folder).encode())
+    run.stdout.close()  # as `| head -1` does
+    _, err = run.communicate(timeout=120)
+    assert run.returncode == 141 and b"Traceback" not in err, err.decode()
+
+
 def test_predict_reports_a_sideways_photo_unless_told_not_to_look(tmp_path, capsys, monkeypatch):
     photo = tmp_path / "sideways.png"
     Image.fromarray(np.rot90(np.asarray(Image.open(example_path())), 1).copy()).save(photo)

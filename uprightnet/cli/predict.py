@@ -26,6 +26,7 @@ import argparse
 import csv
 import json
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -97,7 +98,7 @@ def _table_row(name: str, est: Any) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from uprightnet.examples import example_path, example_truth
+    from uprightnet.examples import example_path
     from uprightnet.inference.parallel import usable_cores
 
     if args.workers is not None and args.workers < 1:
@@ -121,12 +122,32 @@ def run(args: argparse.Namespace) -> int:
     writer = csv.DictWriter(sys.stdout, CSV_FIELDS) if args.csv else None
     if writer:
         writer.writeheader()
-    failed = 0
     workers = min(args.workers or usable_cores(), len(files))
     results = estimator.estimate_iter(
         files, focal_px=args.focal_px, fov_deg=args.fov_deg, return_maps=viz is not None, workers=workers
     )
     shown = progress(results, not args.no_progress and len(files) > 3, total=len(files), desc="predict")
+    try:
+        failed = _report(args, files, shown, names, writer, viz)
+    finally:
+        results.close()  # an early stop (Ctrl-C, a closed pipe): the workers' queue is dropped, not run
+    if failed:
+        print(f"uprightnet predict: {failed} of {len(files)} images failed", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def _report(
+    args: argparse.Namespace,
+    files: list[Path],
+    shown: Iterable[Any],
+    names: dict[Path, str],
+    writer: csv.DictWriter[str] | None,
+    viz: Path | None,
+) -> int:
+    """Print (and draw) each estimate as it comes; the number of files that failed."""
+    from uprightnet.examples import example_path, example_truth
+
+    failed = 0
     for path, est in zip(files, shown, strict=True):
         if isinstance(est, Exception):
             failed += 1
@@ -152,9 +173,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"  (the example's true pitch {pitch:+.2f}, roll {roll:+.2f} deg)")
         if viz is not None:
             _write_viz(viz, names[path], est)
-    if failed:
-        print(f"uprightnet predict: {failed} of {len(files)} images failed", file=sys.stderr)
-    return 1 if failed else 0
+    return failed
 
 
 def _write_viz(folder: Path, stem: str, est: Any) -> None:

@@ -10,7 +10,7 @@ import functools
 import itertools
 import math
 import time
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Generator, Iterable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -408,7 +408,7 @@ class Estimator:
         fov_deg: float | None = None,
         return_maps: bool = False,
         workers: int = 1,
-    ) -> Iterator[Estimate | Exception]:
+    ) -> Generator[Estimate | Exception, None, None]:
         """:meth:`estimate` over many images. Yields, in order, an :class:`Estimate` or the
         :class:`ImageError` / ``ValueError`` of an image that could not be used.
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import sys
-from collections.abc import Iterable, Iterator
+from collections.abc import Generator, Iterable
 from concurrent.futures import ProcessPoolExecutor
 from typing import TYPE_CHECKING, Any
 
@@ -61,7 +61,7 @@ def _estimate(job: tuple[Any, dict[str, Any]]) -> Estimate | Exception:
 
 def estimate_in_processes(
     estimator: Estimator, images: Iterable[ImageLike], workers: int, **kwargs: Any
-) -> Iterator[Estimate | Exception]:
+) -> Generator[Estimate | Exception, None, None]:
     """:meth:`Estimator.estimate` of each image (``kwargs``: its ``K``, ``focal_px``, ``fov_deg``,
     ``return_maps``) in ``workers`` forked processes of one thread each; yields, in order, an
     :class:`Estimate` or the :class:`ImageError` / ``ValueError`` of an image that could not be
