@@ -6,9 +6,12 @@ segments and the line fit run on one thread, and the networks' small inputs spli
 threads. Two processes of one thread each estimated about 1.5 times as many photos a second as
 one process of two threads on our 2-core host (``python -m benchmarks.hybrid``). The workers are
 forked from the calling process once its networks are loaded, so they share its weights (copy on
-write) and start at once; where ``fork`` is not available (macOS and Windows start processes by
-``spawn``, which would load every network again in each worker) the caller's own threaded path is
-used. Every estimate is still :meth:`Estimator.estimate`: the same path as one photo at a time.
+write) and start at once. Where ``fork`` is not available (macOS and Windows start processes by
+``spawn``, which would load every network again in each worker), or the networks run on a GPU,
+:meth:`Estimator.estimate_iter` runs in one process instead. Every estimate is still
+:meth:`Estimator.estimate`: the same path as one photo at a time. A worker sets torch to one
+thread before its first operation, and leaves OpenCV's threads alone (``cv2.setNumThreads`` in a
+forked worker hangs).
 """
 
 from __future__ import annotations
