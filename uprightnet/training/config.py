@@ -51,12 +51,10 @@ class DataConfig:
         _at_least(self, ("width", "height"), 32)
         _at_least(self, ("synthetic_length", "val_limit"), 1)
         _at_least(self, ("workers",), 0)
-        if not 0 <= self.mirror <= 1:
-            raise ValueError(f"data.mirror must be a probability in [0, 1], got {self.mirror!r}")
-        if not 0 <= self.turn_mix <= 1:
-            raise ValueError(f"data.turn_mix must be a probability in [0, 1], got {self.turn_mix!r}")
-        if not 0 <= self.photometric <= 1:
-            raise ValueError(f"data.photometric must be a probability in [0, 1], got {self.photometric!r}")
+        for name in ("mirror", "turn_mix", "photometric"):
+            value = getattr(self, name)
+            if not 0 <= value <= 1:
+                raise ValueError(f"data.{name} must be a probability in [0, 1], got {value!r}")
         if self.fov_crop is not None:
             lo, hi = self.fov_crop
             if not (0 < lo <= hi < 180):
