@@ -84,7 +84,7 @@ def test_the_estimator_asks_the_classifier_about_the_photos_centre_square(tmp_pa
         model.orientation.weight.mul_(50)
     path = tmp_path / "orientation.pt"
     save_checkpoint(path, {"model": model.state_dict(), "model_config": to_dict(config)})
-    estimator = Estimator(EstimatorConfig(orientation_model=str(path), orientation_side=64, bf16=False))
+    estimator = Estimator(EstimatorConfig(orientation_model=str(path), orientation_side=64, precision="fp32"))
     rng = np.random.default_rng(0)
     photo = rng.integers(0, 255, (64, 96, 3), dtype=np.uint8)
     times: dict[str, float] = {}

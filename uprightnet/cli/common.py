@@ -64,9 +64,10 @@ def add_intrinsics_arguments(p: argparse.ArgumentParser) -> None:
 
 def add_look_arguments(p: argparse.ArgumentParser) -> None:
     """``--no-turns`` (take the photo as upright; its EXIF orientation still applies),
-    ``--mirror`` (when the network also looks at the photo's mirror image) and ``--second-model``
-    (a second network asked with it)."""
+    ``--mirror`` (when the network also looks at the photo's mirror image), ``--second-model``
+    (a second network asked with it) and ``--precision`` (the networks')."""
     from uprightnet.methods import MIRRORS
+    from uprightnet.precision import PRECISIONS
 
     p.add_argument(
         "--no-turns",
@@ -87,12 +88,22 @@ def add_look_arguments(p: argparse.ArgumentParser) -> None:
         help="a second network asked wherever the mirror image is, the two answers averaged "
         "(model name or checkpoint; 'none', the default: one network)",
     )
+    p.add_argument(
+        "--precision",
+        choices=PRECISIONS,
+        default=None,
+        help="the networks' precision (default auto: bfloat16 on a CPU that runs it natively, "
+        "AMX or AVX-512 BF16, float32 elsewhere)",
+    )
 
 
 def look_options(args: argparse.Namespace) -> dict[str, Any]:
     """The :class:`~uprightnet.inference.EstimatorConfig` fields that :func:`add_look_arguments`
-    set (``mirror`` and ``second_model`` only when given: the config's defaults otherwise)."""
+    set (``mirror``, ``second_model`` and ``precision`` only when given: the config's defaults
+    otherwise)."""
     options: dict[str, Any] = {"detect_turns": not args.no_turns}
+    if args.precision is not None:
+        options["precision"] = args.precision
     if args.mirror is not None:
         options["mirror"] = args.mirror
     if args.second_model is not None:

@@ -5,15 +5,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Literal, get_args
 
 from uprightnet.data.images import DEFAULT_MAX_PIXELS
 from uprightnet.geometry import DEFAULT_FOV_DEG
 from uprightnet.lines.fit import LineConfig
 from uprightnet.lines.focal import FocalSearch
 from uprightnet.methods import METHODS, MIRRORS, Method, Mirror
+from uprightnet.precision import PRECISIONS, Precision
 from uprightnet.registry import DEFAULT_MAPS_MODEL, DEFAULT_ORIENTATION_MODEL
 
-__all__ = ["EstimatorConfig"]
+__all__ = ["RUNTIMES", "EstimatorConfig", "Runtime"]
+
+Runtime = Literal["auto", "torch", "onnx"]
+RUNTIMES: tuple[str, ...] = get_args(Runtime)
 
 
 @dataclass(frozen=True)
@@ -32,8 +37,19 @@ class EstimatorConfig:
     """The network sees at most this wide or tall a centred window of the photo (width over
     height): 4:3, the shape every network here learnt from, so that a portrait or a 16:9 photo
     gives it its 4:3 middle (a centred crop keeps the up vector); ``None``: the whole photo."""
-    bf16: bool = True
-    """bfloat16 autocast for the network on the CPU (the solver always runs in float32 or better)."""
+    precision: Precision = "auto"
+    """The networks' precision: ``auto`` (bfloat16 autocast on a CPU that runs it natively, AMX
+    or AVX-512 BF16; float32 on every other CPU, which would emulate it ten times slower, and on
+    CUDA), ``fp32`` or ``bf16`` (:mod:`uprightnet.precision`). The solver always runs in float32
+    or better."""
+    runtime: Runtime = "auto"
+    """What runs the networks' encoders: ``onnx`` (ONNX Runtime: the same numbers in float32, two to
+    three times faster on a CPU; :mod:`uprightnet.inference.runtime`), ``torch``, or ``auto``
+    (ONNX Runtime where it is installed and the networks run in float32 on the CPU, else torch)."""
+    threads: int = 1
+    """Intra-op threads of each ONNX Runtime session: one, so that a machine busy with other work
+    does not stall the networks (two threads on a loaded 2-core host took 20 times as long);
+    several photos use one worker process a core instead (:meth:`Estimator.estimate_iter`)."""
     mirror: Mirror = "weak"
     """When the network also looks at the photo mirrored left to right, its up vector then being
     the mean of its two answers, the mirrored one mirrored back (two looks average out part of
@@ -129,6 +145,12 @@ class EstimatorConfig:
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
+        if self.runtime not in RUNTIMES:
+            raise ValueError(f"runtime must be one of {', '.join(RUNTIMES)}, got {self.runtime!r}")
+        if self.threads < 1:
+            raise ValueError(f"threads must be at least 1, got {self.threads!r}")
         if self.mirror not in MIRRORS:
             raise ValueError(f"mirror must be one of {', '.join(MIRRORS)}, got {self.mirror!r}")
         for name in ("prior_sigma_deg", "level_prior_sigma_deg", "default_fov_deg"):

@@ -41,6 +41,7 @@ from uprightnet.lines.fit import LineConfig, fit_up
 from uprightnet.lines.focal import estimate_focal, focal_from_fov, intrinsics
 from uprightnet.methods import Method
 from uprightnet.models.fusion import fuse_for_inference
+from uprightnet.precision import autocast_dtype
 
 __all__ = ["Estimator", "estimate"]
 
@@ -78,6 +79,30 @@ class Estimator:
         model = load_model(name, self.config.device)
         return model.to(memory_format=torch.channels_last)  # 1.5-3x faster convolutions on CPUs
 
+    def _on_runtime(self, model: torch.nn.Module) -> torch.nn.Module:
+        """``model`` with its encoder on ONNX Runtime where :attr:`EstimatorConfig.runtime` says so
+        (:mod:`uprightnet.inference.runtime`); as it is otherwise."""
+        from uprightnet.inference.runtime import onnx_available, onnx_encoder
+
+        config = self.config
+        device = torch.device(config.device)
+        encoder = getattr(model, "encoder", None)
+        fits = (
+            device.type == "cpu"
+            and autocast_dtype(config.precision, device) is None
+            and isinstance(encoder, torch.nn.Module)
+            and getattr(encoder, "ray_conv", None) is None
+        )
+        if config.runtime == "onnx" and not (fits and onnx_available()):
+            raise ValueError(
+                "runtime onnx needs onnxruntime installed, the CPU, float32 (precision fp32, or auto "
+                "on a CPU without native bfloat16) and a network that takes the image alone"
+            )
+        if config.runtime == "torch" or not fits or not onnx_available():
+            return model
+        model.encoder = onnx_encoder(encoder, config.threads)
+        return model
+
     def _input(self, small: np.ndarray) -> torch.Tensor:
         """``(h, w, 3)`` uint8 -> ``(1, 3, h, w)`` float in [0, 1], channels-last, on the device."""
         x = torch.from_numpy(small.copy()).permute(2, 0, 1)[None].float().div(255)
@@ -85,10 +110,10 @@ class Estimator:
 
     @contextlib.contextmanager
     def _inference(self) -> Iterator[None]:
-        """No gradients; bfloat16 autocast on the CPU when ``config.bf16``."""
-        kind = torch.device(self.config.device).type
-        bf16 = self.config.bf16 and kind == "cpu"
-        with torch.no_grad(), torch.autocast(kind, dtype=torch.bfloat16, enabled=bf16):
+        """No gradients; autocast as :attr:`EstimatorConfig.precision` says."""
+        device = torch.device(self.config.device)
+        dtype = autocast_dtype(self.config.precision, device)
+        with torch.no_grad(), torch.autocast(device.type, dtype=dtype, enabled=dtype is not None):
             yield
 
     def _load_up_network(self, name: str | None, role: str) -> torch.nn.Module:
@@ -99,7 +124,7 @@ class Estimator:
                 f"{role} {name!r} is a quarter-turn classifier, not an up-vector network: "
                 "give it as orientation_model"
             )
-        return model
+        return self._on_runtime(model)
 
     @property
     def model(self) -> torch.nn.Module:
@@ -138,7 +163,7 @@ class Estimator:
             # its norms folded into its convolutions: a seventh of its time. Not the up-vector
             # networks': under bfloat16 the folded weights round differently, which moves their
             # answers by 0.1 deg in the median (up to 2 deg), and their figures were set unfolded
-            self._orientation_model = fuse_for_inference(model)
+            self._orientation_model = self._on_runtime(fuse_for_inference(model))
         return self._orientation_model
 
     def load_networks(self, return_maps: bool = False) -> None:

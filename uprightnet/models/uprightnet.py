@@ -389,8 +389,13 @@ def centre_square(x: Tensor) -> Tensor:
 
 
 def grid_pool(deepest: Tensor) -> Tensor:
-    """``(B, C, h, w)`` -> ``(B, C * g * g)`` averages over a ``g x g`` grid, float32."""
-    return F.adaptive_avg_pool2d(deepest.float(), ORIENTATION_GRID).flatten(1)
+    """``(B, C, h, w)`` -> ``(B, C * g * g)`` averages over a ``g x g`` grid, float32 (a plain
+    average pool where the grid divides the map, the same numbers in a form ONNX can export)."""
+    g = ORIENTATION_GRID
+    h, w = (int(n) for n in deepest.shape[-2:])
+    if h % g == 0 and w % g == 0:
+        return F.avg_pool2d(deepest.float(), (h // g, w // g)).flatten(1)
+    return F.adaptive_avg_pool2d(deepest.float(), g).flatten(1)
 
 
 def solve_from_maps(frames: Tensor, layout: Tensor, weights: Tensor, mask: Tensor | None = None) -> Tensor:

@@ -123,7 +123,8 @@ class TrainConfig:
     device: str = "auto"
     """``auto`` (CUDA when there is one), ``cpu``, ``cuda``, ``cuda:1`` ..."""
     precision: Literal["auto", "fp32", "bf16", "fp16"] = "auto"
-    """``auto``: bf16 autocast (CPU with AMX, and GPUs that have it), fp32 elsewhere."""
+    """``auto``: bf16 autocast on a CPU that runs it natively (AMX or AVX-512 BF16) and on GPUs
+    that have it (fp16 on older GPUs), fp32 on every other CPU (:mod:`uprightnet.precision`)."""
     checkpoint_every: int = 200
     """Write ``last.pt`` every this many steps (and at every epoch's end)."""
     log_every: int = 10

@@ -36,6 +36,7 @@ from uprightnet.geometry import angular_error, frames_to_frame_map, layout_from_
 from uprightnet.models import build_model
 from uprightnet.models.baselines import BaselinePrediction, baseline_losses
 from uprightnet.models.uprightnet import Prediction
+from uprightnet.precision import autocast_dtype
 from uprightnet.training.checkpoint import load_checkpoint, save_checkpoint
 from uprightnet.training.config import TrainConfig
 from uprightnet.training.losses import frame_loss, gradient_loss, orientation_loss
@@ -113,16 +114,6 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-def autocast_dtype(precision: str, device: torch.device) -> torch.dtype | None:
-    if precision == "fp32":
-        return None
-    if precision == "auto":
-        if device.type == "cuda":
-            return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float16
-        return torch.bfloat16
-    return {"bf16": torch.bfloat16, "fp16": torch.float16}[precision]
-
-
 class Trainer:
     """Trains :class:`UprightNet` as ``config`` says; ``fit()`` runs (or resumes) the whole run."""
 
@@ -141,7 +132,7 @@ class Trainer:
                     "batch norm statistics are per process on CPU (SyncBatchNorm needs GPUs); "
                     "use model.norm=group for results equal to one process"
                 )
-        self.amp = autocast_dtype(config.precision, self.device)
+        self.amp = autocast_dtype(config.precision, self.device, training=True)
         memory_format = torch.channels_last if self.amp is not None else torch.contiguous_format
         self.model = model.to(self.device).to(memory_format=memory_format)  # type: ignore[call-overload]
         self.net: torch.nn.Module = self.model

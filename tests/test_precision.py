@@ -1,0 +1,103 @@
+"""The one precision rule (:mod:`uprightnet.precision`), with the CPU's capability mocked both ways:
+no test depends on the CPU it runs on."""
+
+import pytest
+import torch
+
+from uprightnet.inference import Estimator, EstimatorConfig
+from uprightnet.precision import _native_bf16, autocast_dtype, cpu_runs_bf16
+
+AMX = {"amx_bf16": True, "avx512_bf16": True, "avx2": True}
+AVX512_ONLY = {"amx_bf16": False, "avx512_bf16": False, "avx512_f": True, "avx2": True}
+AVX2_ONLY = {"amx_bf16": False, "avx512_bf16": False, "avx2": True}
+
+
+@pytest.mark.parametrize(
+    ("capability", "features", "isa", "native"),
+    [
+        ("AVX512", AMX, "", True),  # a Xeon with AMX
+        ("AVX512", {"avx512_bf16": True}, "", True),  # AVX-512 BF16 without AMX (Zen 4)
+        ("AVX512", AVX512_ONLY, "", False),  # AVX-512 without its bf16 extension: emulated
+        ("AVX2", AVX2_ONLY, "", False),  # an AVX2-only CPU (most laptops, the EPYC host)
+        ("AVX2", AMX, "", False),  # ATEN_CPU_CAPABILITY=avx2 on the AMX host
+        ("AVX512", AMX, "AVX2", False),  # ONEDNN_MAX_CPU_ISA=AVX2 on the AMX host
+        ("AVX512", AMX, "avx512_core", False),
+        ("AVX512", AMX, "AVX512_CORE_AMX", True),
+        ("DEFAULT", {}, "", False),
+    ],
+)
+def test_bf16_only_where_the_cpu_runs_it_natively(capability, features, isa, native):
+    assert _native_bf16(capability, features, isa) is native
+
+
+@pytest.fixture
+def cpu_kind(monkeypatch):
+    """Set what torch says of the CPU: ``cpu_kind("amx")`` or ``cpu_kind("avx2")``."""
+
+    def set_kind(kind: str) -> None:
+        capability, features = {"amx": ("AVX512", AMX), "avx2": ("AVX2", AVX2_ONLY)}[kind]
+        monkeypatch.setattr(torch.backends.cpu, "get_cpu_capability", lambda: capability)
+        monkeypatch.setattr(torch.cpu, "get_capabilities", lambda: dict(features), raising=False)
+        monkeypatch.delenv("ONEDNN_MAX_CPU_ISA", raising=False)
+        monkeypatch.delenv("DNNL_MAX_CPU_ISA", raising=False)
+        cpu_runs_bf16.cache_clear()
+
+    yield set_kind
+    cpu_runs_bf16.cache_clear()
+
+
+@pytest.mark.parametrize("training", [False, True])
+def test_auto_is_bf16_on_an_amx_cpu_and_fp32_on_an_avx2_cpu(cpu_kind, training):
+    cpu_kind("amx")
+    assert autocast_dtype("auto", "cpu", training) == torch.bfloat16
+    cpu_kind("avx2")
+    assert autocast_dtype("auto", "cpu", training) is None
+    # asked for by name, whatever the CPU
+    assert autocast_dtype("bf16", "cpu", training) == torch.bfloat16
+    cpu_kind("amx")
+    assert autocast_dtype("fp32", "cpu", training) is None
+
+
+def test_the_isa_cap_in_the_environment_counts(cpu_kind, monkeypatch):
+    cpu_kind("amx")
+    monkeypatch.setenv("ONEDNN_MAX_CPU_ISA", "AVX2")
+    cpu_runs_bf16.cache_clear()
+    assert autocast_dtype("auto", "cpu") is None
+
+
+def test_cuda_keeps_its_rule():
+    # inference in float32 on a GPU, as before; training autocasts (bf16 or fp16, as the GPU has)
+    assert autocast_dtype("auto", "cuda") is None
+    assert autocast_dtype("fp16", "cuda", training=True) == torch.float16
+
+
+def test_unknown_precision_is_an_error():
+    with pytest.raises(ValueError, match="precision"):
+        EstimatorConfig(precision="fp8")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="precision"):
+        autocast_dtype("fp8", "cpu")
+
+
+@pytest.mark.parametrize(("kind", "expected"), [("amx", torch.bfloat16), ("avx2", None)])
+def test_the_estimator_autocasts_as_the_rule_says(cpu_kind, kind, expected):
+    cpu_kind(kind)
+    estimator = Estimator(EstimatorConfig(method="lines"))
+    with estimator._inference():
+        enabled = torch.is_autocast_enabled("cpu")
+        dtype = torch.get_autocast_dtype("cpu")
+    assert enabled is (expected is not None)
+    if expected is not None:
+        assert dtype == expected
+
+
+def test_the_trainer_autocasts_as_the_rule_says(cpu_kind, tmp_path):
+    from dataclasses import replace
+
+    from tests.helpers import tiny_train_config
+    from uprightnet.training.loop import Trainer
+
+    config = replace(tiny_train_config(tmp_path), precision="auto", device="cpu")
+    cpu_kind("avx2")
+    assert Trainer(config).amp is None
+    cpu_kind("amx")
+    assert Trainer(config).amp == torch.bfloat16

@@ -1,0 +1,86 @@
+"""The one precision rule of inference and training: bfloat16 only where the CPU runs it natively.
+
+A CPU with AMX or AVX-512 BF16 (recent Intel Xeons, AMD Zen 4 and later) multiplies bfloat16 in
+hardware, 2-6 times faster than float32; every other CPU (AVX2 only: most laptops, desktops and
+cloud VMs) emulates it, about ten times slower than float32. So ``auto`` means:
+
+- on a CPU: bfloat16 autocast where :func:`cpu_runs_bf16` (the CPU has the instructions *and*
+  torch and oneDNN may use them: ``ATEN_CPU_CAPABILITY=avx2`` or ``ONEDNN_MAX_CPU_ISA=AVX2``
+  make a CPU count as one without), float32 elsewhere;
+- on CUDA, as it always was: training autocasts to bfloat16 where the GPU has it (float16
+  otherwise), inference runs in float32.
+
+``fp32`` and ``bf16`` ask for one or the other whatever the hardware (``fp16``: training on a GPU).
+Apart from the layers that use it, with torch imported only when asked, so that the command line
+can offer :data:`PRECISIONS` without loading torch.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from typing import TYPE_CHECKING, Literal, get_args
+
+if TYPE_CHECKING:
+    import torch
+
+__all__ = ["PRECISIONS", "Precision", "autocast_dtype", "cpu_runs_bf16"]
+
+Precision = Literal["auto", "fp32", "bf16"]
+PRECISIONS: tuple[str, ...] = get_args(Precision)
+
+_BELOW_BF16 = {"SSE41", "AVX", "AVX2", "AVX2_VNNI", "AVX2_VNNI_2", "AVX512_CORE", "AVX512_CORE_VNNI"}
+"""oneDNN's ISA caps (``ONEDNN_MAX_CPU_ISA``) below its first one with bfloat16 instructions."""
+
+
+def cpu_capabilities() -> dict[str, object]:
+    """The CPU's features as torch's cpuinfo reads them (``{"amx_bf16": True, ...}``); ``{}``
+    where this torch cannot tell."""
+    import torch
+
+    get = getattr(torch.cpu, "get_capabilities", None)
+    if get is None:
+        return {}
+    try:
+        return dict(get())
+    except Exception:  # an unusual platform: treat as unknown, hence float32
+        return {}
+
+
+def _native_bf16(capability: str, features: dict[str, object], onednn_isa: str) -> bool:
+    """The rule itself, on what torch and the environment say: ATen's vector capability
+    (``torch.backends.cpu.get_cpu_capability()``), the CPU's features, oneDNN's ISA cap."""
+    if not capability.upper().startswith("AVX512"):  # AVX2, DEFAULT, or forced so: no bf16 kernels
+        return False
+    if onednn_isa.upper() in _BELOW_BF16:
+        return False
+    return bool(features.get("amx_bf16") or features.get("avx512_bf16"))
+
+
+@functools.cache
+def cpu_runs_bf16() -> bool:
+    """Whether this CPU runs bfloat16 natively, for torch as it is set up here (see the module)."""
+    import torch
+
+    isa = os.environ.get("ONEDNN_MAX_CPU_ISA") or os.environ.get("DNNL_MAX_CPU_ISA") or ""
+    return _native_bf16(torch.backends.cpu.get_cpu_capability(), cpu_capabilities(), isa)
+
+
+def autocast_dtype(precision: str, device: torch.device | str, training: bool = False) -> torch.dtype | None:
+    """The autocast dtype of ``precision`` (``auto``, ``fp32``, ``bf16``; ``fp16`` too in training)
+    on ``device``: ``None`` for float32. ``training``: the rule for CUDA differs (see the module)."""
+    import torch
+
+    kind = torch.device(device).type
+    if precision == "fp32":
+        return None
+    if precision == "auto":
+        if kind == "cpu":
+            return torch.bfloat16 if cpu_runs_bf16() else None
+        if kind == "cuda" and training:
+            return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float16
+        return None
+    dtypes = {"bf16": torch.bfloat16, "fp16": torch.float16}
+    if precision not in dtypes:
+        raise ValueError(f"precision must be one of auto, fp32, bf16, fp16, got {precision!r}")
+    return dtypes[precision]
