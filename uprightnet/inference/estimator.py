@@ -8,6 +8,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import itertools
+import logging
 import math
 import time
 from collections.abc import Generator, Iterable, Iterator, Sequence
@@ -45,6 +46,8 @@ from uprightnet.precision import autocast_dtype
 
 __all__ = ["Estimator", "estimate"]
 
+log = logging.getLogger(__name__)
+
 
 @dataclass
 class _Prepared:
@@ -79,7 +82,7 @@ class Estimator:
         model = load_model(name, self.config.device)
         return model.to(memory_format=torch.channels_last)  # 1.5-3x faster convolutions on CPUs
 
-    def _on_runtime(self, model: torch.nn.Module) -> torch.nn.Module:
+    def _on_runtime(self, model: torch.nn.Module, role: str) -> torch.nn.Module:
         """``model`` with its encoder on ONNX Runtime where :attr:`EstimatorConfig.runtime` says so
         (:mod:`uprightnet.inference.runtime`); as it is otherwise."""
         from uprightnet.inference.runtime import onnx_available, onnx_encoder
@@ -100,7 +103,12 @@ class Estimator:
             )
         if config.runtime == "torch" or not fits or not onnx_available():
             return model
-        model.encoder = onnx_encoder(encoder, config.threads)
+        try:
+            model.encoder = onnx_encoder(encoder, config.threads)
+        except Exception as error:  # an encoder the exporter cannot take: torch runs it, slower
+            if config.runtime == "onnx":
+                raise
+            log.warning("ONNX Runtime could not take the %s encoder (%s); torch runs it", role, error)
         return model
 
     def _input(self, small: np.ndarray) -> torch.Tensor:
@@ -124,7 +132,7 @@ class Estimator:
                 f"{role} {name!r} is a quarter-turn classifier, not an up-vector network: "
                 "give it as orientation_model"
             )
-        return self._on_runtime(model)
+        return self._on_runtime(model, role)
 
     @property
     def model(self) -> torch.nn.Module:
@@ -163,7 +171,7 @@ class Estimator:
             # its norms folded into its convolutions: a seventh of its time. Not the up-vector
             # networks': under bfloat16 the folded weights round differently, which moves their
             # answers by 0.1 deg in the median (up to 2 deg), and their figures were set unfolded
-            self._orientation_model = self._on_runtime(fuse_for_inference(model))
+            self._orientation_model = self._on_runtime(fuse_for_inference(model), "orientation model")
         return self._orientation_model
 
     def load_networks(self, return_maps: bool = False) -> None:

@@ -37,11 +37,14 @@ log = logging.getLogger(__name__)
 OPSET = 17
 STAGES = 5
 """An encoder's feature maps, strides 2 to 32 (:class:`uprightnet.models.uprightnet.LiteEncoder`)."""
+MULTIPLE = 32
+"""Input sides that the exported graph runs as torch does (the estimator's inputs always are)."""
 
 
 def onnx_available() -> bool:
-    """Whether ONNX Runtime is installed."""
+    """Whether ONNX Runtime and the ``onnx`` package (which torch's exporter needs) are installed."""
     try:
+        import onnx  # noqa: F401
         import onnxruntime  # noqa: F401
     except ImportError:
         return False
@@ -119,10 +122,14 @@ def _onnx_bytes(encoder: nn.Module, example: Tensor) -> bytes:
 
 class OnnxEncoder(nn.Module):
     """An encoder run by ONNX Runtime: ``(B, 3, H, W)`` float -> the list of its feature maps, as
-    the torch encoder it was exported from gives them (float32, on the CPU, no gradients)."""
+    the torch encoder it was exported from gives them (float32, on the CPU, no gradients).
 
-    def __init__(self, data: bytes, threads: int = 1) -> None:
+    ``fallback``: the torch encoder, run instead for an input whose sides are not multiples of
+    :data:`MULTIPLE` (the exported graph holds the "same" paddings of those sizes)."""
+
+    def __init__(self, data: bytes, threads: int = 1, fallback: nn.Module | None = None) -> None:
         super().__init__()
+        self.fallback = fallback
         import onnxruntime as ort
 
         options = ort.SessionOptions()
@@ -137,6 +144,8 @@ class OnnxEncoder(nn.Module):
     def forward(self, x: Tensor, rays: Tensor | None = None) -> list[Tensor]:
         if rays is not None:
             raise ValueError("an ONNX encoder takes the image alone")
+        if self.fallback is not None and (x.shape[-1] % MULTIPLE or x.shape[-2] % MULTIPLE):
+            return list(self.fallback(x))
         array = np.ascontiguousarray(x.detach().float().cpu().numpy())
         return [torch.from_numpy(a) for a in self.session.run(self.outputs, {"x": array})]
 
@@ -147,6 +156,8 @@ def onnx_encoder(
     """``encoder`` (a torch module taking ``(B, 3, H, W)`` and returning its feature maps) as an
     :class:`OnnxEncoder` of ``threads`` intra-op threads; ``example_size`` ``(W, H)``: the traced
     input (any size runs afterwards; the padding of "same" convolutions is traced as constants,
-    so the sizes the estimator uses, multiples of 32, give torch's numbers)."""
+    so the sizes the estimator uses, multiples of 32, give torch's numbers; any other size runs
+    on ``encoder`` itself)."""
     example = torch.rand(1, 3, example_size[1], example_size[0])
-    return OnnxEncoder(_onnx_bytes(encoder.eval().float(), example), threads)
+    encoder = encoder.eval().float()
+    return OnnxEncoder(_onnx_bytes(encoder, example), threads, fallback=encoder)
