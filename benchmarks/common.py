@@ -14,6 +14,45 @@ import torch
 from uprightnet.geometry import quarter_turn
 
 
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo`` on Linux, else what :mod:`platform` says)."""
+    try:
+        for line in open("/proc/cpuinfo", encoding="utf-8"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def cpu_line() -> str:
+    """The CPU, its vector capability as torch sees it and whether it runs bfloat16 natively:
+    what every timing here depends on."""
+    from uprightnet.precision import cpu_runs_bf16
+
+    capability = torch.backends.cpu.get_cpu_capability()
+    isa = os.environ.get("ONEDNN_MAX_CPU_ISA", "")
+    native = "native bf16" if cpu_runs_bf16() else "no native bf16"
+    return f"{cpu_model()} | capability {capability}{f' (oneDNN {isa})' if isa else ''} | {native}"
+
+
+def network_line(estimator) -> str:
+    """The precision, runtime and threads that ``estimator`` (networks loaded) runs its networks with."""
+    from uprightnet.inference.runtime import OnnxEncoder
+    from uprightnet.precision import autocast_dtype
+
+    config = estimator.config
+    dtype = autocast_dtype(config.precision, config.device)
+    precision = "float32" if dtype is None else str(dtype).removeprefix("torch.")
+    nets = [n for n in (estimator.model, estimator.orientation_model) if n is not None]
+    onnx = {isinstance(getattr(n, "encoder", None), OnnxEncoder) for n in nets}
+    runtimes = "+".join(sorted("onnx" if o else "torch" for o in onnx))
+    return (
+        f"# networks: precision {config.precision} -> {precision}, runtime {config.runtime} -> {runtimes}, "
+        f"{config.threads} ONNX Runtime thread(s), torch threads {torch.get_num_threads()}"
+    )
+
+
 def header(title: str) -> str:
     try:
         commit = subprocess.run(
@@ -22,7 +61,7 @@ def header(title: str) -> str:
     except OSError:
         commit = "unknown"
     return (
-        f"# {title}\n# commit {commit or 'unknown'} | {platform.processor() or platform.machine()} | "
+        f"# {title}\n# commit {commit or 'unknown'} | {cpu_line()} | "
         f"{os.cpu_count()} CPUs | torch {torch.__version__} | threads {torch.get_num_threads()}"
     )
 

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import header
+from benchmarks.common import header, network_line
 from uprightnet.inference import Estimator, EstimatorConfig
 from uprightnet.inference.parallel import usable_cores
 from uprightnet.methods import MIRRORS
@@ -137,6 +137,7 @@ def main() -> None:
         given = None if args.no_k or K is None else np.asarray(K)
         for _ in range(3):  # warm-up (model load, first-call allocations)
             est = estimator.estimate(image, K=given)
+        print(network_line(estimator))
         stages: dict[str, list[float]] = {}
         totals = []
         start_all = time.perf_counter()

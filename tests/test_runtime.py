@@ -125,3 +125,49 @@ def test_config_rejects_a_bad_runtime_or_thread_count():
         EstimatorConfig(runtime="tensorrt")
     with pytest.raises(ValueError, match="threads must be at least 1"):
         EstimatorConfig(threads=0)
+
+
+def test_an_estimate_runs_torch_on_the_configured_threads_and_sets_them_back(monkeypatch):
+    seen = []
+    solve = Estimator._solve
+
+    def spy(self, *args, **kwargs):
+        seen.append(torch.get_num_threads())
+        return solve(self, *args, **kwargs)
+
+    monkeypatch.setattr(Estimator, "_solve", spy)
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        for threads in (1, 2):
+            est = Estimator(EstimatorConfig(threads=threads, orientation_model=None))
+            est.estimate(example_path(), K=np.array(example_truth()["K"]))
+            assert seen[-1] == threads and torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_one_photo_finds_its_segments_beside_the_networks(monkeypatch):
+    """``estimate`` hands LSD to a thread of its own while the networks run, and waits for it
+    before the line fit: the same segments and answer as found in line."""
+    import threading
+
+    from uprightnet.inference import estimator as module
+
+    where = []
+    detect = module.detect_segments
+
+    def spy(*args, **kwargs):
+        where.append(threading.current_thread().name)
+        return detect(*args, **kwargs)
+
+    monkeypatch.setattr(module, "detect_segments", spy)
+    est = Estimator(EstimatorConfig(orientation_model=None))
+    K = np.array(example_truth()["K"])
+    one = est.estimate(example_path(), K=K)
+    assert where[-1].startswith("uprightnet-lines")
+    inline = est._finish(est._prepare(example_path()), K, None, None, False)
+    assert where[-1] == threading.current_thread().name
+    np.testing.assert_allclose(one.up, inline.up, atol=1e-12)
+    np.testing.assert_array_equal(one.segments, inline.segments)
+    assert one.timings["lines"] > 0

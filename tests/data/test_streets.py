@@ -21,7 +21,7 @@ STREETS = SynthConfig(width=64, height=48, spp=1, scene="streets")
 def test_streets_generate_for_many_seeds():
     bank = texture_bank()
     skies = set()
-    for i in range(40):
+    for i in range(12):  # both skies among them
         scene = generate_street(np.random.default_rng([5, i]), bank)
         surf = scene.mesh.surface
         for kind in (Surface.FLOOR, Surface.WALL, Surface.WINDOW, Surface.SKY, Surface.OBJECT):

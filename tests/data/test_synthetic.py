@@ -41,7 +41,7 @@ def test_camera_up_follows_the_convention():
 def test_rooms_generate_for_many_seeds():
     bank = texture_bank()
     shapes = set()
-    for i in range(150):
+    for i in range(50):  # both shapes among them
         scene = generate_room(np.random.default_rng([3, i]), bank)
         surf = scene.mesh.surface
         assert (

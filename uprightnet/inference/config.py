@@ -47,9 +47,11 @@ class EstimatorConfig:
     three times faster on a CPU; :mod:`uprightnet.inference.runtime`), ``torch``, or ``auto``
     (ONNX Runtime where it is installed and the networks run in float32 on the CPU, else torch)."""
     threads: int = 1
-    """Intra-op threads of each ONNX Runtime session: one, so that a machine busy with other work
-    does not stall the networks (two threads on a loaded 2-core host took 20 times as long);
-    several photos use one worker process a core instead (:meth:`Estimator.estimate_iter`)."""
+    """Intra-op threads of torch (while an estimate runs; set back afterwards) and of each ONNX
+    Runtime session: one, so that a machine busy with other work does not stall the networks (two
+    threads on a loaded 2-core host took 20 times as long, and one thread is as fast on an idle
+    one: the line segments are found in a second thread meanwhile); several photos use one
+    worker process a core instead (:meth:`Estimator.estimate_iter`)."""
     mirror: Mirror = "weak"
     """When the network also looks at the photo mirrored left to right, its up vector then being
     the mean of its two answers, the mirrored one mirrored back (two looks average out part of

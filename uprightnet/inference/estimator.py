@@ -10,8 +10,10 @@ import functools
 import itertools
 import logging
 import math
+import os
 import time
 from collections.abc import Generator, Iterable, Iterator, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -58,6 +60,16 @@ class _Prepared:
     segments: np.ndarray | None
     times: dict[str, float]
     lines: LineConfig  # the line fit's settings for these segments (their noise at LSD's scale)
+    pending: Future[tuple[np.ndarray | None, LineConfig, float]] | None = None
+    """The segments still being found in a thread (:meth:`Estimator.estimate`): ``ready`` waits."""
+
+    def ready(self) -> _Prepared:
+        """This, its segments found (waiting for the thread that finds them, if any)."""
+        if self.pending is not None:
+            self.segments, self.lines, seconds = self.pending.result()
+            self.times["lines"] = seconds
+            self.pending = None
+        return self
 
 
 class Estimator:
@@ -75,6 +87,7 @@ class Estimator:
         self._orientation_model: torch.nn.Module | None = None
         self._second_model: torch.nn.Module | None = None
         self._maps_model: torch.nn.Module | None = None
+        self._lines_thread: tuple[int, ThreadPoolExecutor] | None = None  # (its process, the pool)
 
     def _load(self, name: str | None) -> torch.nn.Module:
         from uprightnet.registry import load_model
@@ -103,6 +116,7 @@ class Estimator:
             )
         if config.runtime == "torch" or not fits or not onnx_available():
             return model
+        assert isinstance(encoder, torch.nn.Module)
         try:
             model.encoder = onnx_encoder(encoder, config.threads)
         except Exception as error:  # an encoder the exporter cannot take: torch runs it, slower
@@ -118,10 +132,15 @@ class Estimator:
 
     @contextlib.contextmanager
     def _inference(self) -> Iterator[None]:
-        """No gradients; autocast as :attr:`EstimatorConfig.precision` says."""
+        """No gradients; autocast as :attr:`EstimatorConfig.precision` says; torch's threads as
+        :attr:`EstimatorConfig.threads` says."""
         device = torch.device(self.config.device)
         dtype = autocast_dtype(self.config.precision, device)
-        with torch.no_grad(), torch.autocast(device.type, dtype=dtype, enabled=dtype is not None):
+        with (
+            self._threads(),
+            torch.no_grad(),
+            torch.autocast(device.type, dtype=dtype, enabled=dtype is not None),
+        ):
             yield
 
     def _load_up_network(self, name: str | None, role: str) -> torch.nn.Module:
@@ -431,7 +450,7 @@ class Estimator:
         Raises:
             ImageError: the file cannot be read. ValueError: bad intrinsics or array.
         """
-        return self._finish(self._prepare(image), K, focal_px, fov_deg, return_maps)
+        return self._finish(self._prepare(image, overlap=True), K, focal_px, fov_deg, return_maps)
 
     def estimate_iter(
         self,
@@ -450,8 +469,6 @@ class Estimator:
         releases the GIL). More: that many forked processes of one thread each
         (:mod:`uprightnet.inference.parallel`; 1.5-2 times the photos a second on two cores),
         where processes can be forked (Linux) and the networks run on the CPU; elsewhere as for 1."""
-        from concurrent.futures import Future, ThreadPoolExecutor
-
         from uprightnet.inference.parallel import can_fork, estimate_in_processes
 
         if workers < 1:
@@ -485,28 +502,74 @@ class Estimator:
                 except (ImageError, ValueError) as error:
                     yield error
 
-    def _prepare(self, image: ImageLike) -> _Prepared:
-        """Decode and find the segments (no torch: safe in a worker thread)."""
+    def _prepare(self, image: ImageLike, overlap: bool = False) -> _Prepared:
+        """Decode and find the segments (no torch: safe in a worker thread). ``overlap``: find the
+        segments in a thread of this estimator's while the caller goes on to the networks
+        (OpenCV and ONNX Runtime release the GIL: on two cores LSD's time is hidden);
+        :meth:`_Prepared.ready` waits for them."""
         times: dict[str, float] = {}
         t = time.perf_counter()
         rgb, loaded = as_rgb8(image, self.config.max_pixels)
         times["decode"] = time.perf_counter() - t
+        prepared = _Prepared(rgb, loaded, None, times, self.config.lines)
         h, w = rgb.shape[:2]
+        if self.config.method == "network" or min(w, h) < 8:
+            return prepared
+        if overlap:
+            prepared.pending = self._thread().submit(self._segments, rgb)
+            return prepared
+        prepared.segments, prepared.lines, times["lines"] = self._segments(rgb)
+        return prepared
+
+    def _segments(self, rgb: np.ndarray) -> tuple[np.ndarray, LineConfig, float]:
+        """The segments of an ``(H, W, 3)`` uint8 photo, the line fit's settings for them and the
+        seconds it took."""
         config = self.config
-        segments = None
+        h, w = rgb.shape[:2]
+        t = time.perf_counter()
+        segments = detect_segments(
+            rgb, scale=config.lsd_scale, strips=config.lsd_strips, max_pixels=config.lines_max_pixels
+        )
+        seconds = time.perf_counter() - t
         lines = config.lines
-        if config.method != "network" and min(w, h) >= 8:
-            t = time.perf_counter()
-            segments = detect_segments(
-                rgb, scale=config.lsd_scale, strips=config.lsd_strips, max_pixels=config.lines_max_pixels
-            )
-            times["lines"] = time.perf_counter() - t
-            r = working_scale(w, h, config.lines_max_pixels)
-            if r < 1:  # end points found on the photo shrunk by r: r times less accurate in its pixels
-                lines = replace(lines, sigma_px=lines.sigma_px / r)
-        return _Prepared(rgb, loaded, segments, times, lines)
+        r = working_scale(w, h, config.lines_max_pixels)
+        if r < 1:  # end points found on the photo shrunk by r: r times less accurate in its pixels
+            lines = replace(lines, sigma_px=lines.sigma_px / r)
+        return segments, lines, seconds
+
+    def _thread(self) -> ThreadPoolExecutor:
+        """This process's thread for the segments (a forked worker makes its own)."""
+        if self._lines_thread is None or self._lines_thread[0] != os.getpid():
+            self._lines_thread = (os.getpid(), ThreadPoolExecutor(1, thread_name_prefix="uprightnet-lines"))
+        return self._lines_thread[1]
+
+    @contextlib.contextmanager
+    def _threads(self) -> Iterator[None]:
+        """torch on :attr:`EstimatorConfig.threads` intra-op threads while an estimate runs (set
+        back afterwards): its small operations gain nothing from more on a CPU, and stall on a
+        busy one."""
+        before = torch.get_num_threads()
+        if before == self.config.threads:
+            yield
+            return
+        torch.set_num_threads(self.config.threads)
+        try:
+            yield
+        finally:
+            torch.set_num_threads(before)
 
     def _finish(
+        self,
+        prepared: _Prepared,
+        K: np.ndarray | torch.Tensor | None,
+        focal_px: float | None,
+        fov_deg: float | None,
+        return_maps: bool,
+    ) -> Estimate:
+        with self._threads():
+            return self._estimate_prepared(prepared, K, focal_px, fov_deg, return_maps)
+
+    def _estimate_prepared(
         self,
         prepared: _Prepared,
         K: np.ndarray | torch.Tensor | None,
@@ -519,10 +582,14 @@ class Estimator:
         h, w = rgb.shape[:2]
         Kp, source = self._intrinsics((w, h), K, focal_px, fov_deg, loaded.focal_35mm if loaded else None)
         net: tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None] | None = None
-        segments = prepared.segments
-        if Kp is None and segments is not None and config.method != "lines" and config.estimate_focal:
+        if Kp is None and config.method == "hybrid" and config.estimate_focal:
             model = self.model
-            if getattr(model, "takes_intrinsics", False) and not getattr(model, "predicts_fov", False):
+            camera_aware = getattr(model, "takes_intrinsics", False)
+            if (
+                camera_aware
+                and not getattr(model, "predicts_fov", False)
+                and prepared.ready().segments is not None
+            ):
                 # a camera-aware network sees K: estimate the focal first, from the segments alone
                 Kp = self._estimated_intrinsics(prepared, None, config.level_prior_sigma_deg)
                 source = "estimated" if Kp is not None else source
@@ -533,6 +600,8 @@ class Estimator:
             exif_turned = loaded is not None and loaded.orientation != 1 and config.trust_exif_orientation
             if config.method != "lines" and config.detect_turns and not exif_turned:
                 turned, probs = self._turn_decision(rgb, net[2], times)
+        prepared.ready()
+        times.update(prepared.times)
         if turned:
             est = self._turned(prepared, turned, Kp, source, return_maps, times)
         else:

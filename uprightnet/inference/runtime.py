@@ -91,7 +91,7 @@ def _export(encoder: nn.Module, example: Tensor) -> bytes:
         torch.onnx.export(
             wrapper,
             (example.float().contiguous(),),
-            buffer,
+            buffer,  # type: ignore[arg-type]  # a file object is taken as well as a path
             input_names=["x"],
             output_names=names,
             dynamic_axes={"x": dims, **dict.fromkeys(names, dims)},
