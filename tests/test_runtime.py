@@ -171,3 +171,29 @@ def test_one_photo_finds_its_segments_beside_the_networks(monkeypatch):
     np.testing.assert_allclose(one.up, inline.up, atol=1e-12)
     np.testing.assert_array_equal(one.segments, inline.segments)
     assert one.timings["lines"] > 0
+
+
+def test_a_batch_runs_in_two_halves_unless_told_not_to(onnx, monkeypatch):
+    import threading
+
+    x = torch.rand(3, 3, 192, 192, generator=torch.Generator().manual_seed(1))
+    threads, sizes = set(), []
+    run = onnx._run
+
+    def spy(array):
+        threads.add(threading.current_thread().name)
+        sizes.append(len(array))
+        return run(array)
+
+    monkeypatch.setattr(onnx, "_run", spy)
+    split = onnx(x)
+    assert sorted(sizes) == [1, 2] and len(threads) == 2
+    sizes.clear()
+    try:
+        rt.split_batches(False)
+        whole = onnx(x)
+    finally:
+        rt.split_batches(True)
+    assert sizes == [3]
+    for a, b in zip(split, whole, strict=True):
+        torch.testing.assert_close(a, b, atol=1e-6, rtol=1e-5)

@@ -10,8 +10,9 @@ write) and start at once. Where ``fork`` is not available (macOS and Windows sta
 ``spawn``, which would load every network again in each worker), or the networks run on a GPU,
 :meth:`Estimator.estimate_iter` runs in one process instead. Every estimate is still
 :meth:`Estimator.estimate`: the same path as one photo at a time. A worker sets torch to one
-thread before its first operation, and leaves OpenCV's threads alone (``cv2.setNumThreads`` in a
-forked worker hangs).
+thread before its first operation (and ONNX Runtime's batches to one thread,
+:func:`uprightnet.inference.runtime.split_batches`), and leaves OpenCV's threads alone
+(``cv2.setNumThreads`` in a forked worker hangs).
 """
 
 from __future__ import annotations
@@ -51,7 +52,10 @@ def usable_cores() -> int:
 def _one_thread() -> None:
     import torch
 
+    from uprightnet.inference.runtime import split_batches
+
     torch.set_num_threads(1)  # before any torch operation: the parent's threads are not here
+    split_batches(False)  # a core each: half a batch in a second thread would only take turns
 
 
 def _estimate(job: tuple[Any, dict[str, Any]]) -> Estimate | Exception:

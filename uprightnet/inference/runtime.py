@@ -24,13 +24,14 @@ import io
 import logging
 import os
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import torch
 from torch import Tensor, nn
 
-__all__ = ["OnnxEncoder", "cache_dir", "onnx_available", "onnx_encoder"]
+__all__ = ["OnnxEncoder", "cache_dir", "onnx_available", "onnx_encoder", "split_batches"]
 
 log = logging.getLogger(__name__)
 
@@ -120,16 +121,31 @@ def _onnx_bytes(encoder: nn.Module, example: Tensor) -> bytes:
     return data
 
 
+_SPLIT = {"on": True}
+
+
+def split_batches(on: bool) -> None:
+    """Whether this process's :class:`OnnxEncoder` runs a batch as two halves in two threads
+    (on by default; off in a worker process that has one core to itself)."""
+    _SPLIT["on"] = on
+
+
 class OnnxEncoder(nn.Module):
     """An encoder run by ONNX Runtime: ``(B, 3, H, W)`` float -> the list of its feature maps, as
     the torch encoder it was exported from gives them (float32, on the CPU, no gradients).
 
     ``fallback``: the torch encoder, run instead for an input whose sides are not multiples of
-    :data:`MULTIPLE` (the exported graph holds the "same" paddings of those sizes)."""
+    :data:`MULTIPLE` (the exported graph holds the "same" paddings of those sizes).
+    A batch of two or more runs as two halves at once, one in a second thread (the quarter-turn
+    classifier's four looks: on two cores in half the time, the same answers; a session may run
+    in several threads at once). Each half runs on the session's ``threads``, which never spin,
+    so a busy machine loses nothing to it; worker processes of one core each
+    (:mod:`uprightnet.inference.parallel`) turn it off (:func:`split_batches`)."""
 
     def __init__(self, data: bytes, threads: int = 1, fallback: nn.Module | None = None) -> None:
         super().__init__()
         self.fallback = fallback
+        self._helper: tuple[int, ThreadPoolExecutor] | None = None
         import onnxruntime as ort
 
         options = ort.SessionOptions()
@@ -147,7 +163,21 @@ class OnnxEncoder(nn.Module):
         if self.fallback is not None and (x.shape[-1] % MULTIPLE or x.shape[-2] % MULTIPLE):
             return list(self.fallback(x))
         array = np.ascontiguousarray(x.detach().float().cpu().numpy())
-        return [torch.from_numpy(a) for a in self.session.run(self.outputs, {"x": array})]
+        if len(array) < 2 or not _SPLIT["on"]:
+            return [torch.from_numpy(a) for a in self._run(array)]
+        half = (len(array) + 1) // 2
+        other = self._pool().submit(self._run, array[half:])
+        first = self._run(array[:half])
+        return [torch.from_numpy(np.concatenate(p)) for p in zip(first, other.result(), strict=True)]
+
+    def _run(self, array: np.ndarray) -> list[np.ndarray]:
+        return self.session.run(self.outputs, {"x": array})  # type: ignore[no-any-return]
+
+    def _pool(self) -> ThreadPoolExecutor:
+        """This process's second thread for half a batch (a forked worker makes its own)."""
+        if self._helper is None or self._helper[0] != os.getpid():
+            self._helper = (os.getpid(), ThreadPoolExecutor(1, thread_name_prefix="uprightnet-onnx"))
+        return self._helper[1]
 
 
 def onnx_encoder(
