@@ -45,19 +45,22 @@ def test_predict_folder_json_goes_on_past_bad_files(tmp_path, capsys):
 def test_viz_outputs_of_files_with_one_stem_do_not_overwrite_each_other(tmp_path, capsys):
     from pathlib import Path
 
-    from uprightnet.cli.common import output_names
+    from uprightnet.cli.common import output_paths
 
-    names = output_names(
-        [Path("a/x.jpg"), Path("a/x.png"), Path("a/b/x.jpg"), Path("a/y.jpg"), Path("a/x.jpg")]
-    )
-    assert names == {
+    def names(files, folder=Path("out")):
+        planned = output_paths(files, folder, lambda path, name: (name + ".overlay.jpg",))
+        return {path: outs[0].name.removesuffix(".overlay.jpg") for path, outs in planned.items()}
+
+    assert names([Path("a/x.jpg"), Path("a/x.png"), Path("a/b/x.jpg"), Path("a/y.jpg"), Path("a/x.jpg")]) == {
         Path("a/x.jpg"): "x.jpg",
         Path("a/x.png"): "x.png",
         Path("a/b/x.jpg"): "b__x.jpg",
         Path("a/y.jpg"): "y",
     }
-    flat_alike = output_names([Path("a__b/x.jpg"), Path("a/b/x.jpg")])  # both a__b__x.jpg written flat
-    assert list(flat_alike.values()) == ["a__b__x.jpg", "a__b__x.jpg-2"]
+    flat_alike = names([Path("a__b/x.jpg"), Path("a/b/x.jpg")])  # both a__b__x.jpg written flat
+    assert list(flat_alike.values()) == ["a__b__x.jpg", "a__b__x-2.jpg"]
+    case_alike = names([Path("a/X.jpg"), Path("a/x.png")])  # one stem on a case-insensitive disk
+    assert list(case_alike.values()) == ["X.jpg", "x.png"]
     folder = tmp_path / "photos"
     (folder / "sub").mkdir(parents=True)
     for path in (folder / "room.jpg", folder / "sub" / "room.jpg"):

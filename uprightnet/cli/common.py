@@ -8,8 +8,9 @@ import math
 import os
 import sys
 import time
+import unicodedata
 from collections import Counter
-from collections.abc import Iterable, Iterator, Sized
+from collections.abc import Callable, Iterable, Iterator, Sequence, Sized
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -172,25 +173,52 @@ def walk(paths: list[str]) -> Iterator[Path]:
             yield path
 
 
-def output_names(files: list[Path]) -> dict[Path, str]:
-    """The name of each file's outputs in one folder (``predict --viz``, ``straighten`` of many
-    photos): its stem, unless another file of the run has the same stem; then its path below the
-    run's common folder, ``/`` written ``__`` (``sub__a.jpg``; distinct files, distinct names)."""
-    stems = Counter(path.stem for path in set(files))
+def _path_key(path: Path) -> str:
+    """``path`` as a case-insensitive, Unicode-normalising file system tells paths apart
+    (absolute, NFC, casefolded): two paths of one key may be one file somewhere."""
+    return unicodedata.normalize("NFC", os.path.abspath(path)).casefold()
+
+
+def output_paths(
+    files: list[Path], folder: Path, filenames: Callable[[Path, str], Sequence[str]]
+) -> dict[Path, tuple[Path, ...]]:
+    """Every output path of a run that writes into one ``folder`` (``predict --viz``,
+    ``straighten`` of many photos), the one place that decides them.
+
+    Each input gets a name: its stem, unless another input has the same stem (case aside); then
+    its path below the run's common folder, ``/`` written ``__`` (``sub__a.jpg``).
+    ``filenames(path, name)`` gives the file names of its outputs (``name + ".overlay.jpg"``, ...).
+    Where any of them would be another output's path or any input's, even only on a
+    case-insensitive file system (``A.jpg`` and ``a.jpg``), the name takes ``-2``, ``-3``, ...
+    (before its suffix) until none is. So no two outputs share a path and no output is an input.
+    """
+    inputs = {_path_key(p) for p in files} | {_path_key(p.resolve()) for p in files}
+    stems = Counter(path.stem.casefold() for path in dict.fromkeys(files))
     try:
         common = Path(os.path.commonpath([path.parent for path in files])) if files else Path()
     except ValueError:  # absolute and relative paths mixed
         common = Path()
-    names: dict[Path, str] = {}
+    real = folder.resolve()
     taken: set[str] = set()
+    planned: dict[Path, tuple[Path, ...]] = {}
     for path in dict.fromkeys(files):
         below = path.relative_to(common) if path.is_relative_to(common) else path
-        flat = "__".join(part for part in below.parts if part not in ("/", ".."))
-        name = path.stem if stems[path.stem] == 1 else flat
-        base, k = name, 1
-        while name in taken:  # paths that read alike once written flat
+        flat = "__".join(part for part in below.parts if part not in ("/", "..", ""))
+        base = path.stem if stems[path.stem.casefold()] == 1 else flat
+        head, tail = (
+            (base[: -len(path.suffix)], path.suffix)
+            if path.suffix and base.endswith(path.suffix)
+            else (base, "")
+        )
+        name, k = base, 1
+        while True:
+            names = list(filenames(path, name))
+            outs = [_path_key(folder / n) for n in names]
+            keys = set(outs) | {_path_key(real / n) for n in names}  # the folder through its links too
+            if len(set(outs)) == len(outs) and not keys & taken and not keys & inputs:
+                break
             k += 1
-            name = f"{base}-{k}"
-        taken.add(name)
-        names[path] = name
-    return names
+            name = f"{head}-{k}{tail}"
+        taken |= keys
+        planned[path] = tuple(folder / n for n in names)
+    return planned

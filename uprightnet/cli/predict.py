@@ -17,7 +17,8 @@ code is then 1. ``--viz DIR`` writes ``NAME.overlay.jpg`` (the horizon, the vert
 ``NAME.maps.png`` (UprightNet's normals, layout and weights: the network's own, or, for the default
 regression network, those of ``EstimatorConfig.maps_model``); ``NAME`` is the file's stem, or
 where two files of the run share it, its path below the run's common folder with ``__`` for ``/``
-(``sub__a.jpg``).
+(``sub__a.jpg``), with ``-2``, ``-3`` ... where a name would be taken
+(:func:`uprightnet.cli.common.output_paths`).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from uprightnet.cli.common import (
     add_intrinsics_arguments,
     add_look_arguments,
     build_estimator,
-    output_names,
+    output_paths,
     progress,
     verb_parser,
     walk,
@@ -118,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
     files = list(walk(inputs))
     if not files:
         raise CliError("no images found in " + ", ".join(inputs))
-    names = output_names(files)
+    names = output_paths(files, viz, _viz_names) if viz is not None else {}
     writer = csv.DictWriter(sys.stdout, CSV_FIELDS) if args.csv else None
     if writer:
         writer.writeheader()
@@ -140,7 +141,7 @@ def _report(
     args: argparse.Namespace,
     files: list[Path],
     shown: Iterable[Any],
-    names: dict[Path, str],
+    names: dict[Path, tuple[Path, ...]],
     writer: csv.DictWriter[str] | None,
     viz: Path | None,
 ) -> int:
@@ -172,13 +173,19 @@ def _report(
             pitch, roll = truth["pitch_deg"], truth["roll_deg"]
             print(f"  (the example's true pitch {pitch:+.2f}, roll {roll:+.2f} deg)")
         if viz is not None:
-            _write_viz(viz, names[path], est)
+            _write_viz(names[path], est)
     return failed
 
 
-def _write_viz(folder: Path, stem: str, est: Any) -> None:
+def _viz_names(path: Path, name: str) -> tuple[str, str]:
+    """The file names of a photo's ``--viz`` outputs: its overlay and its maps."""
+    return f"{name}.overlay.jpg", f"{name}.maps.png"
+
+
+def _write_viz(paths: tuple[Path, ...], est: Any) -> None:
     from uprightnet.visualize import maps_panel, overlay
 
-    overlay(est.pixels, est).save(folder / f"{stem}.overlay.jpg", quality=90)  # decoded once, by the estimate
+    overlay_path, maps_path = paths
+    overlay(est.pixels, est).save(overlay_path, quality=90)  # decoded once, by the estimate
     if est.maps is not None:
-        maps_panel(est.maps).save(folder / f"{stem}.maps.png")
+        maps_panel(est.maps).save(maps_path)

@@ -8,10 +8,11 @@ Intrinsics as for ``predict``: ``--focal-px`` / ``--fov-deg``, else EXIF, else e
 
 One photo and an ``OUT`` with an image suffix: that file. Several photos, a folder (walked as
 ``predict`` walks it) or an ``OUT`` without an image suffix: ``OUT`` is a folder (made if need be)
-and each photo is written there in its own format, named as ``predict --viz`` names its files: the
-stem, or where two photos share it, the path below the run's common folder with ``__`` for ``/``.
-A photo that cannot be read is reported and the rest go on; the exit code is then 1. No photo it
-reads is ever written over.
+and each photo is written there in its own format, named as ``predict --viz`` names its files
+(:func:`uprightnet.cli.common.output_paths`): the stem, or where two photos share it, the path
+below the run's common folder with ``__`` for ``/``, with ``-2``, ``-3`` ... where that name would
+be another output's or any input's (case aside). A photo that cannot be read is reported and the
+rest go on; the exit code is then 1. No photo it reads is ever written over.
 
 Examples: ``uprightnet straighten photo.jpg -o level.jpg``; ``uprightnet straighten photos/ -o level/``.
 """
@@ -28,7 +29,7 @@ from uprightnet.cli.common import (
     add_intrinsics_arguments,
     add_look_arguments,
     build_estimator,
-    output_names,
+    output_paths,
     progress,
     verb_parser,
     walk,
@@ -67,6 +68,13 @@ def _writable_suffix(path: Path) -> bool:
     return path.suffix.lower() in Image.registered_extensions()
 
 
+def _output_name(path: Path, name: str) -> tuple[str]:
+    """The straightened photo's file name: ``name`` with the photo's suffix (``.jpg`` where Pillow
+    cannot write that format)."""
+    suffix = path.suffix if _writable_suffix(path) else ".jpg"
+    return (name if name.endswith(suffix) else name + suffix,)
+
+
 def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix and not _writable_suffix(out) and not out.is_dir():
@@ -87,13 +95,11 @@ def run(args: argparse.Namespace) -> int:
     files = list(dict.fromkeys(walk(args.images)))
     if not files:
         raise CliError("no images found in " + ", ".join(args.images))
-    names = output_names(files)
+    targets = output_paths(files, out, _output_name)
     estimator = build_estimator(args)
     failed = 0
     for path in progress(files, not args.no_progress and len(files) > 3, total=len(files), desc="straighten"):
-        suffix = path.suffix if _writable_suffix(path) else ".jpg"
-        name = names[path]
-        target = out / (name if name.endswith(suffix) else name + suffix)
+        (target,) = targets[path]
         try:
             print(_straighten_one(estimator, path, target, args), flush=True)
         except CliError as error:
