@@ -159,6 +159,49 @@ def test_train_config_holes(capsys, override, message):
     assert message in one_line_error(capsys, "train")
 
 
+def test_train_refuses_a_photo_or_an_empty_config(tmp_path, capsys):
+    from uprightnet.examples import example_path
+
+    assert main(["train", str(example_path())]) == 2
+    assert "is not a YAML config file" in one_line_error(capsys, "train")
+    for text in ("{}", "", "# nothing set\n"):
+        empty = tmp_path / "empty.yaml"
+        empty.write_text(text)
+        assert main(["train", str(empty), f"out={tmp_path / 'run'}"]) == 2
+        assert "sets nothing: a run needs at least its data" in one_line_error(capsys, "train")
+    assert not (tmp_path / "run").exists() and not Path("runs/default").exists()
+
+
+def test_evaluate_names_a_missing_folder(tmp_path, capsys):
+    missing = tmp_path / "nonexistent"
+    assert main(["evaluate", "--data", str(missing), "--out", str(tmp_path / "o")]) == 2
+    assert f"the dataset folder {missing} does not exist" in one_line_error(capsys, "evaluate")
+
+
+@pytest.mark.parametrize("verb", ["predict", "straighten"])
+@pytest.mark.parametrize("fov", ["179", "0.5", "170.5"])
+def test_a_field_of_view_off_the_1_to_170_degrees_is_refused(tmp_path, capsys, verb, fov):
+    from uprightnet.examples import example_path
+
+    argv = [verb, str(example_path()), "--fov-deg", fov] + (
+        ["-o", str(tmp_path / "o.jpg")] if verb == "straighten" else []
+    )
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 2 and "a field of view must be 1-170 degrees" in capsys.readouterr().err
+    assert not (tmp_path / "o.jpg").exists()
+
+
+def test_the_api_takes_the_same_fields_of_view():
+    from uprightnet.examples import example_path
+    from uprightnet.inference import Estimator
+
+    estimator = Estimator(method="lines")
+    with pytest.raises(ValueError, match="fov_deg must be 1-170 degrees"):
+        estimator.estimate(example_path(), fov_deg=179.0)
+    assert estimator.estimate(example_path(), fov_deg=170.0).focal_px > 0
+
+
 @pytest.mark.skipif(torch.cuda.is_available(), reason="needs a machine without CUDA")
 def test_missing_cuda_is_named_not_the_checkpoint(photo_set, tmp_path, capsys):
     assert main(["evaluate", "--data", str(photo_set), "--device", "cuda", "--out", str(tmp_path / "o")]) == 2
@@ -432,3 +475,16 @@ def test_evaluate_bomb_limit_flag(photo_set, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("over the limit") == 3 and "Traceback" not in err and "no prediction" in err
     assert main([*argv, "--max-pixels", "1000000"]) == 0
+
+
+def test_synth_refuses_a_folder_of_other_files(tmp_path, capsys):
+    photos = tmp_path / "my photos"
+    photos.mkdir()
+    (photos / "holiday.jpg").write_bytes(b"not ours")
+    argv = ["synth", "--out", str(photos), "--count", "1", "--size", "32x24", "--spp", "1", "--no-progress"]
+    assert main(argv) == 2
+    assert "holds other files and no synth output" in one_line_error(capsys, "synth")
+    assert sorted(p.name for p in photos.iterdir()) == ["holiday.jpg"]
+    assert main([*argv, "--force"]) == 0
+    assert (photos / "synth.json").exists() and (photos / "holiday.jpg").read_bytes() == b"not ours"
+    assert main(argv) == 0  # a synth output now: resumed, as always

@@ -47,10 +47,14 @@ def positive_float(text: str) -> float:
 
 
 def field_of_view(text: str) -> float:
-    """An argparse type: a field of view in degrees, in (0, 180)."""
+    """An argparse type: a field of view in degrees, within
+    :data:`~uprightnet.geometry.FOV_LIMITS_DEG` (1-170, as the estimator and ``synth`` take)."""
+    from uprightnet.geometry import FOV_LIMITS_DEG
+
     value = positive_float(text)
-    if value >= 180:
-        raise argparse.ArgumentTypeError(f"a field of view must be below 180 degrees, got {text!r}")
+    lo, hi = FOV_LIMITS_DEG
+    if not lo <= value <= hi:
+        raise argparse.ArgumentTypeError(f"a field of view must be {lo:g}-{hi:g} degrees, got {text!r}")
     return value
 
 

@@ -43,6 +43,9 @@ def add_parser(sub: Any) -> None:
         "--vfov", default=None, metavar="LO,HI", help="vertical field of view range, e.g. --vfov=35,60"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--force", action="store_true", help="write into a folder that holds other files (not a synth output)"
+    )
     p.set_defaults(run=run)
 
 
@@ -86,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         return progress(it, not args.no_progress, total, "synth")
 
     try:
-        report = write_dataset(args.out, config, args.count, args.seed, args.workers, bar)
+        report = write_dataset(args.out, config, args.count, args.seed, args.workers, bar, force=args.force)
     except DatasetMismatchError as error:
         raise CliError(str(error)) from None
     except OSError as error:  # an --out that cannot be written, a full disk

@@ -29,10 +29,16 @@ def add_parser(sub: Any) -> None:
 
 
 def load_train_config(path: str, overrides: list[str]) -> Any:
-    from uprightnet.config import apply_overrides, from_dict, load_yaml
+    from uprightnet.config import ConfigError, apply_overrides, from_dict, load_yaml
     from uprightnet.training.config import TrainConfig
 
-    return from_dict(TrainConfig, apply_overrides(load_yaml(path), overrides))
+    preset = load_yaml(path)
+    if not preset and not any(o.split("=", 1)[0].split(".")[0] == "data" for o in overrides):
+        # a run of every default, into runs/default, is never what an empty file meant
+        raise ConfigError(
+            f"{path} sets nothing: a run needs at least its data (data.train=...; see configs/)"
+        )
+    return from_dict(TrainConfig, apply_overrides(preset, overrides))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -117,6 +117,9 @@ def pitch_roll_deg(up: np.ndarray) -> tuple[float, float]:
 def read_manifest_raw(folder: str | Path) -> dict[str, Any]:
     """The parsed ``manifest.json`` of a folder (any schema with an ``entries`` list)."""
     path = Path(folder) / "manifest.json"
+    if not Path(folder).is_dir():
+        what = "is a file, not a dataset folder" if Path(folder).exists() else "does not exist"
+        raise ManifestError(f"the dataset folder {folder} {what}")
     try:
         data = json.loads(path.read_text())
     except FileNotFoundError:

@@ -13,6 +13,7 @@ from uprightnet.geometry.angles import (
 )
 from uprightnet.geometry.camera import (
     DEFAULT_FOV_DEG,
+    FOV_LIMITS_DEG,
     centred_intrinsics,
     centring_rotation,
     extent_for_fov,
@@ -46,6 +47,7 @@ from uprightnet.geometry.uncertainty import pitch_roll_std, up_covariance
 
 __all__ = [
     "DEFAULT_FOV_DEG",
+    "FOV_LIMITS_DEG",
     "angular_error",
     "centred_intrinsics",
     "centring_rotation",

@@ -24,6 +24,7 @@ from uprightnet.geometry.vectors import normalize
 
 __all__ = [
     "DEFAULT_FOV_DEG",
+    "FOV_LIMITS_DEG",
     "centred_intrinsics",
     "centring_rotation",
     "extent_for_fov",
@@ -42,6 +43,9 @@ __all__ = [
 
 DEFAULT_FOV_DEG = 60.0
 """The field of view (degrees, across the image's long side) assumed where nothing gives one."""
+FOV_LIMITS_DEG = (1.0, 170.0)
+"""Fields of view outside this range give degenerate (or no) pinhole cameras: what a given field
+of view may be (the estimator, the command line, the synthetic cameras)."""
 
 
 def focal_for_fov(fov: Tensor | float, extent: float) -> Tensor:

@@ -22,6 +22,7 @@ import torch
 
 from uprightnet.data.images import ImageError, LoadedImage
 from uprightnet.geometry import (
+    FOV_LIMITS_DEG,
     centring_rotation,
     focal_for_fov,
     mirror,
@@ -422,8 +423,9 @@ class Estimator:
             return intrinsics(check_focal(focal_px, "focal_px"), w, h), "given"
         if fov_deg is not None:
             fov = check_focal(fov_deg, "fov_deg")
-            if fov >= 180:
-                raise ValueError(f"fov_deg must be below 180, got {fov_deg!r}")
+            lo, hi = FOV_LIMITS_DEG
+            if not lo <= fov <= hi:
+                raise ValueError(f"fov_deg must be {lo:g}-{hi:g} degrees, got {fov_deg!r}")
             return intrinsics(float(focal_for_fov(math.radians(fov), w)), w, h), "given"
         if focal_35mm is not None:
             return intrinsics(focal_from_35mm(focal_35mm, w, h), w, h), "exif"

@@ -8,6 +8,8 @@ from typing import Literal
 
 import numpy as np
 
+from uprightnet.geometry.camera import FOV_LIMITS_DEG
+
 
 @dataclass(frozen=True)
 class Range:
@@ -38,10 +40,6 @@ class Range:
             return float(rng.uniform(self.low, self.high))
         mid, std = (self.low + self.high) / 2, (self.high - self.low) / 4
         return float(np.clip(rng.normal(mid, std), self.low, self.high))
-
-
-FOV_LIMITS_DEG = (1.0, 170.0)
-"""Fields of view outside this range give degenerate (or no) pinhole cameras."""
 
 
 def check_camera_ranges(pitch: Range, roll: Range, fov: Range, fov_name: str) -> None:

@@ -187,11 +187,19 @@ def write_dataset(
     seed: int,
     workers: int = 1,
     progress: Callable[[Iterator, int], Iterator] | None = None,
+    force: bool = False,
 ) -> WriteReport:
-    """Write samples ``0 .. count-1`` of the dataset ``(config, seed)`` into ``out`` (resumable)."""
+    """Write samples ``0 .. count-1`` of the dataset ``(config, seed)`` into ``out`` (resumable).
+    A folder that holds other files but no earlier output of this function is refused (a folder
+    of someone's photos) unless ``force``."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise NotADirectoryError(f"{out} exists and is not a folder")
+    if not force and out.is_dir() and not (out / "synth.json").exists() and any(out.iterdir()):
+        raise DatasetMismatchError(
+            f"{out} holds other files and no synth output (synth.json): give an empty or new folder "
+            "(or --force to write beside them)"
+        )
     for sub in ("images", "normals", "meta") + (("depth",) if config.write_depth else ()):
         (out / sub).mkdir(parents=True, exist_ok=True)
     header = _header(config, seed)
