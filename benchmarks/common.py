@@ -49,7 +49,7 @@ def network_line(estimator) -> str:
     runtimes = "+".join(sorted("onnx" if o else "torch" for o in onnx))
     return (
         f"# networks: precision {config.precision} -> {precision}, runtime {config.runtime} -> {runtimes}, "
-        f"{config.threads} ONNX Runtime thread(s), torch threads {torch.get_num_threads()}"
+        f"{config.threads} thread(s) for torch and ONNX Runtime during an estimate (EstimatorConfig.threads)"
     )
 
 

@@ -1,36 +1,51 @@
-"""Speed of one estimate on a 640x480 photo, split by stage: decode, resize, network, lines, solver.
+"""Speed of one estimate on a 640x480 photo, split by stage: decode, resize, network, orientation,
+lines, solver; idle, and with other CPU-bound processes beside it.
 
 Run: ``python -m benchmarks.hybrid [--image PHOTO] [--method hybrid] [--repeats 20] [--no-k]
 [--mirror always|weak|never] [--checkpoint NAME] [--second-model NAME] [--lsd-strips N]
-[--upscale F] [--lines-max-pixels N] [--exif-turned]``.
-Without ``--image`` it uses the first photo of ``../shared/realdata/yud_train`` (640x480) when that
-folder exists, else a synthetic room rendered on the spot. Prints the median milliseconds of each
-stage (from :attr:`uprightnet.inference.Estimate.timings`, so the stages are exactly those of the
-API and the CLI), the end-to-end median, and the images per second of a sequential run and of a
-batch through :meth:`~uprightnet.inference.Estimator.estimate_iter` in one process (decode and
-LSD of the next photo overlap the network) and in one worker process a core (``workers``), which
-is what ``uprightnet predict`` runs.
-Targets (line issue): end to end at most 120 ms, lines at most 25 ms, on this 2-core CPU.
+[--upscale F] [--lines-max-pixels N] [--exif-turned] [--precision auto|fp32|bf16]
+[--runtime auto|torch|onnx] [--threads N] [--busy N]``.
+Without ``--image`` it uses the first photo of ``../shared/realdata/yud_train`` (640x480, with its
+``K``) when that folder exists, else a synthetic room rendered on the spot. The header names the
+CPU, its vector capability as torch sees it and whether it runs bfloat16 natively, then the
+precision, runtime and threads the networks run with: a figure says nothing about another kind of
+CPU. Prints the median milliseconds of each stage (from
+:attr:`uprightnet.inference.Estimate.timings`, so the stages are exactly those of the API and the
+CLI; LSD runs in a thread beside the networks, so the stages add up to more than the end-to-end
+median), the end-to-end median, and the images per second of a sequential run, of a batch through
+:meth:`~uprightnet.inference.Estimator.estimate_iter` in one process (decode and LSD of the next
+photo overlap the network) and in one worker process a core (``workers``), which is what
+``uprightnet predict`` runs. ``--busy 1`` measures it all again with one other CPU-bound process
+(``python -c "while 1: pass"``) running: a user's machine is rarely idle.
 ``--upscale 6.3`` times a 12-megapixel copy of the photo (``K`` scaled alike), as a phone takes;
 ``--lines-max-pixels 0`` searches it at full resolution. ``--exif-turned`` stores the photo turned
 by a quarter-turn with the EXIF orientation tag (6) that turns it back, as a phone held upright
 writes it: the estimator takes the tag's word and does not ask the quarter-turn classifier.
+To see an AVX2-only CPU on one with AVX-512 or AMX: ``ATEN_CPU_CAPABILITY=avx2
+ONEDNN_MAX_CPU_ISA=AVX2 python -m benchmarks.hybrid`` (torch then counts the CPU as one without
+native bfloat16, so ``auto`` runs float32 on ONNX Runtime, whose kernels the variables do not cap).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
 from benchmarks.common import header, network_line
 from uprightnet.inference import Estimator, EstimatorConfig
+from uprightnet.inference.config import RUNTIMES
 from uprightnet.inference.parallel import usable_cores
 from uprightnet.methods import MIRRORS
+from uprightnet.precision import PRECISIONS
 
 REAL = Path(__file__).resolve().parents[1].parent / "shared" / "realdata" / "yud_train"
 
@@ -109,6 +124,17 @@ def main() -> None:
         action="store_true",
         help="the photo stored turned, with the EXIF orientation tag that turns it back",
     )
+    parser.add_argument("--precision", choices=PRECISIONS, default=EstimatorConfig.precision)
+    parser.add_argument("--runtime", choices=RUNTIMES, default=EstimatorConfig.runtime)
+    parser.add_argument(
+        "--threads", type=int, default=EstimatorConfig.threads, help="EstimatorConfig.threads"
+    )
+    parser.add_argument(
+        "--busy",
+        type=int,
+        default=0,
+        help="measure again with this many other CPU-bound processes running (python -c 'while 1: pass')",
+    )
     args = parser.parse_args()
     cores = usable_cores()
     given_k = "no K" if args.no_k else "with K"
@@ -132,39 +158,69 @@ def main() -> None:
             second_model=args.second_model,
             lsd_strips=args.lsd_strips,
             lines_max_pixels=args.lines_max_pixels or None,
+            precision=args.precision,
+            runtime=args.runtime,
+            threads=args.threads,
         )
         estimator = Estimator(config)
         given = None if args.no_k or K is None else np.asarray(K)
         for _ in range(3):  # warm-up (model load, first-call allocations)
             est = estimator.estimate(image, K=given)
         print(network_line(estimator))
-        stages: dict[str, list[float]] = {}
-        totals = []
-        start_all = time.perf_counter()
-        for _ in range(args.repeats):
-            start = time.perf_counter()
-            est = estimator.estimate(image, K=given)
-            totals.append(time.perf_counter() - start)
-            for k, seconds in est.timings.items():
-                stages.setdefault(k, []).append(seconds)
-        elapsed = time.perf_counter() - start_all
-        start = time.perf_counter()  # while the photo is still there (a rendered one is in tmp)
-        results = list(estimator.estimate_iter([image] * args.repeats, K=given))
-        rate = len(results) / (time.perf_counter() - start)
+        print(
+            f"# image {image.name} {est.width}x{est.height}, focal {est.focal_px:.1f} px ({est.focal_source})"
+        )
+        for busy in [0] + ([args.busy] if args.busy else []):
+            with busy_processes(busy):
+                measure(estimator, image, given, args.repeats, cores, busy)
+
+
+@contextlib.contextmanager
+def busy_processes(count: int) -> Iterator[None]:
+    """``count`` other CPU-bound processes (``python -c "while 1: pass"``) running meanwhile."""
+    procs = [subprocess.Popen([sys.executable, "-c", "while 1: pass"]) for _ in range(count)]
+    try:
+        time.sleep(0.5 if count else 0.0)
+        yield
+    finally:
+        for proc in procs:
+            proc.kill()
+            proc.wait()
+
+
+def measure(
+    estimator: Estimator, image: Path, given: np.ndarray | None, repeats: int, cores: int, busy: int
+) -> None:
+    """Print the median of each stage and end to end, and the photos a second one after another,
+    through ``estimate_iter`` and in one worker process a core."""
+    stages: dict[str, list[float]] = {}
+    totals = []
+    start_all = time.perf_counter()
+    for _ in range(repeats):
         start = time.perf_counter()
-        results += list(estimator.estimate_iter([image] * args.repeats, K=given, workers=cores))
-        rate_processes = args.repeats / (time.perf_counter() - start)
-        failed = [r for r in results if isinstance(r, Exception)]
-        if failed:
-            raise SystemExit(f"estimate_iter failed: {failed[0]}")
-    print(f"# image {image.name} {est.width}x{est.height}, focal {est.focal_px:.1f} px ({est.focal_source})")
+        est = estimator.estimate(image, K=given)
+        totals.append(time.perf_counter() - start)
+        for k, seconds in est.timings.items():
+            stages.setdefault(k, []).append(seconds)
+    elapsed = time.perf_counter() - start_all
+    start = time.perf_counter()
+    results = list(estimator.estimate_iter([image] * repeats, K=given))
+    rate = len(results) / (time.perf_counter() - start)
+    start = time.perf_counter()
+    results += list(estimator.estimate_iter([image] * repeats, K=given, workers=cores))
+    rate_processes = repeats / (time.perf_counter() - start)
+    failed = [r for r in results if isinstance(r, Exception)]
+    if failed:
+        raise SystemExit(f"estimate_iter failed: {failed[0]}")
+    beside = f"{busy} other CPU-bound process{'es' * (busy > 1)} running" if busy else "nothing else running"
+    print(f"\n## {beside}")
     print("| stage | median ms |")
     print("|---|---|")
     for k, values in stages.items():
         print(f"| {k} | {1000 * statistics.median(values):.1f} |")
     print(f"| end to end | {1000 * statistics.median(totals):.1f} |")
-    print(f"images per second, one after another: {args.repeats / elapsed:.1f}")
-    print(f"images per second, a batch through estimate_iter (one process, both cores): {rate:.1f}")
+    print(f"images per second, one after another: {repeats / elapsed:.1f}")
+    print(f"images per second, a batch through estimate_iter (one process): {rate:.1f}")
     print(f"images per second, a batch in {cores} worker processes (what predict runs): {rate_processes:.1f}")
 
 

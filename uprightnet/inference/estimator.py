@@ -12,10 +12,10 @@ import logging
 import math
 import os
 import time
-from collections.abc import Generator, Iterable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import torch
@@ -50,6 +50,18 @@ from uprightnet.precision import autocast_dtype
 __all__ = ["Estimator", "estimate"]
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
+
+
+def _on_threads(method: Callable[..., T]) -> Callable[..., T]:
+    """An :class:`Estimator` method run with torch on the estimator's threads (``_threads``)."""
+
+    @functools.wraps(method)
+    def wrapper(self: Estimator, *args: Any, **kwargs: Any) -> T:
+        with self._threads():
+            return method(self, *args, **kwargs)
+
+    return wrapper
 
 
 @dataclass
@@ -560,18 +572,8 @@ class Estimator:
         finally:
             torch.set_num_threads(before)
 
+    @_on_threads
     def _finish(
-        self,
-        prepared: _Prepared,
-        K: np.ndarray | torch.Tensor | None,
-        focal_px: float | None,
-        fov_deg: float | None,
-        return_maps: bool,
-    ) -> Estimate:
-        with self._threads():
-            return self._estimate_prepared(prepared, K, focal_px, fov_deg, return_maps)
-
-    def _estimate_prepared(
         self,
         prepared: _Prepared,
         K: np.ndarray | torch.Tensor | None,
