@@ -262,3 +262,23 @@ def test_predict_fuzz_folder_never_tracebacks(tmp_path, capsys):
     rows = [json.loads(line) for line in captured.out.splitlines()]
     assert len(rows) == 13 and "error" not in rows[0] and "Traceback" not in captured.err
     assert sum("error" in r for r in rows) >= 10
+
+
+def test_straighten_writes_a_weak_estimate_unchanged_unless_forced(tmp_path, capsys):
+    """A photo with no lines to go by: the estimate is weak, so the photo is written as it is,
+    with a note and a count; ``--force`` applies the estimate."""
+    rng = np.random.default_rng(3)
+    blank = np.clip(128 + rng.normal(0, 2, (240, 320, 3)), 0, 255).astype(np.uint8)
+    src = tmp_path / "in" / "blank.png"
+    src.parent.mkdir()
+    Image.fromarray(blank).save(src)
+    out = tmp_path / "out"
+    assert main(["straighten", str(src.parent), "-o", str(out), "--no-progress"]) == 0
+    captured = capsys.readouterr()
+    assert "unchanged" in captured.out and "weak estimate" in captured.out
+    assert "1 of 1 photos written unchanged" in captured.err
+    np.testing.assert_array_equal(np.asarray(Image.open(out / "blank.png")), blank)
+    forced = tmp_path / "forced.png"
+    assert main(["straighten", str(src), "-o", str(forced), "--force"]) == 0
+    assert "unchanged" not in capsys.readouterr().out
+    assert np.asarray(Image.open(forced)).shape != blank.shape  # warped and cropped

@@ -43,3 +43,22 @@ def test_largest_rectangle():
     mask[0, 0] = True
     assert largest_rectangle(mask) == (2, 1, 4, 3)
     assert largest_rectangle(np.zeros((3, 3), bool)) == (0, 0, 0, 0)
+
+
+def test_auto_crop_keeps_the_pitch_where_removing_it_leaves_a_thin_strip():
+    """A camera pitched 40 degrees up: removing the pitch keeps a thin strip of the photo, so
+    ``crop="auto"`` removes the roll alone and says why; ``"max"`` removes both as asked; a mild
+    tilt is removed whole by either."""
+    K = intrinsics(400.0, 640, 480)
+    photo = np.random.default_rng(1).integers(0, 255, (480, 640, 3), dtype=np.uint8)
+    steep = up_deg(40.0, 4.0)
+    both = straighten(photo, K, steep, crop="max")
+    share = both.image.shape[0] * both.image.shape[1] / (480 * 640)
+    assert share < 0.4 and not both.roll_only and both.note == ""
+    auto = straighten(photo, K, steep)
+    assert auto.roll_only and "roll only" in auto.note and f"{both.box[2]}x{both.box[3]}" in auto.note
+    assert auto.image.shape[0] * auto.image.shape[1] >= 0.4 * 480 * 640
+    np.testing.assert_array_equal(auto.image, straighten(photo, K, steep, roll_only=True).image)
+    mild = straighten(photo, K, up_deg(5.0, 3.0))
+    assert not mild.roll_only and mild.note == ""
+    np.testing.assert_array_equal(mild.image, straighten(photo, K, up_deg(5.0, 3.0), crop="max").image)

@@ -6,9 +6,13 @@ Convention:
     shift lens), with ``roll_only`` only the roll (the horizon becomes level). The output keeps the
     input's size and ``K`` before cropping; ``crop="max"`` then cuts the largest axis-aligned
     rectangle that holds only pixels from inside the photo, ``crop="none"`` keeps the whole canvas
-    (black outside the photo). A photo rolled by more than 45 degrees (taken sideways or upside
-    down) is first turned by whole quarter-turns (losslessly, :func:`~uprightnet.geometry.quarter_turn`),
-    so that the output is upright, with the turned size.
+    (black outside the photo), ``crop="auto"`` (the default) cuts that rectangle too, unless it
+    would keep less than ``min_share`` of the photo's area or be more than ``max_aspect`` times as
+    long as it is high or high as long (a photo already longer than that: more than the photo):
+    removing a strong pitch leaves a thin strip, so the roll alone is then removed (``roll_only``
+    set on the result, ``note`` saying why). A photo rolled by more than 45 degrees (taken
+    sideways or upside down) is first turned by whole quarter-turns (losslessly,
+    :func:`~uprightnet.geometry.quarter_turn`), so that the output is upright, with the turned size.
 
 Worked example:
     A photo rolled by 5 degrees and a level pitch comes back rotated by -5 degrees about the
@@ -26,7 +30,12 @@ import torch
 
 from uprightnet.geometry import pitch_roll_from_up, quarter_turn, straighten_homography
 
-__all__ = ["Straightened", "largest_rectangle", "straighten"]
+__all__ = ["MAX_ASPECT", "MIN_SHARE", "Straightened", "largest_rectangle", "straighten"]
+
+MIN_SHARE = 0.4
+"""``crop="auto"``: a crop keeping less than this share of the photo's area removes the roll only."""
+MAX_ASPECT = 3.0
+"""``crop="auto"``: a crop longer than this many times its other side removes the roll only."""
 
 
 @dataclass
@@ -34,6 +43,8 @@ class Straightened:
     image: np.ndarray  # (h, w, 3) uint8, the straightened (and cropped) photo
     homography: np.ndarray  # (3, 3) input pixels -> uncropped output pixels (any quarter-turn included)
     box: tuple[int, int, int, int]  # (x0, y0, w, h) of the crop in the uncropped output
+    roll_only: bool = False  # only the roll was removed (asked, or the crop="auto" fallback)
+    note: str = ""  # why the pitch was kept where crop="auto" fell back; else ""
 
 
 def largest_rectangle(mask: np.ndarray) -> tuple[int, int, int, int]:
@@ -66,8 +77,10 @@ def straighten(
     K: np.ndarray,
     up: np.ndarray,
     roll_only: bool = False,
-    crop: Literal["max", "none"] = "max",
+    crop: Literal["auto", "max", "none"] = "auto",
     mask_side: int = 256,
+    min_share: float = MIN_SHARE,
+    max_aspect: float = MAX_ASPECT,
 ) -> Straightened:
     """Warp ``image`` to a level camera.
 
@@ -76,14 +89,36 @@ def straighten(
         K: ``(3, 3)`` its intrinsics.
         up: ``(3,)`` its up vector (camera frame).
         roll_only: remove only the roll.
-        crop: ``"max"`` or ``"none"``.
+        crop: ``"auto"``, ``"max"`` or ``"none"`` (the module's docstring).
         mask_side: the valid-pixel mask is searched at about this size (then scaled back, rounded
             inwards), which keeps the crop search fast for large photos.
+        min_share, max_aspect: the limits of ``crop="auto"``.
     """
+    if crop not in ("auto", "max", "none"):
+        raise ValueError(f"crop must be 'auto', 'max' or 'none', got {crop!r}")
+    result = _straighten(image, K, up, roll_only, crop != "none", mask_side)
+    if crop != "auto" or roll_only:
+        return result
+    _, _, bw, bh = result.box
+    share = bw * bh / (image.shape[0] * image.shape[1])
+    aspect = max(bw, bh) / min(bw, bh)
+    h, w = image.shape[:2]
+    if share >= min_share and aspect <= max(max_aspect, max(w, h) / min(w, h)):
+        return result
+    level = _straighten(image, K, up, True, True, mask_side)
+    level.note = (
+        f"removing the pitch would keep a {bw}x{bh} crop ({share:.0%} of the photo): removed the roll "
+        "only (--crop max removes both)"
+    )
+    return level
+
+
+def _straighten(
+    image: np.ndarray, K: np.ndarray, up: np.ndarray, roll_only: bool, crop: bool, mask_side: int
+) -> Straightened:
+    """:func:`straighten` with ``crop="max"`` (``crop``) or ``"none"``, no fallback."""
     import cv2
 
-    if crop not in ("max", "none"):
-        raise ValueError(f"crop must be 'max' or 'none', got {crop!r}")
     K_t = torch.as_tensor(np.asarray(K, dtype=np.float64))
     up_t = torch.as_tensor(np.asarray(up, dtype=np.float64))
     h, w = image.shape[:2]
@@ -99,7 +134,7 @@ def straighten(
         np.ascontiguousarray(image), H, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT
     )
     box = (0, 0, w, h)
-    if crop == "max":
+    if crop:
         s = min(1.0, mask_side / max(w, h))
         mw, mh = max(1, round(w * s)), max(1, round(h * s))
         # valid where the small output pixel maps back inside the photo (its centre, shrunk by a pixel)
@@ -123,4 +158,4 @@ def straighten(
         X1, Y1 = int(np.floor((x0 + bw) / s)), int(np.floor((y0 + bh) / s))
         box = (X0, Y0, max(1, min(w, X1) - X0), max(1, min(h, Y1) - Y0))
         warped = warped[box[1] : box[1] + box[3], box[0] : box[0] + box[2]]
-    return Straightened(np.ascontiguousarray(warped), H @ A, box)
+    return Straightened(np.ascontiguousarray(warped), H @ A, box, roll_only)

@@ -2,7 +2,12 @@
 
 The camera's up vector is estimated (``--method``, default ``hybrid``), then the photo is warped by
 the homography ``K R K^-1`` (``R`` levels the camera; ``--roll-only`` removes only the roll) and
-cropped to the largest axis-aligned rectangle of valid pixels (``--crop none`` keeps the canvas).
+cropped to the largest axis-aligned rectangle of valid pixels (``--crop none`` keeps the canvas;
+the default ``--crop auto`` removes the roll only, with a note, where removing the pitch too would
+keep less than 40% of the photo or a strip longer than 3:1; ``--crop max`` always removes both).
+A weak estimate (too few lines, or lines and network that disagree) is not applied: the photo is
+written unchanged, with a note on its line and a count at the end, so that a folder's output holds
+every photo and none is turned or tilted on a guess; ``--force`` applies it.
 EXIF (with the orientation reset, since the pixels are upright) and the ICC profile are kept.
 Intrinsics as for ``predict``: ``--focal-px`` / ``--fov-deg``, else EXIF, else estimated.
 
@@ -50,7 +55,14 @@ def add_parser(sub: Any) -> None:
     add_intrinsics_arguments(p)
     p.add_argument("--roll-only", action="store_true", help="remove only the roll, keep the pitch")
     p.add_argument(
-        "--crop", choices=("max", "none"), default="max", help="crop to valid pixels (default max)"
+        "--crop",
+        choices=("auto", "max", "none"),
+        default="auto",
+        help="crop to valid pixels; auto (default): the roll only where removing the pitch leaves a "
+        "thin strip",
+    )
+    p.add_argument(
+        "--force", action="store_true", help="apply weak estimates too (default: written unchanged)"
     )
     add_look_arguments(p)
     p.add_argument("--method", choices=METHODS, default="hybrid", help="estimation method (default hybrid)")
@@ -84,7 +96,8 @@ def run(args: argparse.Namespace) -> int:
         if not out.parent.is_dir():
             raise CliError(f"the folder of {out} does not exist")
         estimator = build_estimator(args)
-        print(_straighten_one(estimator, Path(args.images[0]), out, args))
+        line, _ = _straighten_one(estimator, Path(args.images[0]), out, args)
+        print(line)
         return 0
     if _writable_suffix(out) and not out.is_dir():
         raise CliError(f"{out} is one image: give a folder as -o for several photos")
@@ -97,21 +110,33 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("no images found in " + ", ".join(args.images))
     targets = output_paths(files, out, _output_name)
     estimator = build_estimator(args)
-    failed = 0
+    failed = unchanged = 0
     for path in progress(files, not args.no_progress and len(files) > 3, total=len(files), desc="straighten"):
         (target,) = targets[path]
         try:
-            print(_straighten_one(estimator, path, target, args), flush=True)
+            line, applied = _straighten_one(estimator, path, target, args)
+            print(line, flush=True)
+            unchanged += not applied
         except CliError as error:
             failed += 1
             print(f"{path}: error: {error}", file=sys.stderr, flush=True)
+    if unchanged:
+        print(
+            f"uprightnet straighten: {unchanged} of {len(files)} photos written unchanged (weak "
+            "estimates; --force applies them)",
+            file=sys.stderr,
+        )
     if failed:
         print(f"uprightnet straighten: {failed} of {len(files)} images failed", file=sys.stderr)
     return 1 if failed else 0
 
 
-def _straighten_one(estimator: Estimator, image: Path, out: Path, args: argparse.Namespace) -> str:
-    """Estimate, warp and write one photo (atomically); the line to print. Raises :class:`CliError`."""
+def _straighten_one(
+    estimator: Estimator, image: Path, out: Path, args: argparse.Namespace
+) -> tuple[str, bool]:
+    """Estimate, warp and write one photo (atomically); the line to print and whether the estimate
+    was applied (not where it is weak, without ``--force``: the photo is written unchanged).
+    Raises :class:`CliError`."""
     from PIL import Image
 
     from uprightnet.data.images import DEFAULT_MAX_PIXELS, ImageError, load_image
@@ -123,10 +148,13 @@ def _straighten_one(estimator: Estimator, image: Path, out: Path, args: argparse
     try:
         loaded = load_image(image, max_pixels=args.max_pixels or DEFAULT_MAX_PIXELS)
         est = estimator.estimate(loaded, focal_px=args.focal_px, fov_deg=args.fov_deg)
-        result = straighten(loaded.rgb, est.K, est.up, roll_only=args.roll_only, crop=args.crop)
+        applied = args.force or not est.weak
+        result = None
+        if applied:
+            result = straighten(loaded.rgb, est.K, est.up, roll_only=args.roll_only, crop=args.crop)
     except (ImageError, ValueError, FileNotFoundError) as error:
         raise CliError(str(error)) from None
-    picture = Image.fromarray(result.image)
+    picture = Image.fromarray(result.image if result is not None else loaded.rgb)
     options: dict[str, Any] = {}
     if loaded.exif:
         options["exif"] = loaded.exif
@@ -139,10 +167,19 @@ def _straighten_one(estimator: Estimator, image: Path, out: Path, args: argparse
     except (OSError, ValueError) as error:
         raise CliError(f"cannot write {out}: {error}") from None
     sp, sr = est.sigma_deg
-    return (
+    notes = []
+    if result is None:
+        notes.append(f"weak estimate ({est.reason or 'weak'}): written unchanged; --force applies it")
+    elif result.note:
+        notes.append(result.note)
+    if est.orientation_doubt:
+        notes.append(est.orientation_note)
+    roll_only = result is not None and result.roll_only
+    line = (
         f"{image}: pitch {est.pitch_deg:+.2f} +- {sp:.2f} deg, "
         f"roll {est.roll_deg:+.2f} +- {sr:.2f} deg, "
         f"focal {est.focal_px:.0f} px ({est.focal_source}) -> {out} ({picture.width}x{picture.height}"
-        f"{', roll only' if args.roll_only else ''})"
-        + (f"  note: {est.orientation_note}" if est.orientation_doubt else "")
+        f"{', unchanged' if result is None else ', roll only' if roll_only else ''})"
+        + "".join(f"  note: {n}" for n in notes)
     )
+    return line, result is not None
