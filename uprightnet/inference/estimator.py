@@ -724,6 +724,9 @@ class Estimator:
             up = fit.up.numpy()
             sigma = (float(fit.sigma[0]), float(fit.sigma[1]))
             weak, reason = fit.weak, fit.reason
+            if fit.doubt and fit.rival is not None:  # weak, and sigma covers the other answer
+                weak, reason = True, fit.doubt
+                sigma = _covering(fit.up, fit.rival, sigma)
             n_vert, n_vp = int(fit.vertical.sum()), len(fit.vanishing)
             used, vertical = used_t.numpy(), fit.vertical.numpy()
         looked = times.get("resize", 0.0) + times.get("network", 0.0) - looked
@@ -759,6 +762,14 @@ class Estimator:
                 raise ValueError(f"a batch must be (B, 3, H, W), got {tuple(images.shape)}")
             images = list(images)
         return [self.estimate(im, **kwargs) for im in images]
+
+
+def _covering(up: torch.Tensor, rival: torch.Tensor, sigma: tuple[float, float]) -> tuple[float, float]:
+    """The standard deviations ``sigma`` of pitch and roll (radians) of the ``(3,)`` answer ``up``,
+    grown to at least its pitch and roll differences from the ``(3,)`` ``rival`` answer."""
+    (p, r), (p2, r2) = (pitch_roll_from_up(v.to(torch.float64)) for v in (up, rival))
+    droll = math.remainder(float(r - r2), 2 * math.pi)
+    return max(sigma[0], abs(float(p - p2))), max(sigma[1], abs(droll))
 
 
 def _mean_direction(ups: np.ndarray) -> np.ndarray:

@@ -35,6 +35,13 @@ Method (per image; every solve is :func:`uprightnet.geometry.solve_unit_norm_lst
 An image with fewer than ``min_vertical`` vertical inliers and no horizontal vanishing point keeps
 the prior (flagged weak), and so does one whose lines disagree with the prior by more than
 ``disagree_sigmas`` combined standard deviations.
+
+**Doubt** (the answer is kept; :attr:`LineFit.doubt` says why it is not to be trusted and
+:attr:`LineFit.rival` is the other answer, whose distance the caller's uncertainty is to cover):
+the answer is farther than ``doubt_sigmas`` combined standard deviations from the prior; the far
+search's best hypothesis explains more segment length than the answer (``doubt_support_ratio``)
+without being taken; the answer rests on fewer than ``few_vertical`` vertical segments and no
+horizontal vanishing point; or the prior was kept against lines that disagree with it.
 """
 
 from __future__ import annotations
@@ -141,6 +148,14 @@ class LineConfig:
     both, 0.72 / 0.69 with these)."""
     disagree_sigmas: float = 4.0
     """Lines farther than this many combined sigmas from the prior are not trusted."""
+    doubt_sigmas: float | None = 1.0
+    """An answer farther than this many combined sigmas (the prior's and the fit's) from the prior
+    is in doubt (``None``: never)."""
+    doubt_support_ratio: float | None = 1.0
+    """An answer is in doubt where the far search's best hypothesis explains more than this times
+    the segment length it does (``None``: never)."""
+    few_vertical: int = 10
+    """An answer on fewer vertical inliers than this, and no horizontal vanishing point, is in doubt."""
     seed: int = 0
     """RANSAC's random seed (fits are deterministic)."""
 
@@ -158,6 +173,8 @@ class LineFit:
     weak: bool = False
     reason: str = ""  # why it is weak; on a strong fit, a note (far from the prior) or ""
     lines_used: bool = True  # False: the prior was kept
+    doubt: str = ""  # why the answer is in doubt (the module's docstring), or ""
+    rival: Tensor | None = None  # (3,) the other answer of a doubt: the prior's or the lines'
 
     @property
     def strong(self) -> bool:
@@ -446,13 +463,17 @@ def fit_up(
     kappa = 1 / (sigma0 * sigma0)
     seg = _prepared(segments, Kt, size, config)
 
-    def prior_only(reason: str) -> LineFit:
+    def prior_only(reason: str, lines: Tensor | None = None) -> LineFit:
+        """The prior kept; ``lines``: the lines' own answer, where they disagree with it."""
         cov = torch.eye(3, dtype=DTYPE) * sigma0**2
         cov = cov - torch.outer(u0, u0) * sigma0**2
         empty = torch.zeros(len(seg), dtype=torch.bool)
-        return LineFit(
+        kept = LineFit(
             u0, cov, pitch_roll_std(u0, cov), empty, torch.zeros(0, 3, dtype=DTYPE), [], True, reason, False
         )
+        if lines is not None:
+            kept.doubt, kept.rival = reason, lines
+        return kept
 
     if not bool(torch.isfinite(Kt).all()) or not (Kt[0, 0] > 0 and Kt[1, 1] > 0):
         return prior_only("invalid intrinsics (focal length not positive and finite)"), seg[:0]
@@ -500,7 +521,7 @@ def fit_up(
         angle = math.acos(max(-1.0, min(1.0, float(u @ u0))))
         weak, reason = False, ""
         if angle > config.disagree_sigmas * math.sqrt(sigma0**2 + lines_var):
-            return prior_only(f"lines and prior disagree by {math.degrees(angle):.1f} deg")
+            return prior_only(f"lines and prior disagree by {math.degrees(angle):.1f} deg", u)
         if n_vertical < config.min_vertical:
             weak, reason = True, f"only {n_vertical} vertical lines"
         if not bool(torch.isfinite(u).all()):
@@ -524,9 +545,26 @@ def fit_up(
         return wide if not fit.lines_used else fit
 
     fit = gated()
-    if config.far_from_prior_deg is None or prior is None or len(seg) < 2:
-        return fit, seg
-    return _far_search(fit, seg, normals, lengths, Kt, size, u0, prior_sigma_deg, config), seg
+    if config.far_from_prior_deg is not None and prior is not None and len(seg) >= 2:
+        fit = _far_search(fit, seg, normals, lengths, Kt, size, u0, prior_sigma_deg, config)
+    if prior is not None:
+        _doubt(fit, u0, sigma0, config)
+    return fit, seg
+
+
+def _doubt(fit: LineFit, u0: Tensor, sigma0: float, config: LineConfig) -> None:
+    """Set ``fit.doubt`` and ``fit.rival`` where a strong fit is far from the prior ``u0`` (whose
+    standard deviation is ``sigma0``, radians) or rests on few segments (the module's docstring)."""
+    if not fit.strong or fit.doubt:
+        return
+    angle = float(angular_error(fit.up, u0))
+    combined = math.sqrt(sigma0**2 + float(fit.sigma.max()) ** 2)
+    if config.doubt_sigmas is not None and angle > config.doubt_sigmas * combined:
+        fit.doubt = f"lines and network {math.degrees(angle):.0f} deg apart"
+        fit.rival = u0
+    elif int(fit.vertical.sum()) < config.few_vertical and len(fit.vanishing) == 0:
+        fit.doubt = f"rests on {int(fit.vertical.sum())} vertical lines"
+        fit.rival = u0
 
 
 def _far_search(
@@ -557,9 +595,19 @@ def _far_search(
         return fit
     far = hyp[int(torch.argmax(_support(normals, lengths, hyp, stds, config)))]
     first = explained(fit.up)
+    if (
+        config.doubt_support_ratio is not None
+        and fit.strong
+        and explained(far) > config.doubt_support_ratio * first
+    ):  # kept below, unless the far fit is taken: the lines favour another answer
+        angle = math.degrees(float(angular_error(far, fit.up)))
+        fit.doubt, fit.rival = f"the lines favour an up vector {angle:.0f} deg from this one", far
     if explained(far) <= config.far_support_ratio * first:
         return fit
-    again, _ = fit_up(seg, K, size, far, prior_sigma_deg, replace(config, far_from_prior_deg=None))
+    around = replace(
+        config, far_from_prior_deg=None, doubt_sigmas=None, doubt_support_ratio=None, few_vertical=0
+    )
+    again, _ = fit_up(seg, K, size, far, prior_sigma_deg, around)
     if not again.strong or explained(again.up) <= config.far_support_ratio * first:
         return fit
     if config.far_frame_ratio is not None:
