@@ -195,8 +195,13 @@ def output_paths(
     Where any of them would be another output's path or any input's, even only on a
     case-insensitive file system (``A.jpg`` and ``a.jpg``), the name takes ``-2``, ``-3``, ...
     (before its suffix) until none is. So no two outputs share a path and no output is an input.
+    Where ``folder`` holds any of the inputs (outputs written among the photos), no output is any
+    file already there either.
     """
     inputs = {_path_key(p) for p in files} | {_path_key(p.resolve()) for p in files}
+    if folder.is_dir() and any(p.resolve().is_relative_to(folder.resolve()) for p in files):
+        present = [p for p in folder.iterdir() if p.is_file()]
+        inputs |= {_path_key(p) for p in present} | {_path_key(p.resolve()) for p in present}
     stems = Counter(path.stem.casefold() for path in dict.fromkeys(files))
     try:
         common = Path(os.path.commonpath([path.parent for path in files])) if files else Path()

@@ -16,7 +16,8 @@ One photo and an ``OUT`` with an image suffix: that file. Several photos, a fold
 and each photo is written there in its own format, named as ``predict --viz`` names its files
 (:func:`uprightnet.cli.common.output_paths`): the stem, or where two photos share it, the path
 below the run's common folder with ``__`` for ``/``, with ``-2``, ``-3`` ... where that name would
-be another output's or any input's (case aside). A photo that cannot be read is reported and the
+be another output's or any input's (case aside), or, written among the photos, any file already
+there. A photo that cannot be read is reported and the
 rest go on; the exit code is then 1. No photo it reads is ever written over.
 
 Examples: ``uprightnet straighten photo.jpg -o level.jpg``; ``uprightnet straighten photos/ -o level/``.
