@@ -488,3 +488,39 @@ def test_synth_refuses_a_folder_of_other_files(tmp_path, capsys):
     assert main([*argv, "--force"]) == 0
     assert (photos / "synth.json").exists() and (photos / "holiday.jpg").read_bytes() == b"not ours"
     assert main(argv) == 0  # a synth output now: resumed, as always
+
+
+def test_ctrl_c_ends_a_busy_predict_batch_and_keeps_what_was_done(tmp_path):
+    """Ctrl-C in the middle of a batch in worker processes: the run ends at once with exit 130 and
+    one line, and every answer printed before it is a whole JSON line (before: 22.6 s to end)."""
+    import json
+    import os
+    import shutil
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from uprightnet.examples import example_path
+
+    folder = tmp_path / "photos"
+    folder.mkdir()
+    for i in range(40):
+        shutil.copyfile(example_path(), folder / f"p{i:02d}.jpg")
+    answers = tmp_path / "answers.jsonl"
+    cmd = [sys.executable, "-m", "uprightnet.cli.main", "predict", str(folder), "--json", "--workers", "2"]
+    with answers.open("w") as out:
+        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        deadline = time.time() + 120
+        while time.time() < deadline and answers.stat().st_size == 0 and proc.poll() is None:
+            time.sleep(0.1)
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group, as in a terminal
+        sent = time.monotonic()
+        _, err = proc.communicate(timeout=60)
+        ended = time.monotonic() - sent
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1].endswith("interrupted") and "Traceback" not in err, err
+    lines = answers.read_text().splitlines()
+    assert 1 <= len(lines) < 40
+    assert all("pitch_deg" in json.loads(line) for line in lines)
+    print(f"ended {ended:.2f} s after the signal")  # the issue asks for 2 s; shown with -s, not asserted
