@@ -1,12 +1,16 @@
-"""Shared benchmark helpers: a header naming the commit and machine, a repeat timer and a turned photo."""
+"""Shared benchmark helpers: a header naming the commit and machine (its CPU, capability and
+bfloat16), the networks' precision and runtime, a repeat timer, a turned photo, and an
+``uprightnet evaluate`` run kept on disk with its seconds a photo."""
 
 from __future__ import annotations
 
+import csv
 import os
 import platform
 import subprocess
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -28,10 +32,10 @@ def cpu_model() -> str:
 def cpu_line() -> str:
     """The CPU, its vector capability as torch sees it and whether it runs bfloat16 natively:
     what every timing here depends on."""
-    from uprightnet.precision import cpu_runs_bf16
+    from uprightnet.precision import cpu_runs_bf16, onednn_isa_cap
 
     capability = torch.backends.cpu.get_cpu_capability()
-    isa = os.environ.get("ONEDNN_MAX_CPU_ISA", "")
+    isa = onednn_isa_cap()
     native = "native bf16" if cpu_runs_bf16() else "no native bf16"
     return f"{cpu_model()} | capability {capability}{f' (oneDNN {isa})' if isa else ''} | {native}"
 
@@ -86,3 +90,20 @@ def turned_photo(rgb: np.ndarray, K: np.ndarray, turn: int) -> tuple[np.ndarray,
     h, w = rgb.shape[:2]
     K_t, R, _ = (m.numpy() for m in quarter_turn(torch.from_numpy(K), w, h, turn))
     return np.ascontiguousarray(np.rot90(rgb, turn)), K_t, R
+
+
+def evaluated(data: str, folder: Path, options: list[str], force: bool = False) -> Path:
+    """``folder``, holding ``uprightnet evaluate --data DATA OPTIONS`` (run unless its
+    ``metrics.json`` is there already, or ``force``; an interrupted run resumes)."""
+    from uprightnet.cli.main import main as cli
+
+    if force or not (folder / "metrics.json").exists():
+        cli(["evaluate", "--data", data, *options, "--out", str(folder), "--no-progress"])
+    return folder
+
+
+def seconds_per_photo(folder: Path) -> float:
+    """The mean seconds a photo of an ``uprightnet evaluate`` run (its ``predictions.csv``)."""
+    with (folder / "predictions.csv").open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    return sum(float(r["seconds"]) for r in rows) / max(len(rows), 1)

@@ -15,7 +15,7 @@ import csv
 import json
 from pathlib import Path
 
-from uprightnet.cli.main import main as cli
+from benchmarks.common import evaluated, seconds_per_photo
 from uprightnet.methods import METHODS
 
 
@@ -24,7 +24,7 @@ def row(set_name: str, method: str, intrinsics: str, folder: Path) -> list[str]:
     with (folder / "predictions.csv").open(newline="") as f:
         preds = list(csv.DictReader(f))
     weak = sum(p["weak"] == "1" for p in preds) / max(len(preds), 1)
-    seconds = sum(float(p["seconds"]) for p in preds) / max(len(preds), 1)
+    seconds = seconds_per_photo(folder)
     sources = sorted({p["focal_source"] for p in preds})
     out = []
     groups = ["all"] + [g for g in ("indoor", "outdoor") if g in metrics]
@@ -66,15 +66,14 @@ def main() -> None:
         name = Path(data).name
         for method in args.methods:
             for intrinsics in args.intrinsics:
-                folder = Path(args.out) / name / f"{method}-{intrinsics}"
-                if args.force or not (folder / "metrics.json").exists():
-                    argv = ["evaluate", "--data", data, "--method", method, "--intrinsics", intrinsics]
-                    argv += ["--out", str(folder), "--no-progress"]
-                    if args.checkpoint:
-                        argv += ["--checkpoint", args.checkpoint]
-                    if args.second_model:
-                        argv += ["--second-model", args.second_model]
-                    cli(argv)
+                options = ["--method", method, "--intrinsics", intrinsics]
+                if args.checkpoint:
+                    options += ["--checkpoint", args.checkpoint]
+                if args.second_model:
+                    options += ["--second-model", args.second_model]
+                folder = evaluated(
+                    data, Path(args.out) / name / f"{method}-{intrinsics}", options, args.force
+                )
                 lines += row(name, method, intrinsics, folder)
     print("\n".join(lines))
 

@@ -11,23 +11,15 @@ seconds a photo. bfloat16 on a CPU without native bfloat16 is emulated: about te
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import header
-from uprightnet.cli.main import main as cli
+from benchmarks.common import evaluated, header, seconds_per_photo
 from uprightnet.evaluation.run import read_predictions
 
 PRECISIONS = ("fp32", "bf16")
-
-
-def seconds_per_photo(folder: Path) -> float:
-    with (folder / "predictions.csv").open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    return sum(float(r["seconds"]) for r in rows) / max(len(rows), 1)
 
 
 def main() -> None:
@@ -48,14 +40,15 @@ def main() -> None:
         name = Path(data).name
         for method in args.methods:
             for intrinsics in args.intrinsics:
-                folders = {}
-                for precision in PRECISIONS:
-                    folder = Path(args.out) / name / f"{method}-{intrinsics}-{precision}"
-                    if args.force or not (folder / "metrics.json").exists():
-                        argv = ["evaluate", "--data", data, "--method", method, "--intrinsics", intrinsics]
-                        argv += ["--precision", precision, "--out", str(folder), "--no-progress"]
-                        cli(argv)
-                    folders[precision] = folder
+                folders = {
+                    precision: evaluated(
+                        data,
+                        Path(args.out) / name / f"{method}-{intrinsics}-{precision}",
+                        ["--method", method, "--intrinsics", intrinsics, "--precision", precision],
+                        args.force,
+                    )
+                    for precision in PRECISIONS
+                }
                 ups = {p: read_predictions(f / "predictions.csv") for p, f in folders.items()}
                 common = sorted(set(ups["fp32"]) & set(ups["bf16"]))
                 a = np.stack([ups["fp32"][k] for k in common])

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Literal, get_args
 if TYPE_CHECKING:
     import torch
 
-__all__ = ["PRECISIONS", "Precision", "autocast_dtype", "cpu_runs_bf16"]
+__all__ = ["PRECISIONS", "Precision", "autocast_dtype", "cpu_runs_bf16", "onednn_isa_cap"]
 
 Precision = Literal["auto", "fp32", "bf16"]
 PRECISIONS: tuple[str, ...] = get_args(Precision)
@@ -57,13 +57,18 @@ def _native_bf16(capability: str, features: dict[str, object], onednn_isa: str) 
     return bool(features.get("amx_bf16") or features.get("avx512_bf16"))
 
 
+def onednn_isa_cap() -> str:
+    """oneDNN's instruction-set cap as the environment sets it (``ONEDNN_MAX_CPU_ISA``, or its
+    older name ``DNNL_MAX_CPU_ISA``); ``""``: none."""
+    return os.environ.get("ONEDNN_MAX_CPU_ISA") or os.environ.get("DNNL_MAX_CPU_ISA") or ""
+
+
 @functools.cache
 def cpu_runs_bf16() -> bool:
     """Whether this CPU runs bfloat16 natively, for torch as it is set up here (see the module)."""
     import torch
 
-    isa = os.environ.get("ONEDNN_MAX_CPU_ISA") or os.environ.get("DNNL_MAX_CPU_ISA") or ""
-    return _native_bf16(torch.backends.cpu.get_cpu_capability(), cpu_capabilities(), isa)
+    return _native_bf16(torch.backends.cpu.get_cpu_capability(), cpu_capabilities(), onednn_isa_cap())
 
 
 def autocast_dtype(precision: str, device: torch.device | str, training: bool = False) -> torch.dtype | None:

@@ -198,8 +198,9 @@ def output_paths(
     Where ``folder`` holds any of the inputs (outputs written among the photos), no output is any
     file already there either.
     """
+    real = folder.resolve()
     inputs = {_path_key(p) for p in files} | {_path_key(p.resolve()) for p in files}
-    if folder.is_dir() and any(p.resolve().is_relative_to(folder.resolve()) for p in files):
+    if folder.is_dir() and any(p.resolve().is_relative_to(real) for p in files):
         present = [p for p in folder.iterdir() if p.is_file()]
         inputs |= {_path_key(p) for p in present} | {_path_key(p.resolve()) for p in present}
     stems = Counter(path.stem.casefold() for path in dict.fromkeys(files))
@@ -207,7 +208,6 @@ def output_paths(
         common = Path(os.path.commonpath([path.parent for path in files])) if files else Path()
     except ValueError:  # absolute and relative paths mixed
         common = Path()
-    real = folder.resolve()
     taken: set[str] = set()
     planned: dict[Path, tuple[Path, ...]] = {}
     for path in dict.fromkeys(files):

@@ -10,7 +10,6 @@ import functools
 import itertools
 import logging
 import math
-import os
 import time
 from collections.abc import Callable, Generator, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -39,6 +38,7 @@ from uprightnet.inference.images import (
     prepare_image,
 )
 from uprightnet.inference.result import Estimate
+from uprightnet.inference.runtime import ProcessThread
 from uprightnet.inference.turns import square_views, turn_decision
 from uprightnet.lines.detect import detect_segments, working_scale
 from uprightnet.lines.fit import LineConfig, fit_up
@@ -100,7 +100,7 @@ class Estimator:
         self._orientation_model: torch.nn.Module | None = None
         self._second_model: torch.nn.Module | None = None
         self._maps_model: torch.nn.Module | None = None
-        self._lines_thread: tuple[int, ThreadPoolExecutor] | None = None  # (its process, the pool)
+        self._lines_thread = ProcessThread("uprightnet-lines")  # the segments, beside the networks
 
     def _load(self, name: str | None) -> torch.nn.Module:
         from uprightnet.registry import load_model
@@ -530,7 +530,7 @@ class Estimator:
         if self.config.method == "network" or min(w, h) < 8:
             return prepared
         if overlap:
-            prepared.pending = self._thread().submit(self._segments, rgb)
+            prepared.pending = self._lines_thread.submit(self._segments, rgb)
             return prepared
         prepared.segments, prepared.lines, times["lines"] = self._segments(rgb)
         return prepared
@@ -550,12 +550,6 @@ class Estimator:
         if r < 1:  # end points found on the photo shrunk by r: r times less accurate in its pixels
             lines = replace(lines, sigma_px=lines.sigma_px / r)
         return segments, lines, seconds
-
-    def _thread(self) -> ThreadPoolExecutor:
-        """This process's thread for the segments (a forked worker makes its own)."""
-        if self._lines_thread is None or self._lines_thread[0] != os.getpid():
-            self._lines_thread = (os.getpid(), ThreadPoolExecutor(1, thread_name_prefix="uprightnet-lines"))
-        return self._lines_thread[1]
 
     @contextlib.contextmanager
     def _threads(self) -> Iterator[None]:

@@ -14,7 +14,9 @@ CPU that runs bfloat16 natively keeps torch's bfloat16 autocast, which ONNX Runt
 do not have. An encoder that takes the camera's rays beside the image stays in torch.
 
 Sessions run ``threads`` intra-op threads (default 1) and never spin while they wait, so that a
-machine busy with other work does not stall them.
+machine busy with other work does not stall them. :class:`ProcessThread` is the one helper thread
+that work beside the networks runs on (half a batch here, the estimator's line segments), made
+again in a forked worker process.
 """
 
 from __future__ import annotations
@@ -24,16 +26,19 @@ import io
 import logging
 import os
 import warnings
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 import torch
 from torch import Tensor, nn
 
-__all__ = ["OnnxEncoder", "cache_dir", "onnx_available", "onnx_encoder", "split_batches"]
+__all__ = ["OnnxEncoder", "ProcessThread", "cache_dir", "onnx_available", "onnx_encoder", "split_batches"]
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
 
 OPSET = 17
 STAGES = 5
@@ -121,6 +126,21 @@ def _onnx_bytes(encoder: nn.Module, example: Tensor) -> bytes:
     return data
 
 
+class ProcessThread:
+    """One helper thread of this process's own, made on first use, and made again in a process
+    forked from this one (a pool inherited across a fork has no thread behind it)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self._pool: tuple[int, ThreadPoolExecutor] | None = None  # (its process, the pool)
+
+    def submit(self, fn: Callable[..., T], *args: Any) -> Future[T]:
+        """``fn(*args)`` on the thread."""
+        if self._pool is None or self._pool[0] != os.getpid():
+            self._pool = (os.getpid(), ThreadPoolExecutor(1, thread_name_prefix=self.name))
+        return self._pool[1].submit(fn, *args)
+
+
 _SPLIT = {"on": True}
 
 
@@ -145,7 +165,7 @@ class OnnxEncoder(nn.Module):
     def __init__(self, data: bytes, threads: int = 1, fallback: nn.Module | None = None) -> None:
         super().__init__()
         self.fallback = fallback
-        self._helper: tuple[int, ThreadPoolExecutor] | None = None
+        self._helper = ProcessThread("uprightnet-onnx")
         import onnxruntime as ort
 
         options = ort.SessionOptions()
@@ -166,18 +186,12 @@ class OnnxEncoder(nn.Module):
         if len(array) < 2 or not _SPLIT["on"]:
             return [torch.from_numpy(a) for a in self._run(array)]
         half = (len(array) + 1) // 2
-        other = self._pool().submit(self._run, array[half:])
+        other = self._helper.submit(self._run, array[half:])
         first = self._run(array[:half])
         return [torch.from_numpy(np.concatenate(p)) for p in zip(first, other.result(), strict=True)]
 
     def _run(self, array: np.ndarray) -> list[np.ndarray]:
         return self.session.run(self.outputs, {"x": array})  # type: ignore[no-any-return]
-
-    def _pool(self) -> ThreadPoolExecutor:
-        """This process's second thread for half a batch (a forked worker makes its own)."""
-        if self._helper is None or self._helper[0] != os.getpid():
-            self._helper = (os.getpid(), ThreadPoolExecutor(1, thread_name_prefix="uprightnet-onnx"))
-        return self._helper[1]
 
 
 def onnx_encoder(

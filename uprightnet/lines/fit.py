@@ -562,8 +562,10 @@ def _doubt(fit: LineFit, u0: Tensor, sigma0: float, config: LineConfig) -> None:
     if config.doubt_sigmas is not None and angle > config.doubt_sigmas * combined:
         fit.doubt = f"lines and network {math.degrees(angle):.0f} deg apart"
         fit.rival = u0
-    elif int(fit.vertical.sum()) < config.few_vertical and len(fit.vanishing) == 0:
-        fit.doubt = f"rests on {int(fit.vertical.sum())} vertical lines"
+        return
+    n_vertical = int(fit.vertical.sum())
+    if n_vertical < config.few_vertical and len(fit.vanishing) == 0:
+        fit.doubt = f"rests on {n_vertical} vertical lines"
         fit.rival = u0
 
 
@@ -594,15 +596,15 @@ def _far_search(
     if len(hyp) == 0:  # no pair between the two bounds
         return fit
     far = hyp[int(torch.argmax(_support(normals, lengths, hyp, stds, config)))]
-    first = explained(fit.up)
+    first, far_support = explained(fit.up), explained(far)
     if (
         config.doubt_support_ratio is not None
         and fit.strong
-        and explained(far) > config.doubt_support_ratio * first
+        and far_support > config.doubt_support_ratio * first
     ):  # kept below, unless the far fit is taken: the lines favour another answer
         angle = math.degrees(float(angular_error(far, fit.up)))
         fit.doubt, fit.rival = f"the lines favour an up vector {angle:.0f} deg from this one", far
-    if explained(far) <= config.far_support_ratio * first:
+    if far_support <= config.far_support_ratio * first:
         return fit
     around = replace(
         config, far_from_prior_deg=None, doubt_sigmas=None, doubt_support_ratio=None, few_vertical=0
