@@ -13,15 +13,26 @@ write) and start at once. Where ``fork`` is not available (macOS and Windows sta
 thread before its first operation (and ONNX Runtime's batches to one thread,
 :func:`uprightnet.inference.runtime.split_batches`), and leaves OpenCV's threads alone
 (``cv2.setNumThreads`` in a forked worker hangs).
+
+Ctrl-C belongs to the calling process: the workers are forked with SIGINT held and then ignore
+it, so a Ctrl-C (which a terminal sends to the whole process group) never lands in a worker in
+the middle of the pool's queues (that could leave the pool waiting for ever). The caller's
+``KeyboardInterrupt`` closes the generator: the photos not yet handed to a worker are dropped,
+those already queued are skipped (a shared stop flag), and each worker ends after the photo in
+hand. Only a window of ``2 * workers`` photos is ever submitted, so a long list is read as it
+goes.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import sys
-from collections.abc import Generator, Iterable
-from concurrent.futures import ProcessPoolExecutor
+from collections import deque
+from collections.abc import Generator, Iterable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
+from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
 from uprightnet.data.images import ImageError
@@ -49,21 +60,43 @@ def usable_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _one_thread() -> None:
+@contextmanager
+def _sigint_held() -> Iterator[None]:
+    """SIGINT blocked in this thread meanwhile: a process forked here starts with it held, and one
+    that arrives meanwhile reaches this process when the block ends, not lost."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def _worker_start() -> None:
+    """A worker's first step: Ctrl-C is left to the parent, torch and ONNX Runtime on one thread."""
     import torch
 
     from uprightnet.inference.runtime import split_batches
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # held since the fork; now ignored
     torch.set_num_threads(1)  # before any torch operation: the parent's threads are not here
     split_batches(False)  # a core each: half a batch in a second thread would only take turns
 
 
-def _estimate(job: tuple[Any, dict[str, Any]]) -> Estimate | Exception:
+def _estimate(job: tuple[Any, dict[str, Any]]) -> Estimate | Exception | None:
     image, kwargs = job
+    if _FORKED["stop"].is_set():
+        return None  # the caller has stopped (Ctrl-C, an early close): skipped, never read
     try:
         return _FORKED["estimator"].estimate(image, **kwargs)  # type: ignore[no-any-return]
     except (ImageError, ValueError) as error:
         return error
+
+
+def _answer(future: Future[Estimate | Exception | None]) -> Estimate | Exception:
+    answer = future.result()
+    assert answer is not None  # skipped only once the stop flag is set, in the generator's end
+    return answer
 
 
 def estimate_in_processes(
@@ -76,11 +109,19 @@ def estimate_in_processes(
     if not can_fork():
         raise RuntimeError("worker processes need fork (Linux); use Estimator.estimate_iter")
     estimator.load_networks(return_maps=bool(kwargs.get("return_maps")))  # loaded once, shared
-    _FORKED["estimator"] = estimator
     context = multiprocessing.get_context("fork")
-    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_one_thread)
+    _FORKED.update(estimator=estimator, stop=context.Event())
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_start)
+    pending: deque[Future[Estimate | Exception | None]] = deque()
     try:
-        yield from pool.map(_estimate, ((image, kwargs) for image in images))
+        for image in images:
+            with _sigint_held():  # a submit may fork the workers (all of them at the first, by fork)
+                pending.append(pool.submit(_estimate, (image, kwargs)))
+            if len(pending) >= 2 * workers:
+                yield _answer(pending.popleft())
+        while pending:
+            yield _answer(pending.popleft())
     finally:
+        _FORKED["stop"].set()  # whatever is still queued is skipped
         pool.shutdown(wait=True, cancel_futures=True)
         _FORKED.clear()
