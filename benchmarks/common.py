@@ -1,6 +1,7 @@
 """Shared benchmark helpers: a header naming the commit and machine (its CPU, capability and
 bfloat16), the networks' precision and runtime, a repeat timer, a turned photo, and an
-``uprightnet evaluate`` run kept on disk with its seconds a photo."""
+``uprightnet evaluate`` run kept on disk with its seconds a photo, and the sets of photos the
+quarter-turn benchmarks turn (:func:`photo_set`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import platform
 import subprocess
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -90,6 +92,37 @@ def turned_photo(rgb: np.ndarray, K: np.ndarray, turn: int) -> tuple[np.ndarray,
     h, w = rgb.shape[:2]
     K_t, R, _ = (m.numpy() for m in quarter_turn(torch.from_numpy(K), w, h, turn))
     return np.ascontiguousarray(np.rot90(rgb, turn)), K_t, R
+
+
+@dataclass
+class PhotoSet:
+    """Photos to turn: ``name``, their ``paths``, which count in a strict tally (``strict``: all
+    but an upright-photos set's ambiguous ones), their ``(3, 3)`` intrinsics and up vectors
+    (``None`` for a set with no truth)."""
+
+    name: str
+    paths: list[Path]
+    strict: np.ndarray
+    K: list[np.ndarray] | None
+    up: list[np.ndarray] | None
+
+
+def photo_set(spec: str) -> PhotoSet:
+    """A set in the manifest format (``FOLDER``), or a split of an upright-photos folder
+    (``FOLDER:val``, ``FOLDER:train``, ``FOLDER:all``; :mod:`uprightnet.data.photos`)."""
+    from uprightnet.data.manifest import read_manifest, resolve_image_path
+    from uprightnet.data.photos import read_photos
+
+    folder, _, split = spec.partition(":")
+    if split:
+        entries = read_photos(folder, split)
+        paths = [Path(folder) / e["image"] for e in entries]
+        strict = np.array([not e.get("ambiguous", False) for e in entries])
+        return PhotoSet(f"{Path(folder).name}:{split}", paths, strict, None, None)
+    _, manifest = read_manifest(folder)
+    paths = [resolve_image_path(folder, e) for e in manifest]
+    K, up = [e.K for e in manifest], [e.up for e in manifest]
+    return PhotoSet(Path(folder).name, paths, np.ones(len(paths), bool), K, up)
 
 
 def evaluated(data: str, folder: Path, options: list[str], force: bool = False) -> Path:

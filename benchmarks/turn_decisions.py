@@ -1,7 +1,9 @@
 """The quarter-turn decision replayed over its settings, from each photo's saved classifier answers.
 
-Run: ``python -m benchmarks.turn_decisions --sets data/val_crops data/streets_test640
-data/synth_test640 --weights 1.5 2 2.25 2.5 3``. Each quarter-turn classifier of ``--models``
+Run: ``python -m benchmarks.turn_decisions --sets ../shared/realdata/upright_photos:val
+../shared/realdata/{pano_crops_dev,yud_train,sunrgbd} --weights 1.5 2 2.25 2.5 3 --thresholds 0.9
+0.99 0.998`` (a set: a folder in the manifest format, or a split of an upright-photos folder,
+:func:`benchmarks.common.photo_set`). Each quarter-turn classifier of ``--models``
 (registry names or checkpoints; default the shipped one) is asked once per photo of each set, as
 the estimator asks it (:meth:`uprightnet.inference.Estimator.turn_probabilities`: the centre
 square, and all ``orientation_views`` squares). Its four looks at every turn of a square make its
@@ -11,8 +13,10 @@ resampling), so the answers for every turn come from one pass; the estimator's o
 classifier's weight (``--weights``), a second classifier's answer (over all its views) in the
 place of the network's orientation head (``--second-weights``, with two ``--models``) and the
 threshold. Prints, per
-setting and set, the share of upright photos left upright, of turned photos found (1, 2, 3
-counter-clockwise quarter-turns) and of turned photos turned the wrong way. ``benchmarks.turns``
+setting and set, how many upright photos are turned (of the strict count: an upright-photos set's
+ambiguous photos left out; and of all), the share of turned photos found (1, 2, 3 counter-clockwise
+quarter-turns, strict) and of turned photos turned the wrong way: swept over the thresholds, the
+curve of found against false turns. ``benchmarks.turns``
 measures the same decision end to end, with the estimate's error; this one sets its weights in
 seconds once the answers are saved (``--cache``).
 """
@@ -27,70 +31,68 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import header
+from benchmarks.common import PhotoSet, header, photo_set
 from uprightnet.data.images import load_image
-from uprightnet.data.manifest import read_manifest, resolve_image_path
 from uprightnet.inference import Estimator, EstimatorConfig, turn_decision
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, resolve
 
 
-def answers(model: str, folder: Path, side: int) -> tuple[np.ndarray, np.ndarray]:
+def answers(model: str, photos: PhotoSet, side: int) -> tuple[np.ndarray, np.ndarray]:
     """``(N, 4)`` the classifier's answers for each upright photo's centre square and ``(N, 4)``
     for all its views, as the estimator asks, its squares resized to ``side`` pixels."""
     config = EstimatorConfig(method="network", orientation_model=model, orientation_side=side)
     estimator = Estimator(config)
     centres, views = [], []
-    for entry in read_manifest(folder)[1]:
-        rgb = load_image(resolve_image_path(folder, entry)).rgb
+    for path in photos.paths:
+        rgb = load_image(path).rgb
         centre = estimator.turn_probabilities(rgb, views=1)
         centres.append(centre)
         views.append(estimator.turn_probabilities(rgb, centre=centre))
     return np.array(centres), np.array(views)
 
 
-def cached_answers(model: str, folder: Path, side: int, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`answers`, read from or written to ``cache`` (a folder) when given, under the model's
-    file name (or registry name) and the set's folder name, and a digest of the model file's path,
-    size and time and the set's path (and the side): another file or set of the same name is
-    asked anew."""
+def cached_answers(model: str, spec: str, side: int, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`answers` for the set ``spec``, read from or written to ``cache`` (a folder) when
+    given, under the model's file name (or registry name) and the set's name, and a digest of the
+    model file's path, size and time and the set's path (and the side): another file or set of
+    the same name is asked anew."""
+    photos = photo_set(spec)
     if cache is None:
-        return answers(model, folder, side)
+        return answers(model, photos, side)
     weights = resolve(model)
     stat = weights.stat()
-    identity = f"{weights.resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{folder.resolve()}"
+    folder, _, split = spec.partition(":")
+    identity = f"{weights.resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{Path(folder).resolve()}|{split}"
     digest = hashlib.sha256(identity.encode()).hexdigest()[:12]
-    path = cache / f"{Path(model).stem}--{folder.resolve().name}--{side}--{digest}.npz"
+    name = photos.name.replace(":", "-")
+    path = cache / f"{Path(model).stem}--{name}--{side}--{digest}.npz"
     if path.is_file():
         with np.load(path) as saved:
             return saved["centres"], saved["views"]
-    centres, views = answers(model, folder, side)
+    centres, views = answers(model, photos, side)
     cache.mkdir(parents=True, exist_ok=True)
     np.savez(path, centres=centres, views=views)
     return centres, views
 
 
-def rates(
+def decisions(
     config: EstimatorConfig,
     first: tuple[np.ndarray, np.ndarray],
     second: tuple[np.ndarray, np.ndarray] | None,
-) -> tuple[np.ndarray, float]:
-    """``(4,)`` the share of photos turned by 0-3 quarter-turns whose turn the decision finds (for
-    0: left upright), and the share of the turned ones it turns the wrong way."""
-    found = np.zeros(4)
-    wrong = 0
+) -> np.ndarray:
+    """``(N, 4)`` the turn the decision finds for each photo turned by 0-3 quarter-turns."""
     count = len(first[0])
+    out = np.zeros((count, 4), int)
     for t, i in itertools.product(range(4), range(count)):
         centre, views = (np.roll(a[i], t) for a in first)
         other = None if second is None else np.roll(second[1][i], t)
-        turn, _ = turn_decision(centre, other, config, lambda v=views: v)  # type: ignore[misc]
-        found[t] += turn == t
-        wrong += t > 0 and turn not in (0, t)
-    return found / count, wrong / (3 * count)
+        out[i, t], _ = turn_decision(centre, other, config, lambda v=views: v)  # type: ignore[misc]
+    return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--sets", nargs="+", type=Path, required=True, help="sets of upright photos")
+    parser.add_argument("--sets", nargs="+", required=True, help="sets of upright photos")
     parser.add_argument(
         "--models", nargs="+", default=[DEFAULT_ORIENTATION_MODEL], help="one or two classifiers"
     )
@@ -109,7 +111,9 @@ def main() -> None:
     print(header("the quarter-turn decision over its settings"))
     print(f"# models {' + '.join(args.models)}, squares of {args.side} px")
     saved = {(m, s): cached_answers(m, s, args.side, args.cache) for m in args.models for s in args.sets}
-    print("| weight | second | threshold | set | n | upright kept | found 1 / 2 / 3 | turned wrongly |")
+    strict = {s: photo_set(s).strict for s in args.sets}
+    columns = ["weight", "second", "threshold", "set", "n strict / all", "upright turned, strict / all"]
+    print("| " + " | ".join([*columns, "found 1 / 2 / 3", "turned wrongly"]) + " |")
     print("|---|---|---|---|---|---|---|---|")
     second_weights = args.second_weights if len(args.models) == 2 else [0.0]
     for weight, second_weight, threshold in itertools.product(args.weights, second_weights, args.thresholds):
@@ -119,13 +123,18 @@ def main() -> None:
             head_turn_weight=second_weight,
             turn_threshold=threshold,
         )
-        for folder in args.sets:
-            first = saved[args.models[0], folder]
-            second = saved[args.models[1], folder] if len(args.models) == 2 else None
-            found, wrong = rates(config, first, second)
+        for spec in args.sets:
+            first = saved[args.models[0], spec]
+            second = saved[args.models[1], spec] if len(args.models) == 2 else None
+            turns, keep = decisions(config, first, second), strict[spec]
+            false_all = int((turns[:, 0] != 0).sum())
+            false_strict = int((turns[keep, 0] != 0).sum())
+            found = (turns[keep] == np.arange(4)).mean(0)
+            wrong = ((turns[keep, 1:] != 0) & (turns[keep, 1:] != np.arange(1, 4))).mean()
             print(
-                f"| {weight:g} | {second_weight:g} | {threshold:g} | {folder.name} | {len(first[0])} "
-                f"| {found[0]:.3f} | {found[1]:.2f} / {found[2]:.2f} / {found[3]:.2f} | {wrong:.3f} |"
+                f"| {weight:g} | {second_weight:g} | {threshold:g} | {photo_set(spec).name} "
+                f"| {int(keep.sum())} / {len(keep)} | {false_strict} / {false_all} "
+                f"| {found[1]:.3f} / {found[2]:.3f} / {found[3]:.3f} | {wrong:.3f} |"
             )
 
 

@@ -26,6 +26,7 @@ import torch
 from torch import Tensor, nn
 
 from benchmarks.common import header
+from uprightnet.checkpoints import save_checkpoint
 from uprightnet.config import to_dict
 from uprightnet.data.images import load_image
 from uprightnet.data.manifest import read_manifest, resolve_image_path
@@ -35,7 +36,6 @@ from uprightnet.models import ModelConfig
 from uprightnet.models.orientation import OrientationNet, combine_turns
 from uprightnet.models.uprightnet import LITE_MEAN, LITE_STD, LiteEncoder, grid_pool
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, load_model
-from uprightnet.training.checkpoint import save_checkpoint
 
 IMAGENET_ENCODERS = {
     "imagenet": "efficientnet-lite0",

@@ -11,12 +11,12 @@ from pathlib import Path
 
 import torch
 
-from uprightnet.training.checkpoint import load_checkpoint, save_checkpoint
+from uprightnet.checkpoints import load_checkpoint, save_checkpoint
 
 
 def quantize_int8(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     """Convolution and linear weights (4-d or 2-d, 4096+ values) as int8 with one float32 scale per
-    output channel: ``KEY`` -> ``KEY.int8`` and ``KEY.scale`` (see ``registry.dequantize``)."""
+    output channel: ``KEY`` -> ``KEY.int8`` and ``KEY.scale`` (see ``uprightnet.checkpoints.dequantize``)."""
     out: dict[str, torch.Tensor] = {}
     for key, value in state.items():
         if value.is_floating_point() and value.ndim in (2, 4) and value.numel() >= 4096:

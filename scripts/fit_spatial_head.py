@@ -20,10 +20,10 @@ import time
 
 import torch
 
+from uprightnet.checkpoints import save_checkpoint
 from uprightnet.cli.train import load_train_config
 from uprightnet.config import to_dict
 from uprightnet.models.baselines import BaselineNet, baseline_losses
-from uprightnet.training.checkpoint import save_checkpoint
 from uprightnet.training.loop import Trainer
 
 

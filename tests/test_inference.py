@@ -336,10 +336,10 @@ def model_that_says(tmp_path, turned: int, strength: float = 20.0):
     """The shipped UprightNet with an orientation head that always answers ``turned``."""
     import dataclasses
 
+    from uprightnet.checkpoints import save_checkpoint
     from uprightnet.config import to_dict
     from uprightnet.models import UprightNet
     from uprightnet.registry import load_model
-    from uprightnet.training.checkpoint import save_checkpoint
 
     base = load_model("real-lite0-turns")
     config = dataclasses.replace(base.config, orientation_head=True)

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import torch
 
+from uprightnet.checkpoints import GZIP_MAGIC, load_checkpoint, save_checkpoint
 from uprightnet.data.synthetic.config import SynthConfig
 from uprightnet.data.synthetic.sample import render_sample
 from uprightnet.evaluation.metrics import errors_deg
 from uprightnet.registry import DEFAULT_MODEL, MODELS, WEIGHTS_DIR, load_model, resolve
-from uprightnet.training.checkpoint import GZIP_MAGIC, load_checkpoint, save_checkpoint
 
 
 def test_shipped_model_file_is_small_and_registered():
@@ -47,7 +47,7 @@ def test_int8_weights_round_trip():
 
     import torch
 
-    from uprightnet.registry import dequantize
+    from uprightnet.checkpoints import dequantize
 
     spec = importlib.util.spec_from_file_location(
         "export_model", Path(__file__).resolve().parents[1] / "scripts" / "export_model.py"

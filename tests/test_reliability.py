@@ -237,7 +237,7 @@ def test_unwritable_out_for_synth_and_train(tmp_path, capsys):
 
 
 def test_checkpoint_whose_config_does_not_match_its_tensors(tmp_path, capsys):
-    from uprightnet.training.checkpoint import load_checkpoint, save_checkpoint
+    from uprightnet.checkpoints import load_checkpoint, save_checkpoint
 
     state = load_checkpoint(Path("uprightnet/weights/uprightnet-synthetic-r18.pt"))
     state["model_config"] = {**state["model_config"], "decoder_width": 8}
@@ -372,7 +372,7 @@ def test_no_pillow_bomb_warning_reaches_the_user(tmp_path, recwarn):
 def test_disk_full_during_a_save(tmp_path, capsys, monkeypatch):
     import errno
 
-    import uprightnet.training.checkpoint as checkpoint
+    import uprightnet.checkpoints as checkpoint
 
     def full(obj, path):
         Path(path).write_bytes(b"partial")

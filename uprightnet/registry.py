@@ -2,7 +2,8 @@
 
 Weights load with ``weights_only=True`` and ``strict=True`` (a mismatch is an error, never a
 silent partial load). The shipped models are stored in int8 or float16 inside the package and used
-in float32.
+in float32 (:func:`uprightnet.checkpoints.dequantize`). The registry sits on the models and the
+checkpoint reader, below training and inference, which both load networks from it.
 """
 
 from __future__ import annotations
@@ -54,29 +55,12 @@ def resolve(name_or_path: str | None = None) -> Path:
     return path
 
 
-def dequantize(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    """float32 weights from a stored state: float16 as it is, ``KEY.int8`` times ``KEY.scale``
-    (one scale per output channel; ``scripts/export_model.py --int8``)."""
-    out: dict[str, torch.Tensor] = {}
-    for key, value in state.items():
-        if key.endswith(".scale") and key[: -len(".scale")] + ".int8" in state:
-            continue
-        if key.endswith(".int8"):
-            base = key[: -len(".int8")]
-            scale = state[base + ".scale"].float()
-            out[base] = value.float() * scale.view(-1, *([1] * (value.ndim - 1)))
-        else:
-            out[key] = value.float() if value.is_floating_point() else value
-    return out
-
-
 def load_model(name_or_path: str | None = None, device: str | torch.device = "cpu") -> nn.Module:
     """The checkpoint's network (an :class:`~uprightnet.models.UprightNet`, or a baseline of
     :mod:`uprightnet.models.baselines`) in eval mode on ``device`` (float32 weights)."""
-    from uprightnet.config import ConfigError, from_dict
+    from uprightnet.checkpoints import dequantize, load_checkpoint
+    from uprightnet.config import ConfigError, check_device, from_dict
     from uprightnet.models import ModelConfig, build_model
-    from uprightnet.training.checkpoint import load_checkpoint
-    from uprightnet.training.config import check_device
 
     check_device(str(device))
     path = resolve(name_or_path)

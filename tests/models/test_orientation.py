@@ -73,9 +73,9 @@ def test_a_classifier_trains_on_turned_squares_and_keeps_its_best_by_accuracy(tm
 
 
 def test_the_estimator_asks_the_classifier_about_the_photos_centre_square(tmp_path, monkeypatch):
+    from uprightnet.checkpoints import save_checkpoint
     from uprightnet.config import to_dict
     from uprightnet.inference import Estimator, EstimatorConfig
-    from uprightnet.training.checkpoint import save_checkpoint
 
     torch.manual_seed(2)
     config = ModelConfig(head="orientation")

@@ -180,6 +180,14 @@ def open_source(spec: str, data_config: Any, for_training: bool = True) -> Array
         return PanoramaTrainSource(
             root, length, crops, data_config.synthetic_seed, split, data_config.pano_val_fraction
         )
+    if spec.startswith(("photos:", "photos-val:")):
+        from uprightnet.data.photos import UprightPhotoSource
+
+        kind, root = spec.split(":", 1)
+        split = "val" if kind == "photos-val" else "train"
+        size = (data_config.width, data_config.height)
+        length = data_config.photo_length if split == "train" else None
+        return UprightPhotoSource(root, size, split, data_config.synthetic_seed, length)
     if spec == "synthetic":
         from uprightnet.data.synthetic.config import SynthConfig
 

@@ -33,16 +33,32 @@ from collections import deque
 from collections.abc import Generator, Iterable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from uprightnet.data.images import ImageError
 
 if TYPE_CHECKING:
-    from uprightnet.inference.estimator import Estimator
     from uprightnet.inference.images import ImageLike
     from uprightnet.inference.result import Estimate
 
 __all__ = ["can_fork", "estimate_in_processes", "usable_cores"]
+
+
+class Estimates(Protocol):
+    """What the workers need of an estimator (:class:`~uprightnet.inference.Estimator` is one;
+    this module sits below it and names only this)."""
+
+    def load_networks(self, return_maps: bool = False) -> None: ...
+
+    def estimate(
+        self,
+        image: ImageLike,
+        K: Any = None,
+        focal_px: float | None = None,
+        fov_deg: float | None = None,
+        return_maps: bool = False,
+    ) -> Estimate: ...
+
 
 _FORKED: dict[str, Any] = {}  # the estimator the workers inherit (set in the parent before forking)
 
@@ -100,12 +116,12 @@ def _answer(future: Future[Estimate | Exception | None]) -> Estimate | Exception
 
 
 def estimate_in_processes(
-    estimator: Estimator, images: Iterable[ImageLike], workers: int, **kwargs: Any
+    estimator: Estimates, images: Iterable[ImageLike], workers: int, **kwargs: Any
 ) -> Generator[Estimate | Exception, None, None]:
-    """:meth:`Estimator.estimate` of each image (``kwargs``: its ``K``, ``focal_px``, ``fov_deg``,
-    ``return_maps``) in ``workers`` forked processes of one thread each; yields, in order, an
-    :class:`Estimate` or the :class:`ImageError` / ``ValueError`` of an image that could not be
-    used. Needs :func:`can_fork`."""
+    """``estimator.estimate`` (:meth:`Estimator.estimate`) of each image (``kwargs``: its ``K``,
+    ``focal_px``, ``fov_deg``, ``return_maps``) in ``workers`` forked processes of one thread
+    each; yields, in order, an :class:`Estimate` or the :class:`ImageError` / ``ValueError`` of an
+    image that could not be used. Needs :func:`can_fork`."""
     if not can_fork():
         raise RuntimeError("worker processes need fork (Linux); use Estimator.estimate_iter")
     estimator.load_networks(return_maps=bool(kwargs.get("return_maps")))  # loaded once, shared

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
+from uprightnet.config import check_device
 from uprightnet.models.uprightnet import ModelConfig
 
 
@@ -15,9 +16,11 @@ class DataConfig:
     """``synthetic`` (rooms rendered on the fly), or a folder in the manifest format with normals
     (``uprightnet synth`` output), or ``interiornet:ROOT`` / ``scannet:ROOT``, or ``panos:ROOT``
     (random crops of real upright panoramas, e.g. ``shared/realdata/panos_train``: up vector only),
-    or several joined by ``+``."""
+    or ``photos:ROOT`` (crops of real photos stored upright, ``shared/realdata/upright_photos``: for
+    the quarter-turn classifier only, :mod:`uprightnet.data.photos`), or several joined by ``+``."""
     val: str | None = None
-    """Same forms as ``train`` (``panos-val:ROOT``: crops of the held-out panorama groups);
+    """Same forms as ``train`` (``panos-val:ROOT``: crops of the held-out panorama groups;
+    ``photos-val:ROOT``: the held-out upright photos);
     ``None`` skips validation."""
     synthetic_seed: int = 1
     synthetic_length: int = 20000
@@ -44,6 +47,8 @@ class DataConfig:
     """Validate on at most this many samples."""
     pano_length: int = 2400
     """``panos:`` sources: crops per epoch."""
+    photo_length: int | None = None
+    """``photos:`` sources: crops per epoch (default one per photo)."""
     pano_val_fraction: float = 0.15
     """``panos:`` sources: share of the panoramas held out (whole groups) for ``panos-val:``."""
 
@@ -141,26 +146,6 @@ class TrainConfig:
             raise ValueError("loss.turns needs an orientation head: set model.orientation_head=true")
         if classifier and self.loss.turns <= 0:
             raise ValueError("model.head=orientation learns from loss.turns alone: set loss.turns > 0")
-
-
-def check_device(name: str, allow_auto: bool = False) -> None:
-    """Raise ``ValueError`` for a device torch does not know, or one this machine does not have."""
-    import torch
-
-    if allow_auto and name == "auto":
-        return
-    try:
-        device = torch.device(name)
-    except (RuntimeError, TypeError):
-        raise ValueError(f"unknown device {name!r} (use cpu, cuda, cuda:N or mps)") from None
-    if device.type == "cuda" and not torch.cuda.is_available():
-        raise ValueError(f"device {name!r}: CUDA is not available on this machine")
-    if device.type == "cuda" and device.index is not None and device.index >= torch.cuda.device_count():
-        raise ValueError(f"device {name!r}: this machine has {torch.cuda.device_count()} CUDA devices")
-    if device.type == "mps" and not torch.backends.mps.is_available():
-        raise ValueError(f"device {name!r}: MPS is not available on this machine")
-    if device.type not in ("cpu", "cuda", "mps"):
-        raise ValueError(f"unsupported device {name!r} (use cpu, cuda, cuda:N or mps)")
 
 
 def _at_least(config: object, names: tuple[str, ...], low: int) -> None:

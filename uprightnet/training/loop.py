@@ -29,6 +29,7 @@ import torch.distributed as dist
 from torch import Tensor
 from torch.utils.data import DataLoader, Sampler
 
+from uprightnet.checkpoints import load_checkpoint, save_checkpoint
 from uprightnet.config import to_dict
 from uprightnet.data.datasets import TrainView, open_source
 from uprightnet.data.synthetic.dataset import worker_init
@@ -37,7 +38,6 @@ from uprightnet.models import build_model
 from uprightnet.models.baselines import BaselinePrediction, baseline_losses
 from uprightnet.models.uprightnet import Prediction
 from uprightnet.precision import autocast_dtype
-from uprightnet.training.checkpoint import load_checkpoint, save_checkpoint
 from uprightnet.training.config import TrainConfig
 from uprightnet.training.losses import frame_loss, gradient_loss, orientation_loss
 from uprightnet.training.run_folder import RunLock, RunLockedError, TensorBoard, append_csv, truncate_csv
@@ -323,7 +323,8 @@ class Trainer:
     def init_from(self, name: str) -> None:
         """Weights from a checkpoint or registry model; keys it lacks must be new heads (an orientation
         or a spatial head: they start as built)."""
-        from uprightnet.registry import dequantize, resolve
+        from uprightnet.checkpoints import dequantize
+        from uprightnet.registry import resolve
 
         path = resolve(name)
         state = dequantize(load_checkpoint(path, map_location="cpu")["model"])

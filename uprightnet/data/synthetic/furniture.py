@@ -17,7 +17,7 @@ from uprightnet.data.synthetic.mesh import Material, MeshBuilder, Surface
 from uprightnet.data.synthetic.textures import TextureBank
 
 if TYPE_CHECKING:
-    from uprightnet.data.synthetic.rooms import Room
+    from uprightnet.data.synthetic.floorplan import Room
 
 
 @dataclass

@@ -18,10 +18,11 @@ import numpy as np
 from uprightnet.data.manifest import pitch_roll_deg
 from uprightnet.data.synthetic.camera import Camera, camera_rotation, intrinsics
 from uprightnet.data.synthetic.config import CameraConfig, SynthConfig
+from uprightnet.data.synthetic.floorplan import Room
 from uprightnet.data.synthetic.mesh import Surface
 from uprightnet.data.synthetic.post import develop
 from uprightnet.data.synthetic.render import PathTracer, RayScene
-from uprightnet.data.synthetic.rooms import Room, generate_room
+from uprightnet.data.synthetic.rooms import generate_room
 from uprightnet.data.synthetic.streets import generate_street, sample_street_camera
 from uprightnet.data.synthetic.textures import texture_bank
 

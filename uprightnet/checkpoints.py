@@ -1,5 +1,7 @@
 """Checkpoints: written atomically (write, then rename), read with ``weights_only=True``; a
-gzip-compressed checkpoint (``compress=True``: the shipped models, a tenth smaller) reads alike."""
+gzip-compressed checkpoint (``compress=True``: the shipped models, a tenth smaller) reads alike;
+stored int8 / float16 weights back to float32 (:func:`dequantize`). Below training and the
+registry, which both read checkpoints."""
 
 from __future__ import annotations
 
@@ -52,3 +54,19 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     if not isinstance(state, dict) or state.get("format") != FORMAT or "model" not in state:
         raise ValueError(f"{path} is not an uprightnet checkpoint (format {FORMAT})")
     return state
+
+
+def dequantize(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """float32 weights from a stored state: float16 as it is, ``KEY.int8`` times ``KEY.scale``
+    (one scale per output channel; ``scripts/export_model.py --int8``)."""
+    out: dict[str, torch.Tensor] = {}
+    for key, value in state.items():
+        if key.endswith(".scale") and key[: -len(".scale")] + ".int8" in state:
+            continue
+        if key.endswith(".int8"):
+            base = key[: -len(".int8")]
+            scale = state[base + ".scale"].float()
+            out[base] = value.float() * scale.view(-1, *([1] * (value.ndim - 1)))
+        else:
+            out[key] = value.float() if value.is_floating_point() else value
+    return out
