@@ -16,9 +16,10 @@ threshold. Prints, per
 setting and set, how many upright photos are turned (of the strict count: an upright-photos set's
 ambiguous photos left out; and of all), the share of turned photos found (1, 2, 3 counter-clockwise
 quarter-turns, strict) and of turned photos turned the wrong way: swept over the thresholds, the
-curve of found against false turns. ``benchmarks.turns``
-measures the same decision end to end, with the estimate's error; this one sets its weights in
-seconds once the answers are saved (``--cache``).
+curve of found against false turns. ``--line-rule`` replays the line evidence beside it (no
+quarter-turn of a photo with a strong vertical family as stored unless the decision is sure).
+``benchmarks.turns`` measures the same decision end to end, with the estimate's error; this one
+sets its weights in seconds once the answers are saved (``--cache``).
 """
 
 from __future__ import annotations
@@ -34,6 +35,8 @@ import numpy as np
 from benchmarks.common import PhotoSet, header, photo_set
 from uprightnet.data.images import load_image
 from uprightnet.inference import Estimator, EstimatorConfig, turn_decision
+from uprightnet.inference.turns import axis_line_strength
+from uprightnet.lines.detect import detect_segments
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, resolve
 
 
@@ -49,6 +52,17 @@ def answers(model: str, photos: PhotoSet, side: int) -> tuple[np.ndarray, np.nda
         centres.append(centre)
         views.append(estimator.turn_probabilities(rgb, centre=centre))
     return np.array(centres), np.array(views)
+
+
+def line_strengths(spec: str) -> np.ndarray:
+    """``(N, 2)`` :func:`axis_line_strength` of each upright photo's segments, found as the
+    estimator finds them (``EstimatorConfig.lines_max_pixels``)."""
+    out = []
+    for path in photo_set(spec).paths:
+        rgb = load_image(path).rgb
+        segments = detect_segments(rgb, max_pixels=EstimatorConfig.lines_max_pixels)
+        out.append(axis_line_strength(segments, rgb.shape[1], rgb.shape[0]))
+    return np.array(out)
 
 
 def cached_answers(model: str, spec: str, side: int, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
@@ -75,18 +89,45 @@ def cached_answers(model: str, spec: str, side: int, cache: Path | None) -> tupl
     return centres, views
 
 
+def cached_lines(spec: str, cache: Path | None) -> np.ndarray:
+    """:func:`line_strengths`, read from or written to ``cache`` when given (by the set's path)."""
+    if cache is None:
+        return line_strengths(spec)
+    folder, _, split = spec.partition(":")
+    digest = hashlib.sha256(f"{Path(folder).resolve()}|{split}".encode()).hexdigest()[:12]
+    path = cache / f"lines--{photo_set(spec).name.replace(':', '-')}--{digest}.npy"
+    if path.is_file():
+        return np.load(path)  # type: ignore[no-any-return]
+    strengths = line_strengths(spec)
+    cache.mkdir(parents=True, exist_ok=True)
+    np.save(path, strengths)
+    return strengths
+
+
 def decisions(
     config: EstimatorConfig,
     first: tuple[np.ndarray, np.ndarray],
     second: tuple[np.ndarray, np.ndarray] | None,
+    lines: np.ndarray | None = None,
+    line_rule: tuple[float, float] | None = None,
 ) -> np.ndarray:
-    """``(N, 4)`` the turn the decision finds for each photo turned by 0-3 quarter-turns."""
+    """``(N, 4)`` the turn the decision finds for each photo turned by 0-3 quarter-turns.
+
+    ``line_rule`` ``(strength, sure)`` with ``lines`` (:func:`line_strengths` of the upright
+    photos): a quarter-turn is not made where the photo as stored has a strong vertical family
+    (its segments along the columns at least ``strength`` diagonals and twice those along the
+    rows) unless the decision's probability of it is at least ``sure``."""
     count = len(first[0])
     out = np.zeros((count, 4), int)
     for t, i in itertools.product(range(4), range(count)):
         centre, views = (np.roll(a[i], t) for a in first)
         other = None if second is None else np.roll(second[1][i], t)
-        out[i, t], _ = turn_decision(centre, other, config, lambda v=views: v)  # type: ignore[misc]
+        turn, probs = turn_decision(centre, other, config, lambda v=views: v)  # type: ignore[misc]
+        if line_rule is not None and lines is not None and turn % 2 == 1 and probs is not None:
+            vertical, horizontal = lines[i] if t % 2 == 0 else lines[i][::-1]  # as stored
+            if vertical >= line_rule[0] and vertical >= 2 * horizontal and probs[turn] < line_rule[1]:
+                turn = 0
+        out[i, t] = turn
     return out
 
 
@@ -103,6 +144,15 @@ def main() -> None:
     parser.add_argument("--thresholds", type=float, nargs="+", default=[EstimatorConfig.turn_threshold])
     parser.add_argument("--cache", type=Path, default=None, help="a folder for the saved answers")
     parser.add_argument(
+        "--line-rule",
+        type=float,
+        nargs=2,
+        metavar=("STRENGTH", "SURE"),
+        default=None,
+        help="also replay the line rule: no quarter-turn of a photo whose segments along its columns "
+        "reach STRENGTH diagonals (and twice those along its rows) below probability SURE",
+    )
+    parser.add_argument(
         "--side", type=int, default=EstimatorConfig.orientation_side, help="the classifier's squares, pixels"
     )
     args = parser.parse_args()
@@ -112,27 +162,39 @@ def main() -> None:
     print(f"# models {' + '.join(args.models)}, squares of {args.side} px")
     saved = {(m, s): cached_answers(m, s, args.side, args.cache) for m in args.models for s in args.sets}
     strict = {s: photo_set(s).strict for s in args.sets}
-    columns = ["weight", "second", "threshold", "set", "n strict / all", "upright turned, strict / all"]
+    lines = {s: cached_lines(s, args.cache) for s in args.sets} if args.line_rule else {}
+    rules = [None, tuple(args.line_rule)] if args.line_rule else [None]
+    columns = [
+        "weight",
+        "second",
+        "threshold",
+        "line rule",
+        "set",
+        "n strict / all",
+        "upright turned, strict / all",
+    ]
     print("| " + " | ".join([*columns, "found 1 / 2 / 3", "turned wrongly"]) + " |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     second_weights = args.second_weights if len(args.models) == 2 else [0.0]
-    for weight, second_weight, threshold in itertools.product(args.weights, second_weights, args.thresholds):
+    grid = itertools.product(args.weights, second_weights, args.thresholds, rules)
+    for weight, second_weight, threshold, rule in grid:
         config = replace(
             EstimatorConfig(),
             classifier_turn_weight=weight,
             head_turn_weight=second_weight,
             turn_threshold=threshold,
         )
+        rule_name = "-" if rule is None else f"{rule[0]:g} / {rule[1]:g}"
         for spec in args.sets:
             first = saved[args.models[0], spec]
             second = saved[args.models[1], spec] if len(args.models) == 2 else None
-            turns, keep = decisions(config, first, second), strict[spec]
+            turns, keep = decisions(config, first, second, lines.get(spec), rule), strict[spec]
             false_all = int((turns[:, 0] != 0).sum())
             false_strict = int((turns[keep, 0] != 0).sum())
             found = (turns[keep] == np.arange(4)).mean(0)
             wrong = ((turns[keep, 1:] != 0) & (turns[keep, 1:] != np.arange(1, 4))).mean()
             print(
-                f"| {weight:g} | {second_weight:g} | {threshold:g} | {photo_set(spec).name} "
+                f"| {weight:g} | {second_weight:g} | {threshold:g} | {rule_name} | {photo_set(spec).name} "
                 f"| {int(keep.sum())} / {len(keep)} | {false_strict} / {false_all} "
                 f"| {found[1]:.3f} / {found[2]:.3f} / {found[3]:.3f} | {wrong:.3f} |"
             )
