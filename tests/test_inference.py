@@ -690,3 +690,20 @@ def test_a_photo_turned_by_its_exif_tag_is_not_asked_about_turns(monkeypatch, tm
         assert abs(est.roll_deg - 5.0) < 0.5 and abs(est.pitch_deg - 8.0) < 0.5
     doubting = Estimator(EstimatorConfig(**alone, trust_exif_orientation=False)).estimate(path, K=K)
     assert doubting.turned == 2
+
+
+def test_a_turn_below_the_sure_threshold_is_in_doubt_weak_and_not_confident(monkeypatch):
+    """A turn made at a lowered ``turn_threshold`` but below ``turn_sure`` (the setting that gave
+    no false turn) is marked, weak, and its roll sigma covers the upright answer 90 deg away."""
+    K = intrinsics(520.0, 640, 480)
+    photo = draw_room(up_deg(8.0, 5.0), K)
+    says = np.array([0.02, 0.97, 0.0, 0.01])
+    monkeypatch.setattr(
+        Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None, centre=None: says
+    )
+    config = replace(EstimatorConfig(**CLASSIFIER_ALONE), turn_threshold=0.9, turn_sure=0.99)
+    est = Estimator(config).estimate(photo, K=K)
+    assert est.turned == 1 and est.orientation_doubt and est.weak
+    assert est.sigma_deg[1] >= 90.0 and "orientation in doubt" in est.reason
+    sure = Estimator(replace(config, turn_sure=0.95)).estimate(photo, K=K)
+    assert sure.turned == 1 and not sure.orientation_doubt and sure.sigma_deg[1] < 10.0

@@ -125,6 +125,10 @@ class EstimatorConfig:
     ``classifier_turn_weight``, set on held-out crops, our rooms and our streets: the setting among
     weights 1.5-3 and thresholds 0.98-0.998 that finds the most turned crops where neither it nor a
     step either way turns an upright photo of the three)."""
+    turn_sure: float = 0.998
+    """A turn found with a probability below this (possible where ``turn_threshold`` is set
+    lower) is marked ``Estimate.orientation_doubt``: the threshold that turned no upright photo of
+    the held-out photos and the dev sets (results.md, "Photos stored sideways")."""
     turn_doubt: float = 0.5
     """An estimate whose orientation as reported (upright, or the turn found) has a probability
     below this is marked ``Estimate.orientation_doubt``: the photo may be turned by a quarter-turn
@@ -176,6 +180,8 @@ class EstimatorConfig:
             raise ValueError(f"turn_recheck must be in [0, 1], got {self.turn_recheck!r}")
         if not 0 < self.turn_threshold <= 1:
             raise ValueError(f"turn_threshold must be in (0, 1], got {self.turn_threshold!r}")
+        if not 0 <= self.turn_sure <= 1:
+            raise ValueError(f"turn_sure must be in [0, 1], got {self.turn_sure!r}")
         if not 0 <= self.turn_doubt <= 1:
             raise ValueError(f"turn_doubt must be in [0, 1], got {self.turn_doubt!r}")
         if not 0 < self.default_fov_deg < 180:

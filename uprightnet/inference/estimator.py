@@ -607,7 +607,10 @@ class Estimator:
             est = self._solve(prepared, Kp, source, net, times)
         if probs is not None:
             est.turn_probabilities = probs
-            est.orientation_doubt = bool(probs[turned] < config.turn_doubt)
+            needed = max(config.turn_doubt, config.turn_sure if turned else 0.0)
+            est.orientation_doubt = bool(probs[turned] < needed)
+            if est.orientation_doubt:
+                _doubt_orientation(est, probs)
         est.pixels = prepared.rgb if return_maps else None
         est.exif_orientation = loaded.orientation if loaded is not None else 1
         return est
@@ -756,6 +759,16 @@ class Estimator:
                 raise ValueError(f"a batch must be (B, 3, H, W), got {tuple(images.shape)}")
             images = list(images)
         return [self.estimate(im, **kwargs) for im in images]
+
+
+def _doubt_orientation(est: Estimate, probs: np.ndarray) -> None:
+    """An estimate whose orientation is in doubt is weak, and its roll's sigma covers the next
+    likeliest orientation (a quarter-turn away: 90 deg; upside down: 180 deg)."""
+    other = max((k for k in range(4) if k != est.turned), key=lambda k: probs[k])
+    quarters = min((other - est.turned) % 4, (est.turned - other) % 4)
+    est.sigma_roll = max(est.sigma_roll, quarters * math.pi / 2)
+    est.weak = True
+    est.reason = "; ".join(r for r in (est.reason, est.orientation_note) if r)
 
 
 def _covering(up: torch.Tensor, rival: torch.Tensor, sigma: tuple[float, float]) -> tuple[float, float]:
