@@ -243,7 +243,7 @@ def test_a_second_network_is_asked_where_the_mirror_image_is():
     np.testing.assert_allclose(weak.network_up, both.estimate(blank, K=K).up, atol=1e-6)
     fresh = Estimator(method="hybrid", detect_turns=False, second_model="synthetic-r18")
     lined = fresh.estimate(room, K=K)
-    assert not lined.weak and fresh._second_model is None  # good lines: not even loaded
+    assert not lined.weak and "second_model" not in fresh.networks.loaded()  # good lines: not even loaded
     with pytest.raises(ValueError, match="quarter-turn classifier"):
         Estimator(second_model="orientation-lite0").estimate(blank, K=K)
 
@@ -291,7 +291,7 @@ def test_lines_method_needs_no_network():
     est = Estimator(method="lines")
     K = intrinsics(500.0, 640, 480)
     out = est.estimate(draw_room(up_deg(-8.0, 4.0), K, seed=2), K=K)
-    assert est._model is None and out.network_up is None
+    assert "model" not in est.networks.loaded() and out.network_up is None
     assert out.pitch_deg == pytest.approx(-8.0, abs=0.5)
 
 

@@ -21,9 +21,7 @@ import torch
 
 from uprightnet.data.images import ImageError, LoadedImage
 from uprightnet.geometry import (
-    FOV_LIMITS_DEG,
     centring_rotation,
-    focal_for_fov,
     mirror,
     pitch_roll_from_up,
     quarter_turn,
@@ -32,11 +30,11 @@ from uprightnet.inference.config import EstimatorConfig
 from uprightnet.inference.images import (
     ImageLike,
     as_rgb8,
-    check_focal,
-    focal_from_35mm,
+    given_intrinsics,
     input_intrinsics,
     prepare_image,
 )
+from uprightnet.inference.networks import Networks
 from uprightnet.inference.result import Estimate
 from uprightnet.inference.runtime import ProcessThread
 from uprightnet.inference.turns import square_views, turn_decision
@@ -44,7 +42,6 @@ from uprightnet.lines.detect import detect_segments, working_scale
 from uprightnet.lines.fit import LineConfig, fit_up
 from uprightnet.lines.focal import estimate_focal, focal_from_fov, intrinsics
 from uprightnet.methods import Method
-from uprightnet.models.fusion import fuse_for_inference
 from uprightnet.precision import autocast_dtype
 
 __all__ = ["Estimator", "estimate"]
@@ -96,47 +93,8 @@ class Estimator:
     def __init__(self, config: EstimatorConfig | None = None, **overrides: Any) -> None:
         base = config or EstimatorConfig()
         self.config = replace(base, **overrides) if overrides else base
-        self._model: torch.nn.Module | None = None
-        self._orientation_model: torch.nn.Module | None = None
-        self._second_model: torch.nn.Module | None = None
-        self._maps_model: torch.nn.Module | None = None
+        self.networks = Networks(self.config)
         self._lines_thread = ProcessThread("uprightnet-lines")  # the segments, beside the networks
-
-    def _load(self, name: str | None) -> torch.nn.Module:
-        from uprightnet.registry import load_model
-
-        model = load_model(name, self.config.device)
-        return model.to(memory_format=torch.channels_last)  # 1.5-3x faster convolutions on CPUs
-
-    def _on_runtime(self, model: torch.nn.Module, role: str) -> torch.nn.Module:
-        """``model`` with its encoder on ONNX Runtime where :attr:`EstimatorConfig.runtime` says so
-        (:mod:`uprightnet.inference.runtime`); as it is otherwise."""
-        from uprightnet.inference.runtime import onnx_available, onnx_encoder
-
-        config = self.config
-        device = torch.device(config.device)
-        encoder = getattr(model, "encoder", None)
-        fits = (
-            device.type == "cpu"
-            and autocast_dtype(config.precision, device) is None
-            and isinstance(encoder, torch.nn.Module)
-            and getattr(encoder, "ray_conv", None) is None
-        )
-        if config.runtime == "onnx" and not (fits and onnx_available()):
-            raise ValueError(
-                "runtime onnx needs onnxruntime installed, the CPU, float32 (precision fp32, or auto "
-                "on a CPU without native bfloat16) and a network that takes the image alone"
-            )
-        if config.runtime == "torch" or not fits or not onnx_available():
-            return model
-        assert isinstance(encoder, torch.nn.Module)
-        try:
-            model.encoder = onnx_encoder(encoder, config.threads)
-        except Exception as error:  # an encoder the exporter cannot take: torch runs it, slower
-            if config.runtime == "onnx":
-                raise
-            log.warning("ONNX Runtime could not take the %s encoder (%s); torch runs it", role, error)
-        return model
 
     def _input(self, small: np.ndarray) -> torch.Tensor:
         """``(h, w, 3)`` uint8 -> ``(1, 3, h, w)`` float in [0, 1], channels-last, on the device."""
@@ -156,68 +114,27 @@ class Estimator:
         ):
             yield
 
-    def _load_up_network(self, name: str | None, role: str) -> torch.nn.Module:
-        """An up-vector network (not a quarter-turn classifier) for ``role``."""
-        model = self._load(name)
-        if getattr(getattr(model, "config", None), "classifier", False):
-            raise ValueError(
-                f"{role} {name!r} is a quarter-turn classifier, not an up-vector network: "
-                "give it as orientation_model"
-            )
-        return self._on_runtime(model, role)
-
     @property
     def model(self) -> torch.nn.Module:
-        if self._model is None:
-            self._model = self._load_up_network(self.config.model, "model")
-        return self._model
+        """The up-vector network (:class:`~uprightnet.inference.networks.Networks`)."""
+        return self.networks.model
 
     @property
     def second_model(self) -> torch.nn.Module | None:
-        """The second up-vector network (loaded on first use), or ``None``."""
-        if self._second_model is None and self.config.second_model is not None:
-            self._second_model = self._load_up_network(self.config.second_model, "second_model")
-        return self._second_model
+        return self.networks.second_model
 
     @property
     def maps_model(self) -> torch.nn.Module | None:
-        """The UprightNet of :attr:`EstimatorConfig.maps_model` (loaded on first use), or ``None``."""
-        if self._maps_model is None and self.config.maps_model is not None:
-            model = self._load_up_network(self.config.maps_model, "maps_model")
-            if not hasattr(model, "maps"):
-                raise ValueError(f"maps_model {self.config.maps_model!r} has no per-pixel maps")
-            self._maps_model = model
-        return self._maps_model
+        return self.networks.maps_model
 
     @property
     def orientation_model(self) -> torch.nn.Module | None:
-        """The quarter-turn classifier (loaded on first use), or ``None`` to use the network's head."""
-        if self.config.orientation_model is None:
-            return None
-        if self._orientation_model is None:
-            model = self._load(self.config.orientation_model)
-            if not hasattr(model, "turn_logits"):
-                raise ValueError(
-                    f"orientation_model {self.config.orientation_model!r} does not tell quarter-turns"
-                )
-            # its norms folded into its convolutions: a seventh of its time. Not the up-vector
-            # networks': under bfloat16 the folded weights round differently, which moves their
-            # answers by 0.1 deg in the median (up to 2 deg), and their figures were set unfolded
-            self._orientation_model = self._on_runtime(fuse_for_inference(model), "orientation model")
-        return self._orientation_model
+        return self.networks.orientation_model
 
     def load_networks(self, return_maps: bool = False) -> None:
         """Load now every network an estimate asks (each loads on first use otherwise): before
         worker processes are forked to share them."""
-        config = self.config
-        if config.method != "lines" or return_maps:
-            _ = self.model
-        if return_maps:
-            _ = self.maps_model
-        if config.method != "lines":
-            _ = self.second_model
-            if config.detect_turns:
-                _ = self.orientation_model
+        self.networks.load(return_maps)
 
     def turn_probabilities(
         self,
@@ -410,39 +327,6 @@ class Estimator:
             K = intrinsics(self.default_focal(w, h), w, h)
         return input_intrinsics(K, w, h, self.config.network_area, aspect=self.config.network_aspect)
 
-    def _intrinsics(
-        self,
-        size: tuple[int, int],
-        K: np.ndarray | torch.Tensor | Sequence[Sequence[float]] | None,
-        focal_px: float | None,
-        fov_deg: float | None,
-        focal_35mm: float | None,
-    ) -> tuple[np.ndarray | None, str]:
-        w, h = size
-        given = sum(v is not None for v in (K, focal_px, fov_deg))
-        if given > 1:
-            raise ValueError("give at most one of K, focal_px and fov_deg")
-        if K is not None:
-            Km = np.asarray(K.detach().cpu() if isinstance(K, torch.Tensor) else K, dtype=np.float64)
-            if Km.shape != (3, 3):
-                raise ValueError(f"K must be a 3x3 matrix, got shape {Km.shape}")
-            if not np.isfinite(Km).all():
-                raise ValueError("K must be finite, got NaN or infinite entries")
-            if not (Km[0, 0] > 0 and Km[1, 1] > 0) or abs(np.linalg.det(Km)) < 1e-12:
-                raise ValueError("K must have positive focal lengths")
-            return Km, "given"
-        if focal_px is not None:
-            return intrinsics(check_focal(focal_px, "focal_px"), w, h), "given"
-        if fov_deg is not None:
-            fov = check_focal(fov_deg, "fov_deg")
-            lo, hi = FOV_LIMITS_DEG
-            if not lo <= fov <= hi:
-                raise ValueError(f"fov_deg must be {lo:g}-{hi:g} degrees, got {fov_deg!r}")
-            return intrinsics(float(focal_for_fov(math.radians(fov), w)), w, h), "given"
-        if focal_35mm is not None:
-            return intrinsics(focal_from_35mm(focal_35mm, w, h), w, h), "exif"
-        return None, "unknown"
-
     def estimate(
         self,
         image: ImageLike,
@@ -578,7 +462,7 @@ class Estimator:
         config = self.config
         rgb, loaded, times = prepared.rgb, prepared.loaded, dict(prepared.times)
         h, w = rgb.shape[:2]
-        Kp, source = self._intrinsics((w, h), K, focal_px, fov_deg, loaded.focal_35mm if loaded else None)
+        Kp, source = given_intrinsics((w, h), K, focal_px, fov_deg, loaded.focal_35mm if loaded else None)
         net: tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None] | None = None
         if Kp is None and config.method == "hybrid" and config.estimate_focal:
             model = self.model

@@ -1,10 +1,12 @@
 """Images in: any accepted image as ``(H, W, 3)`` uint8 RGB (:func:`as_rgb8`), the network's
 view of it (:func:`prepare_image`, with its intrinsics :func:`input_intrinsics`), and focal lengths
-given by the caller or by EXIF (:func:`check_focal`, :func:`focal_from_35mm`)."""
+given by the caller or by EXIF (:func:`check_focal`, :func:`focal_from_35mm`) and the intrinsics
+they make (:func:`given_intrinsics`)."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -12,8 +14,18 @@ import torch
 from PIL import Image
 
 from uprightnet.data.images import DEFAULT_MAX_PIXELS, LoadedImage, load_image, to_rgb8
+from uprightnet.geometry import FOV_LIMITS_DEG, focal_for_fov
+from uprightnet.lines.focal import intrinsics
 
-__all__ = ["ImageLike", "as_rgb8", "check_focal", "focal_from_35mm", "input_intrinsics", "prepare_image"]
+__all__ = [
+    "ImageLike",
+    "as_rgb8",
+    "check_focal",
+    "focal_from_35mm",
+    "given_intrinsics",
+    "input_intrinsics",
+    "prepare_image",
+]
 
 ImageLike = str | Path | Image.Image | np.ndarray | torch.Tensor | LoadedImage
 """What :meth:`~uprightnet.inference.Estimator.estimate` accepts as an image."""
@@ -149,3 +161,40 @@ def _as_rgb8(image: ImageLike, max_pixels: int | None) -> tuple[np.ndarray, Load
             return np.clip(np.rint(a * 255), 0, 255).astype(np.uint8), None
         raise ValueError(f"unsupported image dtype {a.dtype} (use uint8, uint16 or floats in [0, 1])")
     raise TypeError(f"unsupported image type {type(image).__name__}")
+
+
+def given_intrinsics(
+    size: tuple[int, int],
+    K: np.ndarray | torch.Tensor | Sequence[Sequence[float]] | None,
+    focal_px: float | None,
+    fov_deg: float | None,
+    focal_35mm: float | None,
+) -> tuple[np.ndarray | None, str]:
+    """The ``(3, 3)`` intrinsics of a ``size = (w, h)`` photo from what the caller gave (at most
+    one of ``K``, ``focal_px`` and ``fov_deg``, the horizontal field of view in degrees) or its
+    EXIF 35 mm focal length, with where they came from (``given``, ``exif``); ``(None,
+    "unknown")`` where neither says. Raises ``ValueError`` for bad values."""
+    w, h = size
+    given = sum(v is not None for v in (K, focal_px, fov_deg))
+    if given > 1:
+        raise ValueError("give at most one of K, focal_px and fov_deg")
+    if K is not None:
+        Km = np.asarray(K.detach().cpu() if isinstance(K, torch.Tensor) else K, dtype=np.float64)
+        if Km.shape != (3, 3):
+            raise ValueError(f"K must be a 3x3 matrix, got shape {Km.shape}")
+        if not np.isfinite(Km).all():
+            raise ValueError("K must be finite, got NaN or infinite entries")
+        if not (Km[0, 0] > 0 and Km[1, 1] > 0) or abs(np.linalg.det(Km)) < 1e-12:
+            raise ValueError("K must have positive focal lengths")
+        return Km, "given"
+    if focal_px is not None:
+        return intrinsics(check_focal(focal_px, "focal_px"), w, h), "given"
+    if fov_deg is not None:
+        fov = check_focal(fov_deg, "fov_deg")
+        lo, hi = FOV_LIMITS_DEG
+        if not lo <= fov <= hi:
+            raise ValueError(f"fov_deg must be {lo:g}-{hi:g} degrees, got {fov_deg!r}")
+        return intrinsics(float(focal_for_fov(math.radians(fov), w)), w, h), "given"
+    if focal_35mm is not None:
+        return intrinsics(focal_from_35mm(focal_35mm, w, h), w, h), "exif"
+    return None, "unknown"
