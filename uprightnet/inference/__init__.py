@@ -33,9 +33,11 @@ caller's image, after EXIF orientation, with the centre of the top-left pixel at
 
 The pieces: :mod:`~uprightnet.inference.config` (:class:`EstimatorConfig`, the single source of
 the defaults), :mod:`~uprightnet.inference.result` (:class:`Estimate`),
-:mod:`~uprightnet.inference.images` (any accepted image to RGB, and the network's view of it),
-:mod:`~uprightnet.inference.turns` (the quarter-turn decision, apart from any network),
-:mod:`~uprightnet.inference.estimator` (:class:`Estimator`, :func:`estimate`) and
+:mod:`~uprightnet.inference.images` (any accepted image to RGB, the network's view of it, the
+intrinsics given by the caller or EXIF), :mod:`~uprightnet.inference.turns` (the quarter-turn
+decision, apart from any network), :mod:`~uprightnet.inference.networks` (the networks, loaded on
+first use), :mod:`~uprightnet.inference.runtime` (ONNX Runtime for the encoders, the helper
+threads), :mod:`~uprightnet.inference.estimator` (:class:`Estimator`, :func:`estimate`) and
 :mod:`~uprightnet.inference.parallel` (many photos in worker processes, each running
 :meth:`Estimator.estimate`).
 """
