@@ -24,7 +24,8 @@ MODELS = {
     "synthetic-r18": "uprightnet-synthetic-r18.pt",
     "orientation-lite0": "uprightnet-orientation-lite0.pt",
 }
-"""Registry names -> files in ``uprightnet/weights``; see ``docs/model-card.md``."""
+"""Registry names -> files in ``uprightnet/weights``; see ``docs/model-card.md`` (and its appendix,
+``docs/model-lineage.md``)."""
 ALIASES = {"real-lite0": "real-lite0-turns"}
 """Old names that keep working: ``real-lite0`` is now its own run continued (the package holds one
 EfficientNet-Lite0 model, to stay within its 25 MB)."""
