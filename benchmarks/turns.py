@@ -1,26 +1,29 @@
 """Photos taken sideways or upside down, without EXIF to say so: does the estimate find the turn?
 
-Run: ``python -m benchmarks.turns --sets ../shared/realdata/{pano_crops_dev,yud_train,sunrgbd}``.
-Every photo of each set is turned by 0, 1, 2 and 3 quarter-turns counter-clockwise
-(``numpy.rot90``, so a roll near -90 k deg) and estimated (``hybrid`` by default; with the set's
-``K`` turned the same way, or ``--intrinsics none``). Prints, per set and turn, how often the
-estimate reports the right turn, how often an upright photo is wrongly turned, how often a photo
-is marked ``orientation_doubt`` (for an upright one, needlessly; for a turned one, where the turn
-was not found), and the angular error against the turned ground truth (mean / median, degrees).
+Run: ``python -m benchmarks.turns --sets ../shared/realdata/upright_photos:val
+../shared/realdata/{pano_crops_dev,yud_train,sunrgbd}`` (a set: a folder in the manifest format,
+or a split of an upright-photos folder, :func:`benchmarks.common.photo_set`). Every photo of each
+set is turned by 0, 1, 2 and 3 quarter-turns counter-clockwise (``numpy.rot90``, so a roll near
+-90 k deg) and estimated (``hybrid`` by default; with the set's ``K`` turned the same way, or
+``--intrinsics none``; a set with no truth gets a nominal 60 deg field of view, which the turn
+decision does not read). Prints, per set and turn, how often the estimate reports the right turn,
+how many upright photos are turned (strict: an upright-photos set's ambiguous ones left out), how
+often a photo is marked ``orientation_doubt`` (for an upright one, needlessly; for a turned one,
+where the turn was not found), and, where the set has truth, the angular error against the turned
+ground truth (mean / median, degrees).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import header, turned_photo
+from benchmarks.common import header, photo_set, turned_photo
 from uprightnet.data.images import load_image
-from uprightnet.data.manifest import read_manifest, resolve_image_path
 from uprightnet.inference import Estimator, EstimatorConfig
+from uprightnet.lines.focal import focal_from_fov, intrinsics
 from uprightnet.methods import METHODS
 
 
@@ -80,31 +83,40 @@ def main() -> None:
     by = f"{orientation} ({args.views} views, {weights})" if orientation else "the network's head"
     by += f", turn prior {' '.join(f'{x:g}' for x in args.turn_prior)}, threshold {args.threshold:g}"
     print(header(f"turned photos, {args.method}, intrinsics {args.intrinsics}, turns told by {by}"))
-    print("| set | turn | n | turn found | turned wrongly | in doubt | not found, in doubt | mean | median |")
+    columns = "set | turn | n | turn found | upright turned / turned wrongly | in doubt | not found, in doubt"
+    print(f"| {columns} | mean | median |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for data in args.sets:
-        folder = Path(data)
-        _, entries = read_manifest(folder)
-        entries = entries[: args.limit]
-        images = [load_image(resolve_image_path(folder, e)) for e in entries]
+    for spec in args.sets:
+        photos = photo_set(spec)
+        count = len(photos.paths) if args.limit is None else min(args.limit, len(photos.paths))
+        images = [load_image(path).rgb for path in photos.paths[:count]]
+        strict = photos.strict[:count]
         for turn in range(4):
             found, wrong, doubt, missed_doubt, errors = 0, 0, 0, 0, []
-            for entry, loaded in zip(entries, images, strict=True):
-                photo, K_t, R = turned_photo(loaded.rgb, entry.K, turn)
-                K = K_t if args.intrinsics == "manifest" else None
+            for i, loaded in enumerate(images):
+                if not strict[i]:
+                    continue
+                h, w = loaded.shape[:2]
+                nominal = intrinsics(focal_from_fov(60.0, w, h), w, h)  # no truth: the decision reads no K
+                K0 = photos.K[i] if photos.K is not None else nominal
+                photo, K_t, R = turned_photo(loaded, K0, turn)
+                K = K_t if args.intrinsics == "manifest" or photos.K is None else None
                 est = estimator.estimate(photo, K=K)
                 found += est.turned == turn
                 wrong += est.turned not in (turn, 0)  # for turn 0: any turn at all
                 doubt += est.orientation_doubt
                 missed_doubt += est.orientation_doubt and est.turned != turn
-                truth = R @ entry.up
-                errors.append(math.degrees(math.acos(float(np.clip(est.up @ truth, -1, 1)))))
-            n = len(entries)
+                if photos.up is not None:
+                    truth = R @ photos.up[i]
+                    errors.append(math.degrees(math.acos(float(np.clip(est.up @ truth, -1, 1)))))
+            n = int(strict.sum())
             e = np.array(errors)
             missed = f"{missed_doubt / (n - found):.2f}" if turn and n > found else "-"
+            mean, median = (f"{e.mean():.2f}", f"{np.median(e):.2f}") if len(e) else ("-", "-")
+            wrongly = f"{wrong}" if turn == 0 else f"{wrong / n:.2f}"
             print(
-                f"| {folder.name} | {turn} | {n} | {found / n:.2f} | {wrong / n:.2f} | {doubt / n:.2f} | "
-                f"{missed} | {e.mean():.2f} | {np.median(e):.2f} |",
+                f"| {photos.name} | {turn} | {n} | {found / n:.2f} | {wrongly} | {doubt / n:.2f} | "
+                f"{missed} | {mean} | {median} |",
                 flush=True,
             )
 
