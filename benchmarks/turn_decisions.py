@@ -177,6 +177,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|")
     second_weights = args.second_weights if len(args.models) == 2 else [0.0]
     grid = itertools.product(args.weights, second_weights, args.thresholds, rules)
+    clean: list[tuple[float, float, str]] = []  # (found on the first set, threshold, setting)
     for weight, second_weight, threshold, rule in grid:
         config = replace(
             EstimatorConfig(),
@@ -185,6 +186,7 @@ def main() -> None:
             turn_threshold=threshold,
         )
         rule_name = "-" if rule is None else f"{rule[0]:g} / {rule[1]:g}"
+        no_false, first_found = True, 0.0
         for spec in args.sets:
             first = saved[args.models[0], spec]
             second = saved[args.models[1], spec] if len(args.models) == 2 else None
@@ -198,6 +200,21 @@ def main() -> None:
                 f"| {int(keep.sum())} / {len(keep)} | {false_strict} / {false_all} "
                 f"| {found[1]:.3f} / {found[2]:.3f} / {found[3]:.3f} | {wrong:.3f} |"
             )
+            no_false = no_false and false_strict == 0
+            first_found = first_found if spec != args.sets[0] else float(found[1:].mean())
+        if no_false:
+            setting = (
+                f"weight {weight:g}, second {second_weight:g}, threshold {threshold:g}, line rule {rule_name}"
+            )
+            clean.append((first_found, threshold, setting))
+    if clean:  # the rule of docs/experiments/2026-12-23-classifier-on-upright-photos.md
+        found, _, setting = max(clean)
+        print(f"# chosen: {setting}: no upright photo turned (strict) on any set, {found:.3f} of the turned")
+        print(
+            f"# photos of {photo_set(args.sets[0]).name} found (mean of 1-3 quarter-turns; ties: the higher threshold)"
+        )
+    else:
+        print("# chosen: none (every setting turns an upright photo of some set)")
 
 
 if __name__ == "__main__":
