@@ -209,9 +209,10 @@ def main() -> None:
             clean.append((first_found, threshold, setting))
     if clean:  # the rule of docs/experiments/2026-12-23-classifier-on-upright-photos.md
         found, _, setting = max(clean)
-        print(f"# chosen: {setting}: no upright photo turned (strict) on any set, {found:.3f} of the turned")
+        name = photo_set(args.sets[0]).name
+        print(f"# chosen: {setting}: no upright photo turned (strict) on any set; of the turned")
         print(
-            f"# photos of {photo_set(args.sets[0]).name} found (mean of 1-3 quarter-turns; ties: the higher threshold)"
+            f"# photos of {name}, {found:.3f} found (mean of 1-3 quarter-turns; ties: the higher threshold)"
         )
     else:
         print("# chosen: none (every setting turns an upright photo of some set)")
