@@ -177,7 +177,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|")
     second_weights = args.second_weights if len(args.models) == 2 else [0.0]
     grid = itertools.product(args.weights, second_weights, args.thresholds, rules)
-    clean: list[tuple[float, float, str]] = []  # (found on the first set, threshold, setting)
+    clean: list[tuple[float, float, bool, str]] = []  # found on the first set, threshold, no rule, setting
     for weight, second_weight, threshold, rule in grid:
         config = replace(
             EstimatorConfig(),
@@ -206,13 +206,14 @@ def main() -> None:
             setting = (
                 f"weight {weight:g}, second {second_weight:g}, threshold {threshold:g}, line rule {rule_name}"
             )
-            clean.append((first_found, threshold, setting))
+            clean.append((first_found, threshold, rule is None, setting))
     if clean:  # the rule of docs/experiments/2026-12-23-classifier-on-upright-photos.md
-        found, _, setting = max(clean)
+        found, _, _, setting = max(clean)  # ties: the higher threshold, then without the line rule
         name = photo_set(args.sets[0]).name
         print(f"# chosen: {setting}: no upright photo turned (strict) on any set; of the turned")
         print(
-            f"# photos of {name}, {found:.3f} found (mean of 1-3 quarter-turns; ties: the higher threshold)"
+            f"# photos of {name}, {found:.3f} found (mean of 1-3 quarter-turns; ties: the higher "
+            "threshold, then no line rule)"
         )
     else:
         print("# chosen: none (every setting turns an upright photo of some set)")

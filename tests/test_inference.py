@@ -522,7 +522,9 @@ def test_combined_turn_probabilities():
 
 def test_the_turn_decision_asks_the_other_views_only_in_doubt_and_keeps_below_the_threshold():
     uniform = (1.0, 1.0, 1.0, 1.0)
-    config = EstimatorConfig(turn_prior=uniform, classifier_turn_weight=1.0, head_turn_weight=1.0)
+    config = EstimatorConfig(
+        turn_prior=uniform, classifier_turn_weight=1.0, head_turn_weight=1.0, turn_threshold=0.998
+    )
     asked = []
 
     def views(answer: np.ndarray) -> Callable[[], np.ndarray]:

@@ -120,12 +120,12 @@ class EstimatorConfig:
     """The classifier looks at the centre square first, and at all ``orientation_views`` only when
     that decision gives an upright photo less than this probability (on held-out and dev photos,
     the same decisions as looking at all of them always, at a third of the cost for most photos)."""
-    turn_threshold: float = 0.998
+    turn_threshold: float = 0.95
     """The probability of one non-zero quarter-turn needed to turn the photo (with
-    ``classifier_turn_weight``, set on held-out crops, our rooms and our streets: the setting among
-    weights 1.5-3 and thresholds 0.98-0.998 that finds the most turned crops where neither it nor a
-    step either way turns an upright photo of the three)."""
-    turn_sure: float = 0.998
+    ``classifier_turn_weight``: the setting among weights 1-5 and thresholds 0.5-0.999 that finds
+    the most turned photos of the held-out upright photos, ``upright_photos:val``, where no upright
+    photo of it or of a dev set is turned; docs/experiments/2026-12-23-classifier-on-upright-photos.md)."""
+    turn_sure: float = 0.95
     """A turn found with a probability below this (possible where ``turn_threshold`` is set
     lower) is marked ``Estimate.orientation_doubt``: the threshold that turned no upright photo of
     the held-out photos and the dev sets (results.md, "Photos stored sideways")."""
@@ -137,8 +137,9 @@ class EstimatorConfig:
     """How often a photo without EXIF orientation comes turned by 0, 1, 2, 3 quarter-turns: the
     quarter-turn answers are multiplied by it (their classifiers learnt from balanced turns), so an
     upside-down answer needs far stronger evidence than a sideways one."""
-    classifier_turn_weight: float = 2.25
-    """The weight of the classifier's answer in the turn decision (see ``head_turn_weight``)."""
+    classifier_turn_weight: float = 4.0
+    """The weight of the classifier's answer in the turn decision (see ``head_turn_weight`` and
+    ``turn_threshold``)."""
     head_turn_weight: float = 0.5
     """With a classifier: the weights of its answer and of the network's own orientation head
     (when it has one) in the decision, ``log P = classifier_turn_weight * log P_classifier +
