@@ -21,6 +21,24 @@ def test_predict_example_prints_angles_and_writes_the_overlay(tmp_path, capsys):
     assert abs(pitch - truth["pitch_deg"]) < 1.0
     assert (tmp_path / "room.overlay.jpg").exists() and (tmp_path / "room.maps.png").exists()
     assert Image.open(tmp_path / "room.overlay.jpg").size == (640, 480)
+    # the maps: three panels, each under its caption (dark text on a white strip)
+    maps = np.asarray(Image.open(tmp_path / "room.maps.png").convert("L"))
+    third = maps.shape[1] // 3
+    for i in range(3):
+        strip, panel = maps[:26, i * third : (i + 1) * third - 4], maps[30:, i * third : (i + 1) * third - 4]
+        assert strip.max() == 255 and (strip < 128).mean() > 0.02  # text on white
+        assert panel.std() > 5  # a map, not an empty strip
+
+
+def test_the_maps_captions_name_each_panel():
+    from uprightnet.visualize import MAP_CAPTIONS, maps_panel
+
+    rng = np.random.default_rng(0)
+    maps = {"frames": rng.uniform(-1, 1, (9, 24, 32)), "layout": rng.uniform(-1, 1, (3, 24, 32))}
+    maps["weights"] = rng.uniform(0, 2, (3, 24, 32))
+    sheet = maps_panel(maps)
+    assert sheet.size[0] >= 3 * 240 and sheet.size[1] > 24 * 8  # upscaled so that the captions fit
+    assert [title.split()[0] for title, _ in MAP_CAPTIONS] == ["surface", "layout", "weights"]
 
 
 def test_predict_folder_json_goes_on_past_bad_files(tmp_path, capsys):
