@@ -7,7 +7,7 @@ under ``TYPE_CHECKING``. The layers, lowest first (``CONTRIBUTING.md`` describes
 1. ``data``, ``lines``, ``models``;
 2. ``registry`` (the shipped networks by name);
 3. ``training``, ``inference``;
-4. what is built on the estimator: ``evaluation``, ``straighten``, ``visualize``, ``export``,
+4. what is built on the estimator: ``evaluation``, ``straighten``, ``visualize``, ``export``, ``serve``,
    ``examples``, and the package's own face (``uprightnet/__init__.py``);
 5. ``cli``.
 """
@@ -24,7 +24,7 @@ LAYERS = (
     ("data", "lines", "models"),
     ("registry",),
     ("training", "inference"),
-    ("evaluation", "straighten", "visualize", "export", "examples", ""),
+    ("evaluation", "straighten", "visualize", "export", "examples", "serve", ""),
     ("cli",),
 )
 

@@ -23,11 +23,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import torch
 
+from uprightnet.data.images import LoadedImage
 from uprightnet.geometry import pitch_roll_from_up, quarter_turn, straighten_homography
 
 __all__ = ["MAX_ASPECT", "MIN_SHARE", "Straightened", "largest_rectangle", "straighten"]
@@ -159,3 +160,16 @@ def _straighten(
         box = (X0, Y0, max(1, min(w, X1) - X0), max(1, min(h, Y1) - Y0))
         warped = warped[box[1] : box[1] + box[3], box[0] : box[0] + box[2]]
     return Straightened(np.ascontiguousarray(warped), H @ A, box, roll_only)
+
+
+def save_options(loaded: LoadedImage, suffix: str) -> dict[str, Any]:
+    """Pillow's ``save`` options that keep a photo's EXIF and ICC profile in its straightened copy
+    (``suffix``: the output's, e.g. ``.jpg``, written at quality 95)."""
+    options: dict[str, Any] = {}
+    if loaded.exif:
+        options["exif"] = loaded.exif
+    if loaded.icc_profile:
+        options["icc_profile"] = loaded.icc_profile
+    if suffix.lower() in (".jpg", ".jpeg"):
+        options["quality"] = 95
+    return options

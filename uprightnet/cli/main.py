@@ -13,10 +13,10 @@ import sys
 from collections.abc import Sequence
 
 from uprightnet import __version__
-from uprightnet.cli import evaluate, export, horizon, pano_crops, predict, straighten, synth, train
+from uprightnet.cli import evaluate, export, horizon, pano_crops, predict, serve, straighten, synth, train
 from uprightnet.cli.common import CliError
 
-VERBS = (predict, straighten, export, horizon, synth, train, evaluate, pano_crops)
+VERBS = (predict, straighten, serve, export, horizon, synth, train, evaluate, pano_crops)
 
 
 def build_parser() -> argparse.ArgumentParser:

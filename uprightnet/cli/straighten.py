@@ -142,7 +142,7 @@ def _straighten_one(
 
     from uprightnet.data.images import DEFAULT_MAX_PIXELS, ImageError, load_image
     from uprightnet.io import atomic_write
-    from uprightnet.straighten import straighten
+    from uprightnet.straighten import save_options, straighten
 
     if out.exists() and image.exists() and out.samefile(image):
         raise CliError(f"{out} is the photo itself: give another -o (the original is kept)")
@@ -156,13 +156,7 @@ def _straighten_one(
     except (ImageError, ValueError, FileNotFoundError) as error:
         raise CliError(str(error)) from None
     picture = Image.fromarray(result.image if result is not None else loaded.rgb)
-    options: dict[str, Any] = {}
-    if loaded.exif:
-        options["exif"] = loaded.exif
-    if loaded.icc_profile:
-        options["icc_profile"] = loaded.icc_profile
-    if out.suffix.lower() in (".jpg", ".jpeg"):
-        options["quality"] = 95
+    options = save_options(loaded, out.suffix)
     try:
         atomic_write(out, lambda tmp: picture.save(tmp, **options))
     except (OSError, ValueError) as error:
