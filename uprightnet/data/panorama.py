@@ -24,6 +24,7 @@ import torch
 import torch.nn.functional as F
 from PIL import Image
 
+from uprightnet.data.epochs import EpochCrops
 from uprightnet.data.synthetic.config import Range, check_camera_ranges
 from uprightnet.geometry import centred_intrinsics, focal_for_fov, leveling_rotation, up_from_pitch_roll
 
@@ -222,7 +223,7 @@ def select_split(folder: Path, split: str, val_fraction: float = VAL_FRACTION) -
     return panos  # type: ignore[no-any-return]
 
 
-class PanoramaTrainSource:
+class PanoramaTrainSource(EpochCrops):
     """Random crops of real gravity-aligned panoramas, for training: exact up vector, no normals.
 
     Item ``i`` of epoch ``e`` is a crop of panorama ``i mod P`` with parameters drawn from
@@ -246,12 +247,6 @@ class PanoramaTrainSource:
         self.panos, self.length, self.config, self.seed = panos, length, config, seed
         self.epoch = 0
         self._cache: dict[int, np.ndarray] = {}
-
-    def set_epoch(self, epoch: int) -> None:
-        self.epoch = epoch
-
-    def __len__(self) -> int:
-        return self.length
 
     def _pano(self, p: int) -> np.ndarray:
         if p not in self._cache:

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 from PIL import Image
 
+from uprightnet.data.epochs import EpochCrops
 from uprightnet.data.manifest import ManifestError, read_manifest_raw
 
 __all__ = ["VAL_DATASETS", "UprightPhotoSource", "photo_split", "read_photos"]
@@ -61,7 +62,7 @@ def read_photos(folder: str | Path, split: str = "all") -> list[dict[str, Any]]:
     return [e for e in entries if split == "all" or photo_split(e) == split]
 
 
-class UprightPhotoSource:
+class UprightPhotoSource(EpochCrops):
     """Crops of upright photos at ``size = (W, H)`` (see the module docstring); item ``i`` of epoch
     ``e`` is photo ``i mod N``, its crop drawn from ``(seed, e, i)``; ``length`` items an epoch
     (default one per photo)."""
@@ -82,12 +83,6 @@ class UprightPhotoSource:
         self.length = len(self.entries) if length is None else length
         self.epoch = 0
         self._cache: dict[int, np.ndarray] = {}
-
-    def set_epoch(self, epoch: int) -> None:
-        self.epoch = epoch
-
-    def __len__(self) -> int:
-        return self.length
 
     def _photo(self, p: int) -> np.ndarray:
         if p not in self._cache:
