@@ -11,7 +11,6 @@ centre square's four looks, and the two more squares' eight where the centre lea
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
 
 import numpy as np
 
