@@ -107,7 +107,7 @@ def test_the_api_answers_the_example_and_serves_its_straightened_copy(server):
         ("cut.jpg", example_path().read_bytes()[:2000], "cut.jpg"),
         ("huge.png", _huge_png(), "too large"),
         ("empty.jpg", b"", "empty"),
-        ("phone.heic", b"\x00\x00\x00\x18ftypheic\x00\x00\x00\x00" + b"\x00" * 64, "convert it to JPEG"),
+        ("broken.heic", b"\x00\x00\x00\x18ftypheic\x00\x00\x00\x00" + b"\x00" * 64, "broken.heic"),
         ("big.jpg", b"\xff" * 6_000_001, "larger than 5 MB"),
     ],
 )
@@ -135,6 +135,17 @@ def _browser():
     for flag in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1280,1600"):
         options.add_argument(flag)
     return webdriver.Chrome(service=Service(driver_path), options=options)
+
+
+def test_a_heic_photo_is_read(server, tmp_path):
+    pillow_heif = pytest.importorskip("pillow_heif", reason="pillow-heif (the heic extra) is not installed")
+    pillow_heif.register_heif_opener()
+    path = tmp_path / "room.heic"
+    Image.open(example_path()).save(path)
+    url, _ = server
+    status, answer = _post(url, "room.heic", path.read_bytes())
+    assert status == 200, answer
+    assert abs(answer["pitch_deg"] - example_truth()["pitch_deg"]) < 1.0
 
 
 def test_a_real_browser_drops_the_example_and_reads_its_angles(server, tmp_path):

@@ -102,8 +102,6 @@ def create_app(config: ServeConfig | None = None, estimator: Estimator | None = 
             raise HTTPException(400, "the upload is empty: choose a photo")
         if len(data) > config.max_upload_mb * 1e6:
             raise HTTPException(413, f"the photo is larger than {config.max_upload_mb:g} MB")
-        if data[4:12] in (b"ftypheic", b"ftypheix", b"ftypmif1", b"ftyphevc", b"ftypavif"):
-            raise HTTPException(415, "HEIC and AVIF photos are not read here: convert it to JPEG first")
         key = uuid.uuid4().hex
         upload = folder / f"{key}.upload"
         upload.write_bytes(data)

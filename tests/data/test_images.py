@@ -169,3 +169,21 @@ def test_fuzz_never_raises_anything_but_image_error(tmp_path, photo):
         assert out.rgb.ndim == 3 and out.rgb.shape[2] == 3 and out.rgb.dtype == np.uint8
         loaded += 1
     assert loaded > 0  # some mutations are harmless: the loader is not just refusing everything
+
+
+def test_a_heic_photo_is_read_or_named_with_what_it_needs(tmp_path, monkeypatch):
+    import sys
+
+    from PIL import Image
+
+    from uprightnet.data.images import ImageError, load_image
+    from uprightnet.examples import example_path
+
+    pillow_heif = pytest.importorskip("pillow_heif", reason="pillow-heif (the heic extra) is not installed")
+    pillow_heif.register_heif_opener()
+    path = tmp_path / "phone.heic"
+    Image.open(example_path()).save(path)
+    assert load_image(path).rgb.shape == (480, 640, 3)
+    monkeypatch.setitem(sys.modules, "pillow_heif", None)  # as where the package is not installed
+    with pytest.raises(ImageError, match="a HEIC photo; reading it needs pillow-heif"):
+        load_image(path)

@@ -92,6 +92,7 @@ def load_image(path: str | Path, max_pixels: int | None = DEFAULT_MAX_PIXELS) ->
         raise ImageError(f"{name}: no such file")
     if path.is_file() and path.stat().st_size == 0:
         raise ImageError(f"{name}: empty file (0 bytes), not an image")
+    _heif_opener(path, name)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # Pillow's notes on odd metadata
@@ -129,6 +130,29 @@ def load_image(path: str | Path, max_pixels: int | None = DEFAULT_MAX_PIXELS) ->
         raise ImageError(f"{name}: cannot read the image ({message})") from None
     orientation = orientation if orientation in range(1, 9) else 1
     return LoadedImage(rgb, focal, orientation, name, exif_bytes, icc if isinstance(icc, bytes) else None)
+
+
+HEIF_BRANDS = (b"heic", b"heix", b"hevc", b"heim", b"heis", b"mif1", b"msf1")
+"""The ``ftyp`` brands of HEIC / HEIF files (phones' photos)."""
+
+
+def _heif_opener(path: Path, name: str) -> None:
+    """Where ``path`` is a HEIC / HEIF file, make Pillow read it (the ``pillow-heif`` package, on
+    first need: importing it costs 40 ms); without that package, say how to get it."""
+    try:
+        with path.open("rb") as f:
+            head = f.read(12)
+    except OSError:
+        return  # Pillow's own error says what is wrong with the file
+    if head[4:8] != b"ftyp" or head[8:12] not in HEIF_BRANDS:
+        return
+    try:
+        import pillow_heif
+    except ImportError:
+        raise ImageError(
+            f"{name}: a HEIC photo; reading it needs pillow-heif (pip install pillow-heif)"
+        ) from None
+    pillow_heif.register_heif_opener()
 
 
 def _exif_upright(exif: Image.Exif) -> bytes | None:
