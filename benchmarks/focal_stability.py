@@ -7,8 +7,9 @@ the estimator finds them) and the network's answer without ``K`` as the prior, t
 typical one, weighted ``--prior-weight``) on all segments and on ``--trials`` random subsets
 that each leave out a ``--drop`` share of them. Prints, per set, the share of photos with a focal
 length found, the median and 90th percentile of ``|log(f / f_true)|`` (0.1 is about 10%), the
-share within 10% and 20%, and the stability: the share of photos where some subset's focal
-length differs from the full set's by more than 10% (or one of the two finds none). A search
+share within 10% and 20%, the share within one and two of its own sigmas
+(:attr:`~uprightnet.lines.focal.FocalEstimate.sigma_log`), and the stability: the share of photos
+where some subset's focal length differs from the full set's by more than 10% (or one of the two finds none). A search
 whose answer small changes in the segments can flip is what makes the hybrid without ``K``
 change where the segments barely do (results.md, "The lines stage").
 """
@@ -26,7 +27,7 @@ from uprightnet.data.images import load_image
 from uprightnet.data.manifest import read_manifest, resolve_image_path
 from uprightnet.inference import Estimator, EstimatorConfig
 from uprightnet.lines.detect import detect_segments
-from uprightnet.lines.focal import FocalSearch, estimate_focal
+from uprightnet.lines.focal import FocalSearch, estimate_focal, search_focal
 
 
 def _log_error(f: float | None, truth: float) -> float:
@@ -60,12 +61,13 @@ def main() -> None:
         f"# LSD in {args.lsd_strips} strip(s); prior: the network's answer without K; "
         f"focal prior weight {args.prior_weight}"
     )
-    print("| set | n | found | median log error | 90th pct | within 10% | within 20% | unstable |")
-    print("|---|---|---|---|---|---|---|---|")
+    columns = "set | n | found | median log error | 90th pct | within 10% | within 20% | within 1 / 2 sigma"
+    print(f"| {columns} | unstable |")
+    print("|---|---|---|---|---|---|---|---|---|")
     rng = np.random.default_rng(args.seed)
     for folder in map(Path, args.sets):
         _, entries = read_manifest(folder)
-        errors, unstable = [], []
+        errors, unstable, scores = [], [], []
         for entry in entries[: args.limit]:
             if entry.K is None:
                 continue
@@ -76,8 +78,11 @@ def main() -> None:
             truth = float(np.asarray(entry.K)[1][1])
             sigma = config.prior_sigma_deg
             typical = network.default_focal(*size)
-            full = estimate_focal(segments, size, prior, sigma, config.lines, config.focal, typical)
+            found_full = search_focal(segments, size, prior, sigma, config.lines, config.focal, typical)
+            full = None if found_full is None else found_full.focal
             errors.append(_log_error(full, truth))
+            if found_full is not None:
+                scores.append(abs(math.log(found_full.focal / truth)) / found_full.sigma_log)
             keep = max(1, round(len(segments) * (1 - args.drop)))
             moved = False
             for _ in range(args.trials):
@@ -98,9 +103,11 @@ def main() -> None:
         med = f"{np.median(fe):.3f}" if len(fe) else "-"
         p90 = f"{np.percentile(fe, 90):.3f}" if len(fe) else "-"
         within = [f"{(e < math.log(r)).mean():.2f}" for r in (1.1, 1.2)]
+        z = np.array(scores)
+        sigmas = f"{(z < 1).mean():.2f} / {(z < 2).mean():.2f}" if len(z) else "-"
         print(
             f"| {folder.name} | {len(e)} | {found.mean():.2f} | {med} | {p90} | {within[0]} | {within[1]} "
-            f"| {np.mean(unstable):.2f} |"
+            f"| {sigmas} | {np.mean(unstable):.2f} |"
         )
 
 

@@ -19,7 +19,7 @@ from uprightnet.inference import (
     turn_decision,
 )
 from uprightnet.inference.parallel import can_fork
-from uprightnet.lines.focal import intrinsics
+from uprightnet.lines.focal import FocalSearch, intrinsics
 
 # the turn decision from a (monkeypatched) classifier's answer as it is: weight 1, no network head,
 # no prior, the threshold these tests exercise (the defaults are set on held-out photos)
@@ -709,3 +709,22 @@ def test_a_turn_below_the_sure_threshold_is_in_doubt_weak_and_not_confident(monk
     assert est.sigma_deg[1] >= 90.0 and "orientation in doubt" in est.reason
     sure = Estimator(replace(config, turn_sure=0.95)).estimate(photo, K=K)
     assert sure.turned == 1 and not sure.orientation_doubt and sure.sigma_deg[1] < 10.0
+
+
+def test_the_field_of_view_comes_with_its_uncertainty():
+    """Given: exact (0); estimated from the lines: a finite, positive sigma that grows with the
+    focal search's scale; the JSON carries both."""
+    K = intrinsics(520.0, 640, 480)
+    photo = draw_room(up_deg(8.0, 5.0), K)
+    given = Estimator().estimate(photo, K=K)
+    assert given.focal_sigma_log == 0.0 and given.sigma_fov_deg == 0.0
+    assert given.fov_deg == pytest.approx(math.degrees(2 * math.atan(320 / 520.0)))
+    found = Estimator().estimate(photo)
+    assert found.focal_source == "estimated"
+    assert found.sigma_fov_deg is not None and 0 < found.sigma_fov_deg < 90
+    wider = Estimator(EstimatorConfig(focal=FocalSearch(sigma_scale=0.76))).estimate(photo)
+    assert wider.focal_px == pytest.approx(found.focal_px)
+    assert wider.focal_sigma_log > found.focal_sigma_log  # twice the scale, unless at the cap
+    j = found.to_json()
+    assert j["fov_deg"] == pytest.approx(found.fov_deg, abs=1e-3)
+    assert j["sigma_fov_deg"] == pytest.approx(found.sigma_fov_deg, abs=1e-3)

@@ -166,6 +166,7 @@ def test_a_real_browser_drops_the_example_and_reads_its_angles(server, tmp_path)
         truth = example_truth()
         assert abs(pitch - truth["pitch_deg"]) < 1.0 and abs(roll - truth["roll_deg"]) < 1.0
         assert browser.find_element(By.ID, "flags").text == "none"
+        assert "\u00b1" in browser.find_element(By.ID, "fov").text  # estimated, with its uncertainty
         link = browser.find_element(By.ID, "download").get_attribute("href")
         with urllib.request.urlopen(link, timeout=30) as response:
             level = np.asarray(Image.open(io.BytesIO(response.read())))

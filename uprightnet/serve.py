@@ -20,7 +20,6 @@ kept); ``GET /api/straightened/{id}`` that file.
 import base64
 import contextlib
 import io
-import math
 import shutil
 import tempfile
 import threading
@@ -125,7 +124,6 @@ def create_app(config: ServeConfig | None = None, estimator: Estimator | None = 
                 (folder / f"{made.pop(0)}.jpg").unlink(missing_ok=True)
         answer = est.to_json()
         answer["image"] = name
-        answer["fov_deg"] = math.degrees(2 * math.atan(est.width / (2 * est.focal_px)))
         answer["orientation_note"] = est.orientation_note
         answer["overlay"] = _data_url(overlay(est.pixels if est.pixels is not None else loaded.rgb, est))
         answer["maps"] = _data_url(maps_panel(est.maps)) if maps and est.maps is not None else None

@@ -40,7 +40,7 @@ from uprightnet.inference.runtime import ProcessThread
 from uprightnet.inference.turns import square_views, turn_decision
 from uprightnet.lines.detect import detect_segments, working_scale
 from uprightnet.lines.fit import LineConfig, fit_up
-from uprightnet.lines.focal import estimate_focal, focal_from_fov, intrinsics
+from uprightnet.lines.focal import focal_from_fov, intrinsics, search_focal
 from uprightnet.methods import Method
 from uprightnet.precision import autocast_dtype
 
@@ -71,6 +71,7 @@ class _Prepared:
     times: dict[str, float]
     lines: LineConfig  # the line fit's settings for these segments (their noise at LSD's scale)
     pending: Future[tuple[np.ndarray | None, LineConfig, float]] | None = None
+    focal_sigma_log: float | None = None  # the estimated focal length's, once it is estimated
     """The segments still being found in a thread (:meth:`Estimator.estimate`): ``ready`` waits."""
 
     def ready(self) -> _Prepared:
@@ -301,12 +302,13 @@ class Estimator:
         self, prepared: _Prepared, prior: np.ndarray | None, prior_sigma_deg: float
     ) -> np.ndarray | None:
         """``(3, 3)`` centred ``K`` at the focal length the segments of a prepared photo give
-        (:func:`~uprightnet.lines.focal.estimate_focal`, with its line settings and an up-vector
-        ``prior`` of ``prior_sigma_deg`` or none), or ``None`` where they give none."""
+        (:func:`~uprightnet.lines.focal.search_focal`, with its line settings and an up-vector
+        ``prior`` of ``prior_sigma_deg`` or none), or ``None`` where they give none; the standard
+        deviation of its log goes into ``prepared.focal_sigma_log``."""
         assert prepared.segments is not None
         h, w = prepared.rgb.shape[:2]
         config = self.config
-        f = estimate_focal(
+        found = search_focal(
             prepared.segments,
             (w, h),
             prior,
@@ -315,7 +317,10 @@ class Estimator:
             config.focal,
             self.default_focal(w, h),
         )
-        return intrinsics(f, w, h) if f is not None and math.isfinite(f) and f > 0 else None
+        if found is None or not (math.isfinite(found.focal) and found.focal > 0):
+            return None
+        prepared.focal_sigma_log = found.sigma_log
+        return intrinsics(found.focal, w, h)
 
     def _input_intrinsics(self, size: tuple[int, int], K: np.ndarray | None) -> np.ndarray | None:
         """``K`` of the network's input for a ``size = (h, w)`` photo; an unknown ``K`` stays
@@ -634,6 +639,7 @@ class Estimator:
             maps=maps,
             timings=times,
             image=loaded.path if loaded else None,
+            focal_sigma_log={"given": 0.0, "estimated": prepared.focal_sigma_log}.get(source),
         )
 
     def estimate_many(self, images: Sequence[ImageLike] | torch.Tensor, **kwargs: Any) -> list[Estimate]:

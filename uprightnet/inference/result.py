@@ -50,6 +50,10 @@ class Estimate:
     decision's combined answer; ``None`` where turns are not looked for)."""
     orientation_doubt: bool = False  # the orientation reported is less likely than ``turn_doubt``
     exif_orientation: int = 1  # the file's EXIF orientation tag, applied before anything else (1: none)
+    focal_sigma_log: float | None = None
+    """The standard deviation of ``log focal_px``: 0 for a ``K``, focal or field of view given, the
+    focal search's where it was estimated (``lines.focal.search_focal``), ``None`` where it is not
+    known (EXIF, the default)."""
 
     @property
     def pitch_deg(self) -> float:
@@ -67,6 +71,19 @@ class Estimate:
     @property
     def focal_px(self) -> float:
         return float(self.K[0, 0])
+
+    @property
+    def fov_deg(self) -> float:
+        """The field of view across the photo's width, degrees."""
+        return math.degrees(2 * math.atan(self.width / (2 * self.focal_px)))
+
+    @property
+    def sigma_fov_deg(self) -> float | None:
+        """The standard deviation of :attr:`fov_deg` (from :attr:`focal_sigma_log`), or ``None``."""
+        if self.focal_sigma_log is None:
+            return None
+        half = self.width / (2 * self.focal_px)  # d fov / d log f = -2 half / (1 + half^2)
+        return math.degrees(2 * half / (1 + half**2) * self.focal_sigma_log)
 
     @property
     def horizon(self) -> np.ndarray:
@@ -123,6 +140,8 @@ class Estimate:
             "vertical_vp": [num(v, 4) for v in self.vertical_vanishing_point],
             "focal_px": num(self.focal_px, 2),
             "focal_source": self.focal_source,
+            "fov_deg": round(self.fov_deg, 3),
+            "sigma_fov_deg": None if self.sigma_fov_deg is None else round(self.sigma_fov_deg, 3),
             "sigma_deg": [num(sp, 4), num(sr, 4)],
             "weak": self.weak,
             "reason": self.reason,

@@ -23,7 +23,7 @@ import numpy as np
 from uprightnet.geometry.camera import centred_intrinsics, focal_for_fov
 from uprightnet.lines.fit import LineConfig, fit_up, manhattan_cost
 
-__all__ = ["FocalSearch", "estimate_focal", "focal_from_fov", "intrinsics"]
+__all__ = ["FocalEstimate", "FocalSearch", "estimate_focal", "focal_from_fov", "intrinsics", "search_focal"]
 
 
 @dataclass(frozen=True)
@@ -46,6 +46,12 @@ class FocalSearch:
     [0, 1]; at twice the typical focal length 0.1 adds 0.048), where the caller gives
     ``typical_focal_px``. Set on held-out panorama crops of three shapes (0.05-0.4 tried), our
     rooms and our streets."""
+    sigma_scale: float = 0.38
+    """The standard deviation of ``log f`` is ``sigma_scale / sqrt(c'')``, ``c''`` the cost's
+    curvature in ``log f`` at its minimum (with the prior's): set so that the estimated focal
+    lengths of 131 held-out panorama crops fall within one sigma of the truth 68% of the time
+    (0.69 within one, 0.83 within two: the tail is heavier than a Gaussian's;
+    docs/experiments/2026-12-23-focal-uncertainty.md)."""
 
     def __post_init__(self) -> None:
         if not 0 < self.min_fov_deg < self.max_fov_deg < 180:
@@ -68,6 +74,14 @@ def intrinsics(focal_px: float, width: int, height: int) -> np.ndarray:
     return centred_intrinsics(float(focal_px), width, height).numpy()
 
 
+@dataclass(frozen=True)
+class FocalEstimate:
+    """A focal length (pixels) from the segments and the standard deviation of its logarithm."""
+
+    focal: float
+    sigma_log: float
+
+
 def estimate_focal(
     segments: np.ndarray,
     size: tuple[int, int],
@@ -77,7 +91,23 @@ def estimate_focal(
     search: FocalSearch | None = None,
     typical_focal_px: float | None = None,
 ) -> float | None:
-    """The focal length (pixels) that makes the segments' Manhattan frame most consistent, or ``None``.
+    """The focal length of :func:`search_focal` (pixels), or ``None``."""
+    found = search_focal(segments, size, prior, prior_sigma_deg, config, search, typical_focal_px)
+    return None if found is None else found.focal
+
+
+def search_focal(
+    segments: np.ndarray,
+    size: tuple[int, int],
+    prior: np.ndarray | None = None,
+    prior_sigma_deg: float = 10.0,
+    config: LineConfig | None = None,
+    search: FocalSearch | None = None,
+    typical_focal_px: float | None = None,
+) -> FocalEstimate | None:
+    """The focal length (pixels) that makes the segments' Manhattan frame most consistent, with
+    the standard deviation of its logarithm (:attr:`FocalSearch.sigma_scale`; at the end of the
+    range or with a flat cost, half the range's), or ``None``.
 
     Args:
         segments: ``(N, 4)`` pixels.
@@ -117,11 +147,14 @@ def estimate_focal(
         c = c + search.prior_weight * np.log(focals / typical_focal_px) ** 2
     i = int(np.argmin(c))
     log_f = np.log(focals)
+    wide = float(log_f[-1] - log_f[0]) / 2
     if 0 < i < len(c) - 1:
         y0, y1, y2 = c[i - 1], c[i], c[i + 1]
         denom = y0 - 2 * y1 + y2
         if denom > 0:
             offset = 0.5 * (y0 - y2) / denom  # in steps, within (-1, 1) at a strict minimum
             step = log_f[i + 1] - log_f[i]
-            return float(math.exp(log_f[i] + float(np.clip(offset, -1, 1)) * step))
-    return float(focals[i])
+            curvature = denom / step**2  # the cost's second derivative in log f
+            sigma = min(search.sigma_scale / math.sqrt(curvature), wide)
+            return FocalEstimate(float(math.exp(log_f[i] + float(np.clip(offset, -1, 1)) * step)), sigma)
+    return FocalEstimate(float(focals[i]), wide)
