@@ -9,9 +9,9 @@ that each leave out a ``--drop`` share of them. Prints, per set, the share of ph
 length found, the median and 90th percentile of ``|log(f / f_true)|`` (0.1 is about 10%), the
 share within 10% and 20%, the share within one and two of its own sigmas
 (:attr:`~uprightnet.lines.focal.FocalEstimate.sigma_log`), and the stability: the share of photos
-where some subset's focal length differs from the full set's by more than 10% (or one of the two finds none). A search
-whose answer small changes in the segments can flip is what makes the hybrid without ``K``
-change where the segments barely do (results.md, "The lines stage").
+where some subset's focal length differs from the full set's by more than 10% (or one of the two
+finds none). A search whose answer small changes in the segments can flip is what makes the
+hybrid without ``K`` change where the segments barely do.
 """
 
 from __future__ import annotations
