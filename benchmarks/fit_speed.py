@@ -5,7 +5,7 @@ photo (by default the 640x480 photo of ``benchmarks.hybrid``: the first of
 ``../shared/realdata/yud_train`` when that folder exists, else a synthetic room rendered on the
 spot), with the network's answer as the prior exactly as the hybrid has it, prints the median
 milliseconds of one :func:`~uprightnet.lines.fit.fit_up` (the photo's ``K``, or the default focal
-length for ``--image``) and of one :func:`~uprightnet.lines.focal.estimate_focal` (16 line fits),
+length for ``--image``) and of one :func:`~uprightnet.lines.focal.search_focal` (16 line fits),
 how many times each calls the solver, and the time of one such call (a 3x3 problem). The first
 two are the solver stage of the hybrid without the network's second looks, apart from the network
 and LSD, whose time on this shared host varies more than the fit's.
@@ -28,7 +28,7 @@ from uprightnet.geometry import solve_unit_norm_lstsq
 from uprightnet.inference import Estimator, EstimatorConfig
 from uprightnet.lines.detect import detect_segments
 from uprightnet.lines.fit import fit_up
-from uprightnet.lines.focal import estimate_focal, intrinsics
+from uprightnet.lines.focal import intrinsics, search_focal
 
 
 def main() -> None:
@@ -54,7 +54,7 @@ def main() -> None:
         return fit_up(segments, Kt, (w, h), prior, config.prior_sigma_deg, config.lines)
 
     def search() -> object:
-        return estimate_focal(
+        return search_focal(
             segments,
             (w, h),
             prior,
@@ -89,7 +89,7 @@ def main() -> None:
     one = time_call(lambda: solve_unit_norm_lstsq(H, g), args.repeats * 50)
     print(f"| one solver call (3x3) | {one * 1e3:.3f} | 1 |")
     repeats = max(args.repeats // 8, 2)
-    print(f"| estimate_focal (16 fits) | {time_call(search, repeats) * 1e3:.1f} | {counts[1]} |")
+    print(f"| search_focal (16 fits) | {time_call(search, repeats) * 1e3:.1f} | {counts[1]} |")
 
 
 if __name__ == "__main__":

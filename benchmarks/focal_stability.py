@@ -3,7 +3,7 @@
 Run: ``python -m benchmarks.focal_stability --sets data/val_crops [--drop 0.1] [--trials 4]
 [--lsd-strips N] [--limit N] [--prior-weight W]``. For each photo of each set: its LSD segments (as
 the estimator finds them) and the network's answer without ``K`` as the prior, then
-:func:`uprightnet.lines.focal.estimate_focal` (with the estimator's default focal length as its
+:func:`uprightnet.lines.focal.search_focal` (with the estimator's default focal length as its
 typical one, weighted ``--prior-weight``) on all segments and on ``--trials`` random subsets
 that each leave out a ``--drop`` share of them. Prints, per set, the share of photos with a focal
 length found, the median and 90th percentile of ``|log(f / f_true)|`` (0.1 is about 10%), the
@@ -27,7 +27,7 @@ from uprightnet.data.images import load_image
 from uprightnet.data.manifest import read_manifest, resolve_image_path
 from uprightnet.inference import Estimator, EstimatorConfig
 from uprightnet.lines.detect import detect_segments
-from uprightnet.lines.focal import FocalSearch, estimate_focal, search_focal
+from uprightnet.lines.focal import FocalSearch, search_focal
 
 
 def _log_error(f: float | None, truth: float) -> float:
@@ -91,7 +91,8 @@ def main() -> None:
                     if len(segments)
                     else segments
                 )
-                f = estimate_focal(subset, size, prior, sigma, config.lines, config.focal, typical)
+                sub = search_focal(subset, size, prior, sigma, config.lines, config.focal, typical)
+                f = None if sub is None else sub.focal
                 if (f is None) != (full is None) or (
                     f is not None and full is not None and abs(math.log(f / full)) > 0.1
                 ):

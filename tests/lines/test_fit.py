@@ -7,7 +7,7 @@ import torch
 from tests.helpers import manhattan_segments
 from uprightnet.geometry import up_from_pitch_roll
 from uprightnet.lines.fit import LineConfig, fit_up
-from uprightnet.lines.focal import FocalSearch, estimate_focal, focal_from_fov, intrinsics
+from uprightnet.lines.focal import FocalSearch, focal_from_fov, intrinsics, search_focal
 
 K = intrinsics(500.0, 640, 480)
 SIZE = (640, 480)
@@ -221,7 +221,7 @@ def test_focal_from_a_manhattan_scene(focal):
     Kf = intrinsics(focal, 640, 480)
     up = up_deg(12.0, 4.0)
     segs, _ = manhattan_segments(up, Kf, n_vertical=40, n_horizontal=80, noise_px=0.3, seed=11, yaw=0.6)
-    f = estimate_focal(segs, SIZE, up_deg(10.0, 2.0), 10.0)
+    f = _focal(segs, SIZE, up_deg(10.0, 2.0), 10.0)
     assert f is not None and abs(f / focal - 1) < 0.06
 
 
@@ -230,17 +230,17 @@ def test_focal_prior_is_weak_and_pulls_towards_the_typical_focal():
     segs, _ = manhattan_segments(
         up_deg(12.0, 4.0), Kf, n_vertical=40, n_horizontal=80, noise_px=0.3, seed=11, yaw=0.6
     )
-    short = estimate_focal(segs, SIZE, up_deg(10.0, 2.0), 10.0, typical_focal_px=250.0)
-    long = estimate_focal(segs, SIZE, up_deg(10.0, 2.0), 10.0, typical_focal_px=1000.0)
+    short = _focal(segs, SIZE, up_deg(10.0, 2.0), 10.0, typical_focal_px=250.0)
+    long = _focal(segs, SIZE, up_deg(10.0, 2.0), 10.0, typical_focal_px=1000.0)
     assert short is not None and long is not None
     assert abs(short / 500 - 1) < 0.06 and abs(long / 500 - 1) < 0.06  # the lines decide
     assert short < long  # but the prior leans where it is told
-    off = estimate_focal(
+    off = _focal(
         segs, SIZE, up_deg(10.0, 2.0), 10.0, search=FocalSearch(prior_weight=0.0), typical_focal_px=250.0
     )
-    assert off == estimate_focal(segs, SIZE, up_deg(10.0, 2.0), 10.0)
+    assert off == _focal(segs, SIZE, up_deg(10.0, 2.0), 10.0)
     with pytest.raises(ValueError, match="typical_focal_px"):
-        estimate_focal(segs, SIZE, None, typical_focal_px=-1.0)
+        _focal(segs, SIZE, None, typical_focal_px=-1.0)
     with pytest.raises(ValueError, match="prior_weight"):
         FocalSearch(prior_weight=float("nan"))
     with pytest.raises(ValueError, match="min_fov_deg"):
@@ -255,7 +255,7 @@ def test_focal_search_spans_the_long_side_of_a_portrait_photo():
     segs, _ = manhattan_segments(
         up_deg(20.0, 3.0), Kf, size=size, n_vertical=40, n_horizontal=80, noise_px=0.2, seed=4, yaw=0.6
     )
-    f = estimate_focal(segs, size, up_deg(18.0, 2.0), 10.0)
+    f = _focal(segs, size, up_deg(18.0, 2.0), 10.0)
     assert f is not None and abs(f / 1050 - 1) < 0.06
     assert (
         focal_from_fov(60.0, 480, 640)
@@ -269,17 +269,17 @@ def test_focal_candidates_far_from_the_prior_explain_nothing():
     up = up_deg(12.0, 4.0)
     segs, _ = manhattan_segments(up, Kf, n_vertical=40, n_horizontal=80, noise_px=0.3, seed=11, yaw=0.6)
     # a prior of sigma 5 deg reaches 10 deg (2 sigmas): the frame 8 deg away counts, 12 deg away not
-    f = estimate_focal(segs, SIZE, up_deg(12.0, 12.0), 5.0)
+    f = _focal(segs, SIZE, up_deg(12.0, 12.0), 5.0)
     assert f is not None and abs(f / 500 - 1) < 0.02
-    assert estimate_focal(segs, SIZE, up_deg(12.0, 16.0), 5.0) is None
-    wide = estimate_focal(segs, SIZE, up_deg(12.0, 16.0), 5.0, search=FocalSearch(max_from_prior_sigmas=10.0))
+    assert _focal(segs, SIZE, up_deg(12.0, 16.0), 5.0) is None
+    wide = _focal(segs, SIZE, up_deg(12.0, 16.0), 5.0, search=FocalSearch(max_from_prior_sigmas=10.0))
     assert wide is not None and abs(wide / 500 - 1) < 0.02
 
 
 def test_focal_unidentifiable_without_horizontal_lines():
     segs, _ = manhattan_segments(up_deg(2.0, 1.0), K, n_horizontal=0, seed=1)
-    assert estimate_focal(segs, SIZE, None) is None
-    assert estimate_focal(np.zeros((0, 4)), SIZE, None) is None
+    assert _focal(segs, SIZE, None) is None
+    assert _focal(np.zeros((0, 4)), SIZE, None) is None
 
 
 @pytest.mark.parametrize("focal", [0.0, -300.0, float("nan"), float("inf")])
@@ -290,3 +290,9 @@ def test_invalid_focal_keeps_the_prior_flagged(focal):
     fit, _ = fit_up(segs, bad, SIZE, up_deg(4.0, 4.0))
     assert fit.weak and "intrinsics" in fit.reason
     assert torch.isfinite(fit.up).all() and not torch.isnan(fit.sigma).any()
+
+
+def _focal(*args, **kwargs):
+    """The focal length :func:`search_focal` finds, or ``None``."""
+    found = search_focal(*args, **kwargs)
+    return None if found is None else found.focal

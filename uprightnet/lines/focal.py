@@ -23,12 +23,12 @@ import numpy as np
 from uprightnet.geometry.camera import centred_intrinsics, focal_for_fov
 from uprightnet.lines.fit import LineConfig, fit_up, manhattan_cost
 
-__all__ = ["FocalEstimate", "FocalSearch", "estimate_focal", "focal_from_fov", "intrinsics", "search_focal"]
+__all__ = ["FocalEstimate", "FocalSearch", "focal_from_fov", "intrinsics", "search_focal"]
 
 
 @dataclass(frozen=True)
 class FocalSearch:
-    """Settings of :func:`estimate_focal`."""
+    """Settings of :func:`search_focal`."""
 
     min_fov_deg: float = 30.0
     """The narrowest candidate: field of view across the photo's long side, degrees."""
@@ -80,20 +80,6 @@ class FocalEstimate:
 
     focal: float
     sigma_log: float
-
-
-def estimate_focal(
-    segments: np.ndarray,
-    size: tuple[int, int],
-    prior: np.ndarray | None = None,
-    prior_sigma_deg: float = 10.0,
-    config: LineConfig | None = None,
-    search: FocalSearch | None = None,
-    typical_focal_px: float | None = None,
-) -> float | None:
-    """The focal length of :func:`search_focal` (pixels), or ``None``."""
-    found = search_focal(segments, size, prior, prior_sigma_deg, config, search, typical_focal_px)
-    return None if found is None else found.focal
 
 
 def search_focal(
