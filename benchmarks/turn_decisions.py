@@ -27,6 +27,8 @@ from __future__ import annotations
 import argparse
 import hashlib
 import itertools
+import math
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -35,7 +37,6 @@ import numpy as np
 from benchmarks.common import PhotoSet, header, photo_set
 from uprightnet.data.images import load_image
 from uprightnet.inference import Estimator, EstimatorConfig, turn_decision
-from uprightnet.inference.turns import axis_line_strength
 from uprightnet.lines.detect import detect_segments
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, resolve
 
@@ -54,54 +55,77 @@ def answers(model: str, photos: PhotoSet, side: int) -> tuple[np.ndarray, np.nda
     return np.array(centres), np.array(views)
 
 
-def line_strengths(spec: str) -> np.ndarray:
+def axis_line_strength(segments: np.ndarray, width: int, height: int, within_deg: float = 10.0) -> np.ndarray:
+    """``(2,)`` how much of a photo's ``(N, 4)`` segments ``(x1, y1, x2, y2)`` runs along its
+    columns and along its rows: the summed lengths of the segments within ``within_deg`` of the
+    image's vertical and of its horizontal, in photo diagonals. An upright man-made scene has a
+    strong first one (its verticals stay near vertical at small pitch); a quarter-turn swaps the
+    two, a half-turn keeps them."""
+    if len(segments) == 0:
+        return np.zeros(2)
+    dx, dy = segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]
+    lengths = np.hypot(dx, dy)
+    from_vertical = np.degrees(np.arctan2(np.abs(dx), np.abs(dy)))  # 0: along a column
+    diagonal = math.hypot(width, height)
+    vertical = lengths[from_vertical <= within_deg].sum() / diagonal
+    horizontal = lengths[from_vertical >= 90 - within_deg].sum() / diagonal
+    return np.array([vertical, horizontal])
+
+
+def line_strengths(photos: PhotoSet) -> np.ndarray:
     """``(N, 2)`` :func:`axis_line_strength` of each upright photo's segments, found as the
     estimator finds them (``EstimatorConfig.lines_max_pixels``)."""
     out = []
-    for path in photo_set(spec).paths:
+    for path in photos.paths:
         rgb = load_image(path).rgb
         segments = detect_segments(rgb, max_pixels=EstimatorConfig.lines_max_pixels)
         out.append(axis_line_strength(segments, rgb.shape[1], rgb.shape[0]))
     return np.array(out)
 
 
-def cached_answers(model: str, spec: str, side: int, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`answers` for the set ``spec``, read from or written to ``cache`` (a folder) when
-    given, under the model's file name (or registry name) and the set's name, and a digest of the
-    model file's path, size and time and the set's path (and the side): another file or set of
-    the same name is asked anew."""
-    photos = photo_set(spec)
+def cached(
+    cache: Path | None, stem: str, identity: str, compute: Callable[[], dict[str, np.ndarray]]
+) -> dict[str, np.ndarray]:
+    """``compute()``'s arrays, read from or written to ``cache`` (a folder) when given, as
+    ``STEM--DIGEST.npz``, the digest that of ``identity``: what else would give other arrays."""
     if cache is None:
-        return answers(model, photos, side)
-    weights = resolve(model)
-    stat = weights.stat()
-    folder, _, split = spec.partition(":")
-    identity = f"{weights.resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{Path(folder).resolve()}|{split}"
+        return compute()
     digest = hashlib.sha256(identity.encode()).hexdigest()[:12]
-    name = photos.name.replace(":", "-")
-    path = cache / f"{Path(model).stem}--{name}--{side}--{digest}.npz"
+    path = cache / f"{stem}--{digest}.npz"
     if path.is_file():
         with np.load(path) as saved:
-            return saved["centres"], saved["views"]
-    centres, views = answers(model, photos, side)
+            return dict(saved)
+    arrays = compute()
     cache.mkdir(parents=True, exist_ok=True)
-    np.savez(path, centres=centres, views=views)
-    return centres, views
+    np.savez(path, **arrays)  # type: ignore[arg-type]
+    return arrays
 
 
-def cached_lines(spec: str, cache: Path | None) -> np.ndarray:
-    """:func:`line_strengths`, read from or written to ``cache`` when given (by the set's path)."""
-    if cache is None:
-        return line_strengths(spec)
-    folder, _, split = spec.partition(":")
-    digest = hashlib.sha256(f"{Path(folder).resolve()}|{split}".encode()).hexdigest()[:12]
-    path = cache / f"lines--{photo_set(spec).name.replace(':', '-')}--{digest}.npy"
-    if path.is_file():
-        return np.load(path)  # type: ignore[no-any-return]
-    strengths = line_strengths(spec)
-    cache.mkdir(parents=True, exist_ok=True)
-    np.save(path, strengths)
-    return strengths
+def cached_answers(
+    model: str, photos: PhotoSet, side: int, cache: Path | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`answers`, :func:`cached` under the model's file name (or registry name), the set's
+    name and the side, by the model file's path, size and time and the photos' paths: another
+    file or set of the same name is asked anew."""
+    weights = resolve(model)
+    stat = weights.stat()
+    identity = "|".join([str(weights.resolve()), str(stat.st_size), str(stat.st_mtime_ns), str(side)])
+    identity += "|" + "|".join(str(path.resolve()) for path in photos.paths)
+
+    def compute() -> dict[str, np.ndarray]:
+        centres, views = answers(model, photos, side)
+        return {"centres": centres, "views": views}
+
+    stem = f"{Path(model).stem}--{photos.name.replace(':', '-')}--{side}"
+    saved = cached(cache, stem, identity, compute)
+    return saved["centres"], saved["views"]
+
+
+def cached_lines(photos: PhotoSet, cache: Path | None) -> np.ndarray:
+    """:func:`line_strengths`, :func:`cached` by the photos' paths."""
+    identity = "|".join(str(path.resolve()) for path in photos.paths)
+    stem = f"lines--{photos.name.replace(':', '-')}"
+    return cached(cache, stem, identity, lambda: {"strengths": line_strengths(photos)})["strengths"]
 
 
 def decisions(
@@ -160,9 +184,11 @@ def main() -> None:
         parser.error("--models takes one or two classifiers")
     print(header("the quarter-turn decision over its settings"))
     print(f"# models {' + '.join(args.models)}, squares of {args.side} px")
-    saved = {(m, s): cached_answers(m, s, args.side, args.cache) for m in args.models for s in args.sets}
-    strict = {s: photo_set(s).strict for s in args.sets}
-    lines = {s: cached_lines(s, args.cache) for s in args.sets} if args.line_rule else {}
+    sets = {spec: photo_set(spec) for spec in args.sets}  # each manifest read once
+    saved = {
+        (m, s): cached_answers(m, sets[s], args.side, args.cache) for m in args.models for s in args.sets
+    }
+    lines = {s: cached_lines(sets[s], args.cache) for s in args.sets} if args.line_rule else {}
     rules = [None, tuple(args.line_rule)] if args.line_rule else [None]
     columns = [
         "weight",
@@ -190,13 +216,13 @@ def main() -> None:
         for spec in args.sets:
             first = saved[args.models[0], spec]
             second = saved[args.models[1], spec] if len(args.models) == 2 else None
-            turns, keep = decisions(config, first, second, lines.get(spec), rule), strict[spec]
+            turns, keep = decisions(config, first, second, lines.get(spec), rule), sets[spec].strict
             false_all = int((turns[:, 0] != 0).sum())
             false_strict = int((turns[keep, 0] != 0).sum())
             found = (turns[keep] == np.arange(4)).mean(0)
             wrong = ((turns[keep, 1:] != 0) & (turns[keep, 1:] != np.arange(1, 4))).mean()
             print(
-                f"| {weight:g} | {second_weight:g} | {threshold:g} | {rule_name} | {photo_set(spec).name} "
+                f"| {weight:g} | {second_weight:g} | {threshold:g} | {rule_name} | {sets[spec].name} "
                 f"| {int(keep.sum())} / {len(keep)} | {false_strict} / {false_all} "
                 f"| {found[1]:.3f} / {found[2]:.3f} / {found[3]:.3f} | {wrong:.3f} |"
             )
@@ -209,7 +235,7 @@ def main() -> None:
             clean.append((first_found, threshold, rule is None, setting))
     if clean:  # the rule of docs/experiments/2026-12-23-classifier-on-upright-photos.md
         found, _, _, setting = max(clean)  # ties: the higher threshold, then without the line rule
-        name = photo_set(args.sets[0]).name
+        name = sets[args.sets[0]].name
         print(f"# chosen: {setting}: no upright photo turned (strict) on any set; of the turned")
         print(
             f"# photos of {name}, {found:.3f} found (mean of 1-3 quarter-turns; ties: the higher "

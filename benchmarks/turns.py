@@ -5,8 +5,8 @@ Run: ``python -m benchmarks.turns --sets ../shared/realdata/upright_photos:val
 or a split of an upright-photos folder, :func:`benchmarks.common.photo_set`). Every photo of each
 set is turned by 0, 1, 2 and 3 quarter-turns counter-clockwise (``numpy.rot90``, so a roll near
 -90 k deg) and estimated (``hybrid`` by default; with the set's ``K`` turned the same way, or
-``--intrinsics none``; a set with no truth gets a nominal 60 deg field of view, which the turn
-decision does not read). Prints, per set and turn, how often the estimate reports the right turn,
+``--intrinsics none``; a set with no truth gets the estimator's default field of view, which the
+turn decision does not read). Prints, per set and turn, how often the estimate reports the right turn,
 how many upright photos are turned (strict: an upright-photos set's ambiguous ones left out), how
 often a photo is marked ``orientation_doubt`` (for an upright one, needlessly; for a turned one,
 where the turn was not found), and, where the set has truth, the angular error against the turned
@@ -23,7 +23,7 @@ import numpy as np
 from benchmarks.common import header, photo_set, turned_photo
 from uprightnet.data.images import load_image
 from uprightnet.inference import Estimator, EstimatorConfig
-from uprightnet.lines.focal import focal_from_fov, intrinsics
+from uprightnet.lines.focal import intrinsics
 from uprightnet.methods import METHODS
 
 
@@ -97,8 +97,8 @@ def main() -> None:
                 if not strict[i]:
                     continue
                 h, w = loaded.shape[:2]
-                nominal = intrinsics(focal_from_fov(60.0, w, h), w, h)  # no truth: the decision reads no K
-                K0 = photos.K[i] if photos.K is not None else nominal
+                # no truth: the estimator's own default, which the turn decision does not read
+                K0 = photos.K[i] if photos.K is not None else intrinsics(estimator.default_focal(w, h), w, h)
                 photo, K_t, R = turned_photo(loaded, K0, turn)
                 K = K_t if args.intrinsics == "manifest" or photos.K is None else None
                 est = estimator.estimate(photo, K=K)

@@ -125,7 +125,7 @@ def create_app(config: ServeConfig | None = None, estimator: Estimator | None = 
         answer = est.to_json()
         answer["image"] = name
         answer["orientation_note"] = est.orientation_note
-        answer["overlay"] = _data_url(overlay(est.pixels if est.pixels is not None else loaded.rgb, est))
+        answer["overlay"] = _data_url(overlay(loaded.rgb, est))
         answer["maps"] = _data_url(maps_panel(est.maps)) if maps and est.maps is not None else None
         answer["straightened"] = f"/api/straightened/{key}"
         answer["straightened_name"] = f"{Path(name).stem}.level.jpg"

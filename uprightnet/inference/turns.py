@@ -5,7 +5,6 @@ apart from any network, so that a benchmark can replay it on saved answers."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
@@ -14,13 +13,7 @@ import numpy as np
 if TYPE_CHECKING:
     from uprightnet.inference.config import EstimatorConfig
 
-__all__ = [
-    "TURN_WORDS",
-    "axis_line_strength",
-    "combine_turn_probabilities",
-    "square_views",
-    "turn_decision",
-]
+__all__ = ["TURN_WORDS", "combine_turn_probabilities", "square_views", "turn_decision"]
 
 TURN_WORDS = ("upright", "turned 90 deg counter-clockwise", "upside down", "turned 90 deg clockwise")
 """What 0-3 counter-clockwise quarter-turns from upright look like, in words."""
@@ -38,23 +31,6 @@ def square_views(rgb: np.ndarray, count: int) -> list[np.ndarray]:
     if w >= h:
         return [rgb[(h - s) // 2 : (h - s) // 2 + s, x : x + s] for x in starts]
     return [rgb[y : y + s, (w - s) // 2 : (w - s) // 2 + s] for y in starts]
-
-
-def axis_line_strength(segments: np.ndarray, width: int, height: int, within_deg: float = 10.0) -> np.ndarray:
-    """``(2,)`` how much of a photo's ``(N, 4)`` segments ``(x1, y1, x2, y2)`` runs along its
-    columns and along its rows: the summed lengths of the segments within ``within_deg`` of the
-    image's vertical and of its horizontal, in photo diagonals. An upright man-made scene has a
-    strong first one (its verticals stay near vertical at small pitch); a quarter-turn swaps the
-    two, a half-turn keeps them."""
-    if len(segments) == 0:
-        return np.zeros(2)
-    dx, dy = segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]
-    lengths = np.hypot(dx, dy)
-    from_vertical = np.degrees(np.arctan2(np.abs(dx), np.abs(dy)))  # 0: along a column
-    diagonal = math.hypot(width, height)
-    vertical = lengths[from_vertical <= within_deg].sum() / diagonal
-    horizontal = lengths[from_vertical >= 90 - within_deg].sum() / diagonal
-    return np.array([vertical, horizontal])
 
 
 def combine_turn_probabilities(
