@@ -296,3 +296,27 @@ def _focal(*args, **kwargs):
     """The focal length :func:`search_focal` finds, or ``None``."""
     found = search_focal(*args, **kwargs)
     return None if found is None else found.focal
+
+
+def test_a_batch_of_robust_fits_is_each_fit_alone():
+    """The horizontal vanishing directions are fitted in one batch, each on its own segments:
+    the same directions as one fit at a time on those segments alone."""
+    from uprightnet.geometry.lines import segment_normals
+    from uprightnet.lines.fit import _irls
+
+    up = up_deg(10.0, -5.0)
+    segs, _ = manhattan_segments(up, K, noise_px=0.5, n_outliers=20, seed=4)
+    seg = torch.as_tensor(segs)
+    normals = segment_normals(seg, torch.as_tensor(K))
+    starts = torch.nn.functional.normalize(torch.tensor([[0.9, 0.1, 0.4], [0.3, 0.2, -0.9]]), dim=-1).double()
+    gen = torch.Generator().manual_seed(0)
+    masks = torch.rand(2, len(seg), generator=gen, dtype=torch.float64) < 0.6
+    config = LineConfig()
+    kt = torch.as_tensor(K)
+    batch = _irls(normals, seg, kt, starts, starts, 0.0, config, mask=masks.double())
+    assert batch.u.shape == (2, 3) and batch.z.shape == (2, len(seg))
+    for k in range(2):
+        alone = _irls(normals[masks[k]], seg[masks[k]], kt, starts[k], starts[k], 0.0, config)
+        assert angle(batch.u[k].numpy(), alone.u.numpy()) < 1e-4
+        assert torch.allclose(batch.z[k][masks[k]], alone.z, atol=1e-4)
+    assert angle(batch.u[0].numpy(), batch.u[1].numpy()) > 1.0  # two different answers

@@ -41,9 +41,12 @@ def homogeneous_rays(points: Tensor, K: Tensor) -> Tensor:
     """``K^-1 (x, y, 1)``: ``(..., N, 2)`` pixels, ``(..., 3, 3)`` -> ``(..., N, 3)`` rays (not unit)."""
     check_last_dim(points, 2, "points")
     check_matrix(K, 3, 3, "K")
-    ones = torch.ones_like(points[..., :1])
-    p = torch.cat((points, ones), -1)
-    return p @ torch.linalg.inv(K).transpose(-1, -2)
+    return _rays(points, torch.linalg.inv(K))
+
+
+def _rays(points: Tensor, K_inv: Tensor) -> Tensor:
+    """:func:`homogeneous_rays` given ``K^-1`` ``(..., 3, 3)``."""
+    return torch.cat((points, torch.ones_like(points[..., :1])), -1) @ K_inv.transpose(-1, -2)
 
 
 def segment_normals(segments: Tensor, K: Tensor) -> Tensor:
@@ -108,14 +111,15 @@ def segment_residual_std(segments: Tensor, K: Tensor, up: Tensor, sigma_px: floa
     """
     check_last_dim(segments, 4, "segments")
     check_last_dim(up, 3, "up")
-    r1 = homogeneous_rays(segments[..., :2], K)
-    r2 = homogeneous_rays(segments[..., 2:], K)
+    check_matrix(K, 3, 3, "K")
+    K_inv = torch.linalg.inv(K)  # once (a 3x3 inverse costs as much as the rest on a few hundred segments)
+    r1, r2 = _rays(segments[..., :2], K_inv), _rays(segments[..., 2:], K_inv)
     c = torch.linalg.cross(r1, r2)
     cn = torch.linalg.vector_norm(c, dim=-1, keepdim=True).clamp_min(1e-12)
     m = c / cn
     u = up.unsqueeze(-2).expand_as(r1)
     v = (u - (u * m).sum(-1, keepdim=True) * m) / cn
-    k_inv = torch.linalg.inv(K)[..., :, :2].unsqueeze(-3)  # (..., 1, 3, 2): d ray / d pixel
+    k_inv = K_inv[..., :, :2].unsqueeze(-3)  # (..., 1, 3, 2): d ray / d pixel
     g1 = (torch.linalg.cross(r2, v).unsqueeze(-2) @ k_inv).squeeze(-2)  # (..., N, 2)
     g2 = (torch.linalg.cross(v, r1).unsqueeze(-2) @ k_inv).squeeze(-2)
     var = (g1 * g1).sum(-1) + (g2 * g2).sum(-1)

@@ -222,28 +222,38 @@ def _irls(
     kappa: float,
     config: LineConfig,
     extra_H: Tensor | None = None,
+    mask: Tensor | None = None,
 ) -> _Irls:
     """Robust fit of a direction ``u`` with ``m_j . u = 0`` for the given segments, and a prior.
+
+    ``normals`` ``(N, 3)`` and ``segments`` ``(N, 4)``; ``u`` ``(..., 3)`` the starting directions,
+    one fit each (a batch of fits shares the segments; ``mask`` ``(..., N)`` says which of them
+    each fit uses, all where ``None``); ``prior`` ``(3,)`` or ``(..., 3)``. The fields of the result
+    carry the batch's leading dimensions (``z``: ``(..., N)``).
 
     The segments' standard deviations are taken at the starting ``u`` (they vary slowly with it;
     the outer loop of :func:`fit_up` starts again from the new ``u``); the Cauchy weights are
     re-weighted at every step.
     """
-    g = kappa * prior
-    H = torch.zeros(3, 3, dtype=DTYPE) if extra_H is None else extra_H.clone()
-    lam = torch.zeros((), dtype=DTYPE)
-    z = torch.zeros(len(normals), dtype=DTYPE)
-    s = _stds(segments, K, u, config)
+    lead = u.shape[:-1]
+    g = (kappa * prior).expand_as(u)
+    H = torch.zeros(*lead, 3, 3, dtype=DTYPE) if extra_H is None else extra_H.clone()
+    lam = torch.zeros(lead, dtype=DTYPE)
+    z = torch.zeros(*lead, len(normals), dtype=DTYPE)
+    batch_normals = normals.expand(*lead, *normals.shape)
+    s = _stds(segments.expand(*lead, *segments.shape), K, u, config)
     for _ in range(config.irls_steps):
         z = segment_residuals(normals, u) / s
         w = 1 / (1 + (z / config.cauchy_scale) ** 2)
-        H = orthogonality_equations(normals, w / (s * s))
+        if mask is not None:
+            w = w * mask
+        H = orthogonality_equations(batch_normals, w / (s * s))
         if extra_H is not None:
             H = H + extra_H
         new, lam = solve_unit_norm_lstsq(H, g)
-        if float((new * u).sum()) < 0 and kappa == 0:
-            new = -new
-        moved = float(torch.linalg.vector_norm(new - u))
+        if kappa == 0:  # no prior: a direction's sign is free; keep the start's
+            new = torch.where((new * u).sum(-1, keepdim=True) < 0, -new, new)
+        moved = float(torch.linalg.vector_norm(new - u, dim=-1).max())
         u = new
         if moved < 1e-6:  # radians
             break
@@ -384,24 +394,26 @@ def _horizontal_vps(
     if theta0 is None:
         return torch.zeros(0, 3, dtype=DTYPE), masks, H
     e1, e2 = _horizontal_basis(u)
-    for theta in (theta0, theta0 + math.pi / 2):
-        d0 = torch.cos(theta) * e1 + torch.sin(theta) * e2
-        near = (
-            _normalised_residuals(normals[idx], segments[idx], K, d0, config).abs() < 2 * config.inlier_sigmas
-        )
-        members = idx[near]
-        if len(members) < config.min_horizontal:
-            continue
-        fit = _irls(normals[members], segments[members], K, d0, d0, 0.0, config)
-        inl = fit.z.abs() < config.inlier_sigmas
+    theta = torch.stack((theta0, theta0 + math.pi / 2))
+    d0 = torch.cos(theta).unsqueeze(-1) * e1 + torch.sin(theta).unsqueeze(-1) * e2  # (2, 3)
+    free_normals, free_segments = normals[idx], segments[idx]
+    stds = _stds(free_segments.expand(2, *free_segments.shape), K, d0, config)
+    near = (segment_residuals(free_normals, d0) / stds).abs() < 2 * config.inlier_sigmas  # (2, N_free)
+    tried = near.sum(-1) >= config.min_horizontal
+    if not bool(tried.any()):
+        return torch.zeros(0, 3, dtype=DTYPE), masks, H
+    # both directions in one batched fit, each on the segments near it
+    fit = _irls(free_normals, free_segments, K, d0[tried], d0[tried], 0.0, config, mask=near[tried].to(DTYPE))
+    covs = up_covariance(fit.H, fit.u, fit.lam)
+    floor = math.sin(math.radians(config.sigma_vanishing_deg)) ** 2
+    for k in range(len(fit.u)):
+        inl = (fit.z[k].abs() < config.inlier_sigmas) & near[tried][k]
         if int(inl.sum()) < config.min_horizontal:
             continue
-        cov = up_covariance(fit.H, fit.u, fit.lam)
-        var = float(u @ cov @ u)
+        var = float(u @ covs[k] @ u)
         if not math.isfinite(var) or var <= 0:
             continue
-        floor = math.sin(math.radians(config.sigma_vanishing_deg)) ** 2
-        d = fit.u
+        d = fit.u[k]
         if vertical_fit is not None and config.vanishing_check_sigmas is not None:
             u_v, cov_v = vertical_fit
             spread = math.sqrt(var + floor + float(d @ cov_v @ d))
@@ -410,7 +422,7 @@ def _horizontal_vps(
         H = H + torch.outer(d, d) / (var + floor)
         found.append(d)
         mask = torch.zeros(len(normals), dtype=torch.bool)
-        mask[members[inl]] = True
+        mask[idx[inl]] = True
         masks.append(mask)
     vps = torch.stack(found) if found else torch.zeros(0, 3, dtype=DTYPE)
     return vps, masks, H
