@@ -118,3 +118,25 @@ class ConstantSource:
 
     def __getitem__(self, index: int) -> dict:
         return self.sample
+
+
+def cube_room_panorama(width: int = 1024, height: int = 512, cells: int = 6, seed: int = 0):
+    """An equirectangular panorama ``(height, width, 3)`` uint8 (the panoramas' convention: y up)
+    of a camera at the centre of a cube room whose walls, floor and ceiling are checkerboards of
+    random colours: straight vertical and horizontal 3D edges, as a real room has."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    v, u = np.mgrid[0:height, 0:width].astype(np.float64)
+    lon = (u + 0.5) / width * 2 * np.pi - np.pi
+    lat = np.pi / 2 - (v + 0.5) / height * np.pi
+    d = np.stack((np.cos(lat) * np.sin(lon), np.sin(lat), np.cos(lat) * np.cos(lon)), -1)
+    face = np.argmax(np.abs(d), -1)
+    p = d / np.abs(np.take_along_axis(d, face[..., None], -1))  # on the cube's surface
+    a = np.where(face == 0, p[..., 2], p[..., 0])
+    b = np.where(face == 1, p[..., 2], p[..., 1])
+    ia = np.floor((a + 1) / 2 * cells).astype(int)
+    ib = np.floor((b + 1) / 2 * cells).astype(int)
+    colours = rng.integers(30, 226, size=(3, 2, cells + 1, cells + 1, 3))
+    sign = (np.take_along_axis(d, face[..., None], -1)[..., 0] > 0).astype(int)
+    return colours[face, sign, ia, ib].astype(np.uint8)

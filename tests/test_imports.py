@@ -24,7 +24,7 @@ LAYERS = (
     ("data", "lines", "models"),
     ("registry",),
     ("training", "inference"),
-    ("evaluation", "straighten", "visualize", "export", "examples", "serve", ""),
+    ("evaluation", "straighten", "visualize", "export", "examples", "serve", "video", ""),
     ("cli",),
 )
 

@@ -35,6 +35,8 @@ if TYPE_CHECKING:
     from uprightnet.inference import EstimatorConfig as EstimatorConfig
     from uprightnet.inference import estimate as estimate
     from uprightnet.registry import load_model as load_model
+    from uprightnet.video import estimate_video as estimate_video
+    from uprightnet.video import level_video as level_video
 
 __version__ = "0.1.0"
 
@@ -58,6 +60,8 @@ _EXPORTS = {
     },
     **{name: "uprightnet.inference" for name in ("Estimate", "Estimator", "EstimatorConfig", "estimate")},
     "load_model": "uprightnet.registry",
+    "estimate_video": "uprightnet.video",
+    "level_video": "uprightnet.video",
 }
 """Public name -> the module that defines it."""
 

@@ -13,10 +13,22 @@ import sys
 from collections.abc import Sequence
 
 from uprightnet import __version__
-from uprightnet.cli import evaluate, export, horizon, pano_crops, predict, serve, straighten, synth, train
+from uprightnet.cli import (
+    evaluate,
+    export,
+    horizon,
+    pano_crops,
+    pano_video,
+    predict,
+    serve,
+    straighten,
+    synth,
+    train,
+    video,
+)
 from uprightnet.cli.common import CliError
 
-VERBS = (predict, straighten, serve, export, horizon, synth, train, evaluate, pano_crops)
+VERBS = (predict, straighten, video, serve, export, horizon, synth, train, evaluate, pano_crops, pano_video)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -83,6 +83,12 @@ class _Prepared:
         return self
 
 
+_NETWORK_FIELDS = frozenset(
+    ("model", "second_model", "maps_model", "orientation_model", "device", "precision", "runtime", "method")
+)
+"""The :class:`EstimatorConfig` fields that choose or run the networks (:meth:`Estimator.sharing`)."""
+
+
 class Estimator:
     """Reusable estimation (the network is loaded once, on first use).
 
@@ -96,6 +102,17 @@ class Estimator:
         self.config = replace(base, **overrides) if overrides else base
         self.networks = Networks(self.config)
         self._lines_thread = ProcessThread("uprightnet-lines")  # the segments, beside the networks
+
+    def sharing(self, **overrides: Any) -> Estimator:
+        """An estimator of this one's config with ``overrides`` that shares its networks (loaded
+        once): only settings that do not choose or run the networks may change (a clip's frames
+        estimated with ``detect_turns=False`` once its orientation is known, say)."""
+        chosen = sorted(set(overrides) & _NETWORK_FIELDS)
+        if chosen:
+            raise ValueError(f"these settings choose the networks, make a new Estimator: {', '.join(chosen)}")
+        other = Estimator(replace(self.config, **overrides))
+        other.networks = self.networks
+        return other
 
     def _input(self, small: np.ndarray) -> torch.Tensor:
         """``(h, w, 3)`` uint8 -> ``(1, 3, h, w)`` float in [0, 1], channels-last, on the device."""

@@ -1,0 +1,287 @@
+"""Reading and writing clips with PyAV (FFmpeg's libraries), the ``video`` extra.
+
+Frames come decoded to RGB ``(H, W, 3)`` uint8 in presentation order, each with its index and
+its time in seconds from the stream's own timestamps (so a variable frame rate keeps its timing;
+a frame without a timestamp gets the previous one's plus a nominal frame interval). A packet the
+decoder refuses (a corrupt frame) is skipped and counted in :class:`DecodeStats`, and decoding
+goes on. :func:`write_clip` encodes H.264 (libx264, ``yuv420p``) into a temporary file beside the
+output, with the input's timestamps and its audio packets copied unchanged, and renames it onto
+the output only once the clip is complete: on an error or Ctrl-C the temporary file is removed
+and nothing is left under the output's name.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "ClipInfo",
+    "DecodeStats",
+    "Frame",
+    "VideoError",
+    "probe",
+    "read_frames",
+    "write_clip",
+    "write_frames",
+]
+
+
+class VideoError(Exception):
+    """A clip that cannot be read or written (a one-line message)."""
+
+
+def _av() -> Any:
+    try:
+        import av
+    except ImportError:  # pragma: no cover - the extra is missing
+        raise VideoError('video needs PyAV: pip install "uprightnet[video]"') from None
+    av.logging.set_level(av.logging.PANIC)  # FFmpeg's own messages: errors are counted instead
+    return av
+
+
+@dataclass(frozen=True)
+class ClipInfo:
+    """What a clip's container says of its video stream."""
+
+    path: Path
+    width: int
+    height: int
+    fps: float  # the stream's average frame rate
+    frames: int | None  # as the container states it (may be missing or approximate)
+    duration: float | None  # seconds
+    has_audio: bool
+
+
+@dataclass
+class DecodeStats:
+    """What decoding met: packets the decoder refused, frames without a timestamp."""
+
+    errors: int = 0
+    untimed: int = 0
+    messages: list[str] = field(default_factory=list)
+
+    def note(self) -> str:
+        parts = []
+        if self.errors:
+            parts.append(f"{self.errors} corrupt packet{'s' * (self.errors > 1)} skipped")
+        if self.untimed:
+            parts.append(f"{self.untimed} frame{'s' * (self.untimed > 1)} without a timestamp")
+        return "; ".join(parts)
+
+
+@dataclass
+class Frame:
+    index: int  # in presentation order, from 0 (frames refused by the decoder are not counted)
+    time: float  # seconds from the stream's start
+    rgb: np.ndarray  # (H, W, 3) uint8
+
+
+def _open(path: str | Path) -> Any:
+    av = _av()
+    path = Path(path)
+    if not path.is_file():
+        raise VideoError(f"{path}: no such file")
+    try:
+        container = av.open(str(path))
+    except (av.FFmpegError, UnicodeDecodeError) as error:
+        raise VideoError(f"{path}: not a video file ({type(error).__name__})") from None
+    if not container.streams.video:
+        container.close()
+        raise VideoError(f"{path}: no video stream")
+    return container
+
+
+def probe(path: str | Path) -> ClipInfo:
+    """The clip's size, frame rate, length and whether it has sound; :class:`VideoError` otherwise."""
+    container = _open(path)
+    try:
+        stream = container.streams.video[0]
+        rate = stream.average_rate or stream.guessed_rate or stream.base_rate
+        fps = float(rate) if rate else 30.0
+        duration = None
+        if stream.duration is not None and stream.time_base is not None:
+            duration = float(stream.duration * stream.time_base)
+        elif container.duration is not None:
+            duration = container.duration / 1_000_000
+        frames = stream.frames or (round(duration * fps) if duration else None)
+        width, height = stream.codec_context.width, stream.codec_context.height
+        if not width or not height:
+            raise VideoError(f"{path}: the video stream has no frame size")
+        return ClipInfo(Path(path), width, height, fps, frames, duration, bool(container.streams.audio))
+    finally:
+        container.close()
+
+
+def _frames_of(container: Any, packets: Iterator[Any], fps: float, stats: DecodeStats) -> Iterator[Any]:
+    """Decoded video frames of ``packets`` (other streams' packets passed through as they are),
+    a refused packet counted and skipped."""
+    av = _av()
+    video = container.streams.video[0]
+    for packet in packets:
+        if packet.stream is not video:
+            yield packet
+            continue
+        try:
+            decoded = packet.decode()
+        except av.FFmpegError as error:
+            stats.errors += 1
+            if len(stats.messages) < 5:
+                stats.messages.append(str(error))
+            continue
+        yield from decoded
+
+
+def read_frames(path: str | Path, stats: DecodeStats | None = None) -> Iterator[Frame]:
+    """The clip's frames, decoded to RGB, in order (the module's docstring)."""
+    stats = stats if stats is not None else DecodeStats()
+    info = probe(path)
+    container = _open(path)
+    try:
+        stream = container.streams.video[0]
+        stream.thread_type = "AUTO"
+        index, last = 0, None
+        for frame in _frames_of(container, container.demux(stream), info.fps, stats):
+            time = _frame_time(frame, last, info.fps, stats)
+            last = time
+            yield Frame(index, time, frame.to_ndarray(format="rgb24"))
+            index += 1
+    finally:
+        container.close()
+
+
+def _frame_time(frame: Any, last: float | None, fps: float, stats: DecodeStats) -> float:
+    if frame.pts is not None and frame.time_base is not None:
+        return float(frame.pts * frame.time_base)
+    stats.untimed += 1
+    return 0.0 if last is None else last + 1.0 / fps
+
+
+def _partial_path(out: Path) -> Path:
+    return out.with_name(f".{out.stem}.partial-{os.getpid()}{out.suffix}")
+
+
+def _encoder(target: Any, size: tuple[int, int], fps: float, time_base: Any, crf: int, preset: str) -> Any:
+    """An H.264 stream (libx264, ``yuv420p``) of ``size = (w, h)`` in the output container ``target``."""
+    encoder = target.add_stream("libx264", rate=Fraction(fps).limit_denominator(1001))
+    encoder.width, encoder.height = size
+    encoder.pix_fmt = "yuv420p"
+    encoder.time_base = time_base or Fraction(1, round(fps * 1000))
+    encoder.codec_context.time_base = encoder.time_base  # else the encoder rounds to 1 / rate
+    # no B-frames: with them a variable frame rate can give two packets one decoding timestamp
+    encoder.options = {"crf": str(crf), "preset": preset, "bf": "0"}
+    return encoder
+
+
+def _check_suffix(out: Path) -> None:
+    if out.suffix.lower() not in (".mp4", ".mov", ".mkv", ".m4v"):
+        raise VideoError(f"{out}: the output must end in .mp4, .mov, .mkv or .m4v")
+
+
+def write_frames(
+    out: str | Path, frames: Iterable[np.ndarray], fps: float, crf: int = 18, preset: str = "veryfast"
+) -> int:
+    """Encode ``frames`` (``(h, w, 3)`` uint8, one size, even sides) at ``fps`` into ``out``
+    (atomic, as :func:`write_clip`); returns the frames written."""
+    av = _av()
+    out = Path(out)
+    _check_suffix(out)
+    partial = _partial_path(out)
+    written = 0
+    try:
+        target = av.open(str(partial), "w")
+        try:
+            encoder = None
+            for rgb in frames:
+                if encoder is None:
+                    h, w = rgb.shape[:2]
+                    encoder = _encoder(target, (w, h), fps, Fraction(1, 90000), crf, preset)
+                frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(rgb), format="rgb24")
+                frame.pts = round(written / fps / encoder.time_base)
+                frame.time_base = encoder.time_base
+                for packet in encoder.encode(frame):
+                    target.mux(packet)
+                written += 1
+            if encoder is not None:
+                for packet in encoder.encode():
+                    target.mux(packet)
+        finally:
+            target.close()
+        if not written:
+            raise VideoError(f"{out}: no frames to write")
+        os.replace(partial, out)
+    except av.FFmpegError as error:
+        raise VideoError(f"{out}: writing failed ({error})") from None
+    finally:
+        partial.unlink(missing_ok=True)
+    return written
+
+
+def write_clip(
+    src: str | Path,
+    out: str | Path,
+    transform: Callable[[Frame], np.ndarray],
+    size: tuple[int, int],
+    stats: DecodeStats | None = None,
+    crf: int = 20,
+    preset: str = "veryfast",
+) -> int:
+    """Decode ``src`` again, write ``transform(frame)`` (``(h, w, 3)`` uint8 of ``size = (w, h)``,
+    even sides) of every frame to ``out`` with the input's timestamps and audio; returns the frames
+    written. Atomic: the module's docstring."""
+    av = _av()
+    out = Path(out)
+    _check_suffix(out)
+    stats = stats if stats is not None else DecodeStats()
+    info = probe(src)
+    partial = _partial_path(out)
+    container = _open(src)
+    written = 0
+    try:
+        target = av.open(str(partial), "w")
+        try:
+            stream = container.streams.video[0]
+            stream.thread_type = "AUTO"
+            encoder = _encoder(target, size, info.fps, stream.time_base, crf, preset)
+            sound = container.streams.audio[0] if container.streams.audio else None
+            copied = target.add_stream_from_template(sound) if sound is not None else None
+            streams = (stream, sound) if sound is not None else (stream,)
+            index, last_time, last_pts = 0, None, -1
+            for item in _frames_of(container, container.demux(*streams), info.fps, stats):
+                if isinstance(item, av.Packet):  # audio: copied as it is
+                    if item.dts is None or copied is None:
+                        continue
+                    item.stream = copied
+                    target.mux(item)
+                    continue
+                time = _frame_time(item, last_time, info.fps, stats)
+                last_time = time
+                image = np.ascontiguousarray(transform(Frame(index, time, item.to_ndarray(format="rgb24"))))
+                frame = av.VideoFrame.from_ndarray(image, format="rgb24")
+                pts = round(time / encoder.time_base)
+                frame.pts = max(pts, last_pts + 1)  # strictly increasing, as the muxer needs
+                frame.time_base = encoder.time_base
+                last_pts = frame.pts
+                for packet in encoder.encode(frame):
+                    target.mux(packet)
+                index += 1
+                written += 1
+            for packet in encoder.encode():
+                target.mux(packet)
+        finally:
+            target.close()
+        if written == 0:
+            raise VideoError(f"{src}: no frame could be decoded")
+        os.replace(partial, out)
+    except av.FFmpegError as error:
+        raise VideoError(f"{out}: writing failed ({error})") from None
+    finally:
+        container.close()
+        partial.unlink(missing_ok=True)
+    return written
