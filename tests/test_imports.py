@@ -24,7 +24,7 @@ LAYERS = (
     ("data", "lines", "models"),
     ("registry",),
     ("training", "inference"),
-    ("evaluation", "straighten", "visualize", "export", "examples", "serve", "video", ""),
+    ("evaluation", "straighten", "visualize", "export", "examples", "serve", "video", "batch", ""),
     ("cli",),
 )
 

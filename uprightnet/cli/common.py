@@ -19,8 +19,6 @@ if TYPE_CHECKING:
 
 T = TypeVar("T")
 
-IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".webp", ".gif"}
-
 
 class CliError(Exception):
     """A problem with the user's input (a bad value, a missing file), stated in one line."""
@@ -163,18 +161,6 @@ def _plain_progress(items: Iterable[T], total: int | None, desc: str, every: flo
             last = now
             of = f"/{total}" if total else ""
             print(f"{desc}: {done}{of} images, {now - start:.0f} s", file=sys.stderr, flush=True)
-
-
-def walk(paths: list[str]) -> Iterator[Path]:
-    """Files as given; folders walked (sorted) for files with an image suffix."""
-    for text in paths:
-        path = Path(text)
-        if path.is_dir():
-            for child in sorted(path.rglob("*")):
-                if child.is_file() and child.suffix.lower() in IMAGE_SUFFIXES:
-                    yield child
-        else:
-            yield path
 
 
 def _path_key(path: Path) -> str:

@@ -20,6 +20,7 @@ from uprightnet.cli import (
     pano_crops,
     pano_video,
     predict,
+    predict_batch,
     serve,
     straighten,
     synth,
@@ -28,7 +29,20 @@ from uprightnet.cli import (
 )
 from uprightnet.cli.common import CliError
 
-VERBS = (predict, straighten, video, serve, export, horizon, synth, train, evaluate, pano_crops, pano_video)
+VERBS = (
+    predict,
+    predict_batch,
+    straighten,
+    video,
+    serve,
+    export,
+    horizon,
+    synth,
+    train,
+    evaluate,
+    pano_crops,
+    pano_video,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -39,8 +39,8 @@ from uprightnet.cli.common import (
     output_paths,
     progress,
     verb_parser,
-    walk,
 )
+from uprightnet.data.images import image_files as walk
 
 CSV_FIELDS = (
     "image",

@@ -38,8 +38,8 @@ from uprightnet.cli.common import (
     output_paths,
     progress,
     verb_parser,
-    walk,
 )
+from uprightnet.data.images import image_files as walk
 
 if TYPE_CHECKING:
     from uprightnet.inference import Estimator
