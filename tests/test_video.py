@@ -178,7 +178,7 @@ def test_the_clip_takes_the_majority_turn_and_the_surer_focal_lengths(clip):
         def __init__(self, results):
             self.results = results
 
-        def estimate_iter(self, images, K=None):
+        def estimate_iter(self, images, K=None, workers=1):
             return iter(self.results)
 
         def default_focal(self, w, h):

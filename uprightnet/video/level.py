@@ -186,13 +186,12 @@ def _upright(rgb: np.ndarray, turned: int) -> np.ndarray:
 
 
 def _camera(
-    estimator: Estimator,
-    samples: list[np.ndarray],
-    K: np.ndarray | None,
+    estimator: Estimator, samples: list[np.ndarray], K: np.ndarray | None, workers: int = 1
 ) -> tuple[int, np.ndarray, str]:
     """The clip's orientation (quarter-turns) and ``K`` of its stored frames, from ``samples``."""
     h, w = samples[0].shape[:2]
-    estimates = [e for e in estimator.estimate_iter(samples, K=K) if not isinstance(e, Exception)]
+    found = estimator.estimate_iter(samples, K=K, workers=min(workers, len(samples)))
+    estimates = [e for e in found if not isinstance(e, Exception)]
     turns = [e.turned for e in estimates if not e.orientation_doubt]
     turned = 0
     if turns:
@@ -265,7 +264,8 @@ def track_video(
         K_given = given_intrinsics((w, h), K, focal_px, fov_deg, None)[0]
     except ValueError as error:
         raise VideoError(str(error)) from None
-    turned, K_stored, focal_source = _camera(estimator, samples, K_given)
+    workers = config.workers or _cores()
+    turned, K_stored, focal_source = _camera(estimator, samples, K_given, workers)
     K_up = quarter_turn(torch.from_numpy(K_stored), w, h, -turned)[0].numpy() if turned else K_stored
     frame_estimator = estimator.sharing(detect_turns=False)
     times: list[float] = []
@@ -280,7 +280,6 @@ def track_video(
             elif progress is not None:
                 progress(1)
 
-    workers = config.workers or _cores()
     results: dict[int, Estimate] = {}
     errors = 0
     for i, result in enumerate(frame_estimator.estimate_iter(estimated_frames(), K=K_up, workers=workers)):
