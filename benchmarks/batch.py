@@ -18,9 +18,10 @@ import time
 from pathlib import Path
 
 from benchmarks.common import header, network_line
-from uprightnet.batch import BatchConfig, jobs_of, run_batch
-from uprightnet.data.images import image_files
+from uprightnet.batch.config import BatchConfig
+from uprightnet.batch.engine import jobs_of, run_batch
 from uprightnet.inference import Estimator
+from uprightnet.io import image_files
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = [ROOT / "data" / "val_crops", ROOT.parent / "shared" / "realdata" / "pano_crops_dev"]

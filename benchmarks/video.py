@@ -34,8 +34,9 @@ import torch
 from benchmarks.common import header, network_line
 from uprightnet.geometry import angular_error, pitch_roll_from_up, up_from_pitch_roll
 from uprightnet.inference import Estimate, Estimator
-from uprightnet.video.level import VideoConfig, level_video, track_video
-from uprightnet.video.smooth import SmoothConfig, smooth_track
+from uprightnet.video.config import SmoothConfig, VideoConfig
+from uprightnet.video.level import level_video, track_video
+from uprightnet.video.smooth import smooth_track
 from uprightnet.video.synthetic import read_truth
 
 
@@ -63,7 +64,7 @@ def raw_estimates(clip: dict, estimator: Estimator, no_k: bool, cache: Path | No
     out = {"raw": raw, "times": np.array([f.time for f in track.frames])}
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
-        np.savez(cache / key, **out)
+        np.savez(cache / key, raw=out["raw"], times=out["times"])
     return out
 
 

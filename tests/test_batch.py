@@ -33,7 +33,9 @@ def photos(tmp_path_factory) -> Path:
     rng = np.random.default_rng(2)
     K = centred_intrinsics(focal_for_fov(math.radians(60), 240), 240, 180).numpy()
     for i in range(39):
-        R = crop_rotation(rng.uniform(-3, 3), math.radians(rng.uniform(-15, 15)), math.radians(rng.uniform(-10, 10)))
+        R = crop_rotation(
+            rng.uniform(-3, 3), math.radians(rng.uniform(-15, 15)), math.radians(rng.uniform(-10, 10))
+        )
         Image.fromarray(crop_panorama(room, K, R, (240, 180))).save(folder / f"view{i:02d}.jpg", quality=90)
     (folder / "view39.jpg").write_bytes(b"not a jpeg at all")
     return folder
@@ -41,7 +43,11 @@ def photos(tmp_path_factory) -> Path:
 
 def cli(*args: str, **kwargs) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "uprightnet.cli.main", *args], capture_output=True, text=True, timeout=600, **kwargs
+        [sys.executable, "-m", "uprightnet.cli.main", *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        **kwargs,
     )
 
 
@@ -91,7 +97,9 @@ def test_a_killed_run_resumes_and_every_photo_is_there_once(photos, predicted, t
     out = tmp_path / "killed"
     args = [sys.executable, "-m", "uprightnet.cli.main", "predict-batch", str(photos), "-o", str(out)]
     args += ["--fov-deg", "60", "--batch-size", "4", "--workers", "2"]
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     deadline = time.monotonic() + 300
     while len(list(out.glob("part-*.parquet"))) < 2 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)

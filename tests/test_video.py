@@ -146,7 +146,7 @@ def test_a_levelled_clip_is_playable_keeps_its_timing_and_its_csv_follows_the_tr
     true_pitch = np.degrees(np.arcsin(truth[:, 2]))
     true_roll = np.degrees(np.arctan2(truth[:, 0], -truth[:, 1]))
     assert np.abs(pitch - true_pitch).max() < 1.5 and np.abs(roll - true_roll).max() < 1.5
-    assert not list(tmp_path.glob(".*partial*"))
+    assert not list(tmp_path.glob(".*tmp*"))
 
 
 def test_the_focal_length_of_a_clip_is_estimated_once_from_its_frames(clip):

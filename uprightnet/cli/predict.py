@@ -40,7 +40,7 @@ from uprightnet.cli.common import (
     progress,
     verb_parser,
 )
-from uprightnet.data.images import image_files as walk
+from uprightnet.io import image_files as walk
 
 CSV_FIELDS = (
     "image",

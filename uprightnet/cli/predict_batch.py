@@ -30,7 +30,7 @@ from uprightnet.cli.common import (
 
 
 def add_parser(sub: Any) -> None:
-    from uprightnet.batch import ENGINES, BatchConfig
+    from uprightnet.batch.config import ENGINES, BatchConfig
     from uprightnet.methods import METHODS
 
     p = verb_parser(sub, "predict-batch", "estimate many photos into Parquet, resumable", __doc__)
@@ -58,7 +58,8 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from uprightnet.batch import BatchConfig, BatchError, read_jobs, run_batch
+    from uprightnet.batch.config import BatchConfig, BatchError
+    from uprightnet.batch.engine import read_jobs, run_batch
 
     try:
         config = BatchConfig(

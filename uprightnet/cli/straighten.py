@@ -39,7 +39,7 @@ from uprightnet.cli.common import (
     progress,
     verb_parser,
 )
-from uprightnet.data.images import image_files as walk
+from uprightnet.io import image_files as walk
 
 if TYPE_CHECKING:
     from uprightnet.inference import Estimator

@@ -31,8 +31,7 @@ from uprightnet.cli.common import (
 
 def add_parser(sub: Any) -> None:
     from uprightnet.methods import METHODS
-    from uprightnet.video.level import VideoConfig
-    from uprightnet.video.smooth import SmoothConfig
+    from uprightnet.video.config import SmoothConfig, VideoConfig
 
     p = verb_parser(sub, "video", "level a clip, steady from frame to frame", __doc__)
     p.add_argument("input", help="a video file")
@@ -67,8 +66,9 @@ def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     try:
+        from uprightnet.video.config import VideoConfig
         from uprightnet.video.io import VideoError, probe
-        from uprightnet.video.level import VideoConfig, level_video, with_smoothing
+        from uprightnet.video.level import level_video, with_smoothing
     except ImportError as error:  # pragma: no cover - the extra is missing
         raise CliError(f'video needs PyAV: pip install "uprightnet[video]" ({error})') from None
 

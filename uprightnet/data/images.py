@@ -15,7 +15,6 @@ for the focal-length logic of :mod:`uprightnet.inference`.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,28 +23,11 @@ from PIL import Image, ImageOps, UnidentifiedImageError
 
 __all__ = [
     "DEFAULT_MAX_PIXELS",
-    "IMAGE_SUFFIXES",
     "ImageError",
     "LoadedImage",
-    "image_files",
     "load_image",
     "to_rgb8",
 ]
-
-IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".webp", ".gif"}
-"""The suffixes a folder is walked for (:func:`image_files`)."""
-
-
-def image_files(paths: Iterable[str | Path]) -> Iterator[Path]:
-    """Files as given; folders walked (sorted) for files with an image suffix."""
-    for text in paths:
-        path = Path(text)
-        if path.is_dir():
-            for child in sorted(path.rglob("*")):
-                if child.is_file() and child.suffix.lower() in IMAGE_SUFFIXES:
-                    yield child
-        else:
-            yield path
 
 
 DEFAULT_MAX_PIXELS = 89_478_485

@@ -2,34 +2,38 @@
 extra, PyAV). :func:`estimate_video` yields per-frame estimates, :func:`level_video` writes the
 levelled clip and its per-frame CSV; :mod:`uprightnet.video.smooth` is the filter over time,
 :mod:`uprightnet.video.io` the decoding and encoding, :mod:`uprightnet.video.synthetic` the test
-clips rendered from panoramas with per-frame truth (``uprightnet pano-video``)."""
+clips rendered from panoramas with per-frame truth (``uprightnet pano-video``),
+:mod:`uprightnet.video.config` the settings. The names below load their modules on first use."""
 
-from uprightnet.video.io import ClipInfo, DecodeStats, VideoError, probe, read_frames
-from uprightnet.video.level import (
-    FrameEstimate,
-    LevelReport,
-    VideoConfig,
-    VideoTrack,
-    estimate_video,
-    level_video,
-    track_video,
-)
-from uprightnet.video.smooth import SmoothConfig, Track, smooth_track
+from __future__ import annotations
 
-__all__ = [
-    "ClipInfo",
-    "DecodeStats",
-    "FrameEstimate",
-    "LevelReport",
-    "SmoothConfig",
-    "Track",
-    "VideoConfig",
-    "VideoError",
-    "VideoTrack",
-    "estimate_video",
-    "level_video",
-    "probe",
-    "read_frames",
-    "smooth_track",
-    "track_video",
-]
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    **{n: "uprightnet.video.io" for n in ("ClipInfo", "DecodeStats", "VideoError", "probe", "read_frames")},
+    **{
+        n: "uprightnet.video.level"
+        for n in (
+            "FrameEstimate",
+            "LevelReport",
+            "VideoTrack",
+            "estimate_video",
+            "level_video",
+            "track_video",
+        )
+    },
+    **{n: "uprightnet.video.config" for n in ("SmoothConfig", "VideoConfig")},
+    **{n: "uprightnet.video.smooth" for n in ("Track", "smooth_track")},
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'uprightnet.video' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value

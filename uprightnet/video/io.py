@@ -12,7 +12,6 @@ and nothing is left under the output's name.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -20,6 +19,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from uprightnet.io import atomic_write
 
 __all__ = [
     "ClipInfo",
@@ -163,10 +164,6 @@ def _frame_time(frame: Any, last: float | None, fps: float, stats: DecodeStats) 
     return 0.0 if last is None else last + 1.0 / fps
 
 
-def _partial_path(out: Path) -> Path:
-    return out.with_name(f".{out.stem}.partial-{os.getpid()}{out.suffix}")
-
-
 def _encoder(target: Any, size: tuple[int, int], fps: float, time_base: Any, crf: int, preset: str) -> Any:
     """An H.264 stream (libx264, ``yuv420p``) of ``size = (w, h)`` in the output container ``target``."""
     encoder = target.add_stream("libx264", rate=Fraction(fps).limit_denominator(1001))
@@ -192,11 +189,11 @@ def write_frames(
     av = _av()
     out = Path(out)
     _check_suffix(out)
-    partial = _partial_path(out)
     written = 0
-    try:
-        target = av.open(str(partial), "w")
-        try:
+
+    def write(tmp: Path) -> None:
+        nonlocal written
+        with av.open(str(tmp), "w") as target:
             encoder = None
             for rgb in frames:
                 if encoder is None:
@@ -211,15 +208,13 @@ def write_frames(
             if encoder is not None:
                 for packet in encoder.encode():
                     target.mux(packet)
-        finally:
-            target.close()
         if not written:
             raise VideoError(f"{out}: no frames to write")
-        os.replace(partial, out)
+
+    try:
+        atomic_write(out, write)
     except av.FFmpegError as error:
         raise VideoError(f"{out}: writing failed ({error})") from None
-    finally:
-        partial.unlink(missing_ok=True)
     return written
 
 
@@ -240,12 +235,12 @@ def write_clip(
     _check_suffix(out)
     stats = stats if stats is not None else DecodeStats()
     info = probe(src)
-    partial = _partial_path(out)
     container = _open(src)
     written = 0
-    try:
-        target = av.open(str(partial), "w")
-        try:
+
+    def write(tmp: Path) -> None:
+        nonlocal written
+        with av.open(str(tmp), "w") as target:
             stream = container.streams.video[0]
             stream.thread_type = "AUTO"
             encoder = _encoder(target, size, info.fps, stream.time_base, crf, preset)
@@ -264,8 +259,7 @@ def write_clip(
                 last_time = time
                 image = np.ascontiguousarray(transform(Frame(index, time, item.to_ndarray(format="rgb24"))))
                 frame = av.VideoFrame.from_ndarray(image, format="rgb24")
-                pts = round(time / encoder.time_base)
-                frame.pts = max(pts, last_pts + 1)  # strictly increasing, as the muxer needs
+                frame.pts = max(round(time / encoder.time_base), last_pts + 1)  # strictly increasing
                 frame.time_base = encoder.time_base
                 last_pts = frame.pts
                 for packet in encoder.encode(frame):
@@ -274,14 +268,13 @@ def write_clip(
                 written += 1
             for packet in encoder.encode():
                 target.mux(packet)
-        finally:
-            target.close()
         if written == 0:
             raise VideoError(f"{src}: no frame could be decoded")
-        os.replace(partial, out)
+
+    try:
+        atomic_write(out, write)
     except av.FFmpegError as error:
         raise VideoError(f"{out}: writing failed ({error})") from None
     finally:
         container.close()
-        partial.unlink(missing_ok=True)
     return written

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -40,10 +39,12 @@ import torch
 from uprightnet.geometry import quarter_turn, straighten_homography, up_from_pitch_roll
 from uprightnet.inference import Estimate, Estimator
 from uprightnet.inference.images import given_intrinsics
+from uprightnet.io import atomic_write
 from uprightnet.lines.focal import intrinsics
 from uprightnet.straighten import MIN_SHARE
+from uprightnet.video.config import VideoConfig
 from uprightnet.video.io import DecodeStats, Frame, VideoError, probe, read_frames, write_clip
-from uprightnet.video.smooth import SmoothConfig, Track, smooth_track
+from uprightnet.video.smooth import Track, smooth_track
 
 __all__ = [
     "FrameEstimate",
@@ -70,29 +71,6 @@ CSV_FIELDS = (
     "sigma_pitch_deg",
     "sigma_roll_deg",
 )
-
-
-@dataclass(frozen=True)
-class VideoConfig:
-    """How a clip is estimated and levelled (the single source of the defaults of the API and
-    ``uprightnet video``)."""
-
-    every: int = 3
-    """Estimate every n-th frame (the others are filled in by the smoother): 3 keeps 640x480 at
-    about 15 frames a second end to end on two cores (results.md, "Video")."""
-    sample_frames: int = 8
-    """Frames spread over the clip that settle its orientation and, without ``K``, its focal length."""
-    roll_only: bool = False
-    """Remove only the roll (the horizon level), not the pitch."""
-    workers: int | None = None
-    """Worker processes for the per-frame estimates (``None``: one a core)."""
-    smooth: SmoothConfig = field(default_factory=SmoothConfig)
-
-    def __post_init__(self) -> None:
-        if self.every < 1:
-            raise ValueError(f"every must be at least 1, got {self.every}")
-        if self.sample_frames < 1:
-            raise ValueError(f"sample_frames must be at least 1, got {self.sample_frames}")
 
 
 @dataclass
@@ -444,17 +422,16 @@ def level_video(
 
 
 def _write_csv(path: Path, track: VideoTrack) -> None:
-    """The per-frame CSV, written to a temporary file and renamed (never half a file)."""
-    partial = path.with_name(f".{path.name}.partial-{os.getpid()}")
-    try:
-        with open(partial, "w", newline="", encoding="utf-8") as handle:
+    """The per-frame CSV, written atomically (never half a file)."""
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "w", newline="", encoding="utf-8") as handle:
             writer = csv.DictWriter(handle, fieldnames=CSV_FIELDS)
             writer.writeheader()
             for frame in track.frames:
                 writer.writerow(frame.csv_row())
-        os.replace(partial, path)
-    finally:
-        partial.unlink(missing_ok=True)
+
+    atomic_write(path, write)
 
 
 def with_smoothing(config: VideoConfig, rate_deg: float | None) -> VideoConfig:

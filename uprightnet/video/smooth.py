@@ -28,32 +28,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SmoothConfig", "Track", "smooth_track"]
+from uprightnet.video.config import SmoothConfig
 
-
-@dataclass(frozen=True)
-class SmoothConfig:
-    """The smoother's settings (the single source of its defaults, and of ``--smooth``)."""
-
-    rate_deg: float = 3.0
-    """RMS change of the true pitch and roll over one second (degrees): smaller is steadier, larger
-    follows faster motion (chosen on clips of the training panoramas' held-out groups, never a dev
-    set: docs/experiments/2026-12-23-video.md)."""
-    floor_deg: float = 0.3
-    """Added in quadrature to every estimate's standard deviation (degrees): frames of one clip
-    share their scene, so their errors are not independent and no single one is trusted beyond
-    this."""
-    outlier_sigmas: float = 3.0
-    """An estimate further from the track than this many innovation standard deviations is
-    down-weighted (its variance inflated by the square of the excess)."""
-    robust_steps: int = 3
-    """Smoothing passes with re-weighting after the first."""
-
-    def __post_init__(self) -> None:
-        if not (self.rate_deg > 0 and math.isfinite(self.rate_deg)):
-            raise ValueError(f"the smoothing rate must be positive and finite, got {self.rate_deg}")
-        if self.floor_deg < 0 or self.outlier_sigmas <= 0 or self.robust_steps < 0:
-            raise ValueError("floor_deg and robust_steps must be >= 0 and outlier_sigmas > 0")
+__all__ = ["SmoothConfig", "Track", "smooth_track"]  # SmoothConfig lives in uprightnet.video.config
 
 
 @dataclass

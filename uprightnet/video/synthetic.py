@@ -22,7 +22,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +33,7 @@ from PIL import Image
 
 from uprightnet.data.panorama import crop_panorama, crop_rotation, select_split
 from uprightnet.geometry import centred_intrinsics, focal_for_fov, pitch_roll_from_up
+from uprightnet.io import atomic_write
 from uprightnet.video.io import write_frames
 
 __all__ = ["PATHS", "ClipSpec", "camera_path", "read_truth", "render_clip", "write_pano_videos"]
@@ -184,10 +184,10 @@ def write_pano_videos(
                     "frames": len(rows),
                 }
             )
-    partial = out / f".clips.json.partial-{os.getpid()}"
     header = {"source": f"views of the panoramas in {folder.name} ({split})", "license": "as the panoramas'"}
-    partial.write_text(json.dumps({**header, "clips": index}, indent=1))
-    os.replace(partial, out / "clips.json")
+    atomic_write(
+        out / "clips.json", lambda tmp: tmp.write_text(json.dumps({**header, "clips": index}, indent=1))
+    )
     return index
 
 

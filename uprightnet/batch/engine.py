@@ -1,28 +1,4 @@
-"""Many photos into Parquet, resumable, on this machine's cores or a Ray cluster.
-
-Input (:func:`read_jobs`): a folder (walked for images as ``predict`` walks it), a glob, a text file
-of paths (one a line; ``#`` comments; relative paths from the file's folder), or a Parquet or CSV
-table with a ``path`` column and optionally ``focal_px``, ``fov_deg`` or ``K`` (nine numbers,
-row-major; in a CSV as JSON) per photo, which override the run's ``--focal-px`` / ``--fov-deg``.
-
-Output: ``OUT_DIR/part-*.parquet``, one file a batch of :attr:`BatchConfig.batch_size` photos,
-each row the fields of ``predict --json`` (:meth:`uprightnet.inference.Estimate.to_json`) with
-the photo's ``path`` (absolute), ``size`` and ``mtime_ns``, and ``error`` (null, or why the photo
-could not be estimated: such a row has no estimate, and no photo is ever left out). Each part is
-written to a temporary name and renamed, so a part on disk is whole. :func:`read_results` reads
-them back, one row a photo (the latest where a changed photo was estimated again), sorted by path.
-
-Resume: a run first reads the ``path``, ``size`` and ``mtime_ns`` of every part already in
-``OUT_DIR`` and skips the photos found there unchanged; a run killed (even by SIGKILL) loses at
-most the batch each worker had in hand.
-
-Engines (:attr:`BatchConfig.engine`): ``local`` runs :meth:`~uprightnet.inference.Estimator.estimate_iter`
-in worker processes of one thread each (as ``predict``); ``ray`` maps Ray Data batches over an
-actor pool, one actor (one thread, the networks loaded once) a worker, each writing its own parts
-(``ray.init(address=...)`` joins a running cluster; ``OUT_DIR`` must then be a folder every node
-sees). Both run :meth:`~uprightnet.inference.Estimator.estimate`: the same answers as ``predict``.
-Needs ``pyarrow`` (the ``batch`` extra) and, for ``ray``, Ray Data (the ``ray`` extra).
-"""
+"""The batch itself: inputs, Parquet parts, resume, the engines (:mod:`uprightnet.batch`)."""
 
 from __future__ import annotations
 
@@ -36,45 +12,16 @@ import uuid
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
-from uprightnet.data.images import ImageError, image_files
+from uprightnet.batch.config import BatchConfig, BatchError
+from uprightnet.data.images import ImageError
 from uprightnet.inference import Estimate, Estimator, EstimatorConfig
+from uprightnet.io import atomic_write, image_files
 
-__all__ = ["BatchConfig", "BatchReport", "Job", "read_jobs", "read_results", "run_batch"]
-
-Engine = Literal["local", "ray"]
-ENGINES = ("local", "ray")
-
-
-class BatchError(Exception):
-    """An input or output the batch cannot use (a one-line message)."""
-
-
-@dataclass(frozen=True)
-class BatchConfig:
-    """How a batch runs (the single source of ``predict-batch``'s defaults)."""
-
-    engine: Engine = "local"
-    address: str | None = None
-    """``ray``: the cluster to join (``ray.init(address=...)``); ``None``: a local one."""
-    workers: int | None = None
-    """Worker processes (local) or actors (ray); ``None``: one a core (local), or each of the
-    cluster's CPUs (ray)."""
-    batch_size: int = 16
-    """Photos a Parquet part: what a killed worker can lose."""
-    focal_px: float | None = None
-    fov_deg: float | None = None
-
-    def __post_init__(self) -> None:
-        if self.engine not in ENGINES:
-            raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {self.engine!r}")
-        if self.batch_size < 1 or (self.workers is not None and self.workers < 1):
-            raise ValueError("batch_size and workers must be at least 1")
-        if self.focal_px is not None and self.fov_deg is not None:
-            raise ValueError("give at most one of focal_px and fov_deg")
+__all__ = ["BatchReport", "Job", "jobs_of", "read_jobs", "read_results", "run_batch"]
 
 
 @dataclass(frozen=True)
@@ -232,17 +179,12 @@ def result_row(job: Job, result: Estimate | Exception) -> dict[str, Any]:
 
 
 def write_part(out_dir: Path, rows: list[dict[str, Any]]) -> str:
-    """Write ``rows`` as one part (temporary name, then renamed); returns its file name."""
+    """Write ``rows`` as one part (atomically); returns its file name."""
     pa, pq = _pyarrow(), _pyarrow_parquet()
     names = schema().names
     table = pa.Table.from_pylist([{k: r.get(k) for k in names} for r in rows], schema=schema())
     name = f"part-{time.time_ns():020d}-{uuid.uuid4().hex[:8]}.parquet"
-    partial = out_dir / f".{name}.partial"
-    try:
-        pq.write_table(table, partial)
-        os.replace(partial, out_dir / name)
-    finally:
-        partial.unlink(missing_ok=True)
+    atomic_write(out_dir / name, lambda tmp: pq.write_table(table, tmp))
     return name
 
 
@@ -314,7 +256,7 @@ def run_batch(
     if out.exists() and not out.is_dir():
         raise BatchError(f"{out}: not a folder")
     out.mkdir(parents=True, exist_ok=True)
-    for stale in out.glob(".part-*.partial"):  # a killed run's part in the making
+    for stale in out.glob(".part-*.tmp*.parquet"):  # a killed run's part in the making
         stale.unlink(missing_ok=True)
     done = done_keys(out)
     pending = [j for j in jobs if j.key not in done]

@@ -1,0 +1,58 @@
+"""The settings of :mod:`uprightnet.video` (the single source of the defaults of the API and of
+``uprightnet video``): plain dataclasses, importable without numpy or torch, so that the command
+line can show its defaults without loading them."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+__all__ = ["SmoothConfig", "VideoConfig"]
+
+
+@dataclass(frozen=True)
+class SmoothConfig:
+    """The smoother's settings (the single source of its defaults, and of ``--smooth``)."""
+
+    rate_deg: float = 3.0
+    """RMS change of the true pitch and roll over one second (degrees): smaller is steadier, larger
+    follows faster motion (chosen on clips of the training panoramas' held-out groups, never a dev
+    set: docs/experiments/2026-12-23-video.md)."""
+    floor_deg: float = 0.3
+    """Added in quadrature to every estimate's standard deviation (degrees): frames of one clip
+    share their scene, so their errors are not independent and no single one is trusted beyond
+    this."""
+    outlier_sigmas: float = 3.0
+    """An estimate further from the track than this many innovation standard deviations is
+    down-weighted (its variance inflated by the square of the excess)."""
+    robust_steps: int = 3
+    """Smoothing passes with re-weighting after the first."""
+
+    def __post_init__(self) -> None:
+        if not (self.rate_deg > 0 and math.isfinite(self.rate_deg)):
+            raise ValueError(f"the smoothing rate must be positive and finite, got {self.rate_deg}")
+        if self.floor_deg < 0 or self.outlier_sigmas <= 0 or self.robust_steps < 0:
+            raise ValueError("floor_deg and robust_steps must be >= 0 and outlier_sigmas > 0")
+
+
+@dataclass(frozen=True)
+class VideoConfig:
+    """How a clip is estimated and levelled (the single source of the defaults of the API and
+    ``uprightnet video``)."""
+
+    every: int = 3
+    """Estimate every n-th frame (the others are filled in by the smoother): 3 keeps 640x480 at
+    about 15 frames a second end to end on two cores (results.md, "Video")."""
+    sample_frames: int = 8
+    """Frames spread over the clip that settle its orientation and, without ``K``, its focal length."""
+    roll_only: bool = False
+    """Remove only the roll (the horizon level), not the pitch."""
+    workers: int | None = None
+    """Worker processes for the per-frame estimates (``None``: one a core)."""
+    smooth: SmoothConfig = field(default_factory=SmoothConfig)
+
+    def __post_init__(self) -> None:
+        if self.every < 1:
+            raise ValueError(f"every must be at least 1, got {self.every}")
+        if self.sample_frames < 1:
+            raise ValueError(f"sample_frames must be at least 1, got {self.sample_frames}")
