@@ -20,7 +20,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "uprightnet"
 
 LAYERS = (
-    ("io", "config", "precision", "checkpoints", "methods", "geometry"),
+    ("io", "lazy", "config", "precision", "checkpoints", "methods", "geometry"),
     ("data", "lines", "models"),
     ("registry",),
     ("training", "inference"),

@@ -14,8 +14,9 @@ report in one line.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from uprightnet.lazy import lazy_getattr
 
 if TYPE_CHECKING:
     from uprightnet.examples import example_path as example_path
@@ -68,13 +69,7 @@ _EXPORTS = {
 __all__ = sorted([*_EXPORTS, "__version__"])
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'uprightnet' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value  # later lookups skip this function
-    return value
+__getattr__ = lazy_getattr("uprightnet", _EXPORTS, globals())
 
 
 def __dir__() -> list[str]:

@@ -26,8 +26,7 @@ Needs ``pyarrow`` (the ``batch`` extra) and, for ``ray``, Ray Data (the ``ray`` 
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from uprightnet.lazy import lazy_getattr
 
 _EXPORTS = {
     **{n: "uprightnet.batch.config" for n in ("ENGINES", "BatchConfig", "BatchError")},
@@ -41,10 +40,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'uprightnet.batch' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_getattr("uprightnet.batch", _EXPORTS, globals())

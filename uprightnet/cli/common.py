@@ -65,6 +65,14 @@ def add_intrinsics_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_method_arguments(p: argparse.ArgumentParser) -> None:
+    """``--method`` (default ``hybrid``) and ``--checkpoint`` (the up network)."""
+    from uprightnet.methods import METHODS
+
+    p.add_argument("--method", choices=METHODS, default="hybrid", help="estimation method (default hybrid)")
+    p.add_argument("--checkpoint", default=None, help="network checkpoint or model name")
+
+
 def add_look_arguments(p: argparse.ArgumentParser) -> None:
     """``--no-turns`` (take the photo as upright; its EXIF orientation still applies),
     ``--mirror`` (when the network also looks at the photo's mirror image), ``--second-model``

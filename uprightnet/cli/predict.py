@@ -35,6 +35,7 @@ from uprightnet.cli.common import (
     CliError,
     add_intrinsics_arguments,
     add_look_arguments,
+    add_method_arguments,
     build_estimator,
     output_paths,
     progress,
@@ -59,7 +60,6 @@ CSV_FIELDS = (
 
 
 def add_parser(sub: Any) -> None:
-    from uprightnet.methods import METHODS
 
     p = verb_parser(sub, "predict", "pitch, roll and horizon of photos", __doc__)
     p.add_argument("images", nargs="*", help="image files or folders")
@@ -68,10 +68,9 @@ def add_parser(sub: Any) -> None:
     fmt.add_argument("--json", action="store_true", help="one JSON object per line per image")
     fmt.add_argument("--csv", action="store_true", help="CSV with a header")
     add_intrinsics_arguments(p)
-    p.add_argument("--method", choices=METHODS, default="hybrid", help="estimation method (default hybrid)")
+    add_method_arguments(p)
     add_look_arguments(p)
     p.add_argument("--viz", default=None, metavar="DIR", help="write overlays and network maps here")
-    p.add_argument("--checkpoint", default=None, help="network checkpoint or model name")
     p.add_argument("--device", default="cpu", help="torch device of the network (default cpu)")
     p.add_argument(
         "--max-pixels", type=int, default=None, help="refuse larger images (default Pillow's limit)"

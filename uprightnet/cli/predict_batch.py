@@ -24,6 +24,7 @@ from uprightnet.cli.common import (
     CliError,
     add_intrinsics_arguments,
     add_look_arguments,
+    add_method_arguments,
     build_estimator,
     verb_parser,
 )
@@ -31,7 +32,6 @@ from uprightnet.cli.common import (
 
 def add_parser(sub: Any) -> None:
     from uprightnet.batch.config import ENGINES, BatchConfig
-    from uprightnet.methods import METHODS
 
     p = verb_parser(sub, "predict-batch", "estimate many photos into Parquet, resumable", __doc__)
     p.add_argument(
@@ -51,8 +51,7 @@ def add_parser(sub: Any) -> None:
     )
     add_intrinsics_arguments(p)
     add_look_arguments(p)
-    p.add_argument("--method", choices=METHODS, default="hybrid", help="estimation method (default hybrid)")
-    p.add_argument("--checkpoint", default=None, help="network checkpoint or model name")
+    add_method_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress output")
     p.set_defaults(run=run)
 

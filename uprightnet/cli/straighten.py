@@ -34,6 +34,7 @@ from uprightnet.cli.common import (
     CliError,
     add_intrinsics_arguments,
     add_look_arguments,
+    add_method_arguments,
     build_estimator,
     output_paths,
     progress,
@@ -46,7 +47,6 @@ if TYPE_CHECKING:
 
 
 def add_parser(sub: Any) -> None:
-    from uprightnet.methods import METHODS
 
     p = verb_parser(sub, "straighten", "rectify photos to a level camera", __doc__)
     p.add_argument("images", nargs="+", help="photos or folders")
@@ -66,8 +66,7 @@ def add_parser(sub: Any) -> None:
         "--force", action="store_true", help="apply weak estimates too (default: written unchanged)"
     )
     add_look_arguments(p)
-    p.add_argument("--method", choices=METHODS, default="hybrid", help="estimation method (default hybrid)")
-    p.add_argument("--checkpoint", default=None, help="network checkpoint or model name")
+    add_method_arguments(p)
     p.add_argument(
         "--max-pixels", type=int, default=None, help="refuse larger images (default Pillow's limit)"
     )

@@ -24,13 +24,13 @@ from uprightnet.cli.common import (
     CliError,
     add_intrinsics_arguments,
     add_look_arguments,
+    add_method_arguments,
     build_estimator,
     verb_parser,
 )
 
 
 def add_parser(sub: Any) -> None:
-    from uprightnet.methods import METHODS
     from uprightnet.video.config import SmoothConfig, VideoConfig
 
     p = verb_parser(sub, "video", "level a clip, steady from frame to frame", __doc__)
@@ -56,8 +56,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: one a core)")
     add_look_arguments(p)
-    p.add_argument("--method", choices=METHODS, default="hybrid", help="estimation method (default hybrid)")
-    p.add_argument("--checkpoint", default=None, help="network checkpoint or model name")
+    add_method_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress output")
     p.set_defaults(run=run)
 

@@ -120,12 +120,13 @@ class EstimatorConfig:
     """The classifier looks at the centre square first, and at all ``orientation_views`` only when
     that decision gives an upright photo less than this probability (on held-out and dev photos,
     the same decisions as looking at all of them always, at a third of the cost for most photos)."""
-    turn_threshold: float = 0.95
+    turn_threshold: float = 0.98
     """The probability of one non-zero quarter-turn needed to turn the photo (with
-    ``classifier_turn_weight``: the setting among weights 1-5 and thresholds 0.5-0.999 that finds
-    the most turned photos of the held-out upright photos, ``upright_photos:val``, where no upright
-    photo of it or of a dev set is turned; docs/experiments/2026-12-23-classifier-on-upright-photos.md)."""
-    turn_sure: float = 0.95
+    ``classifier_turn_weight``: the setting among weights 2, 4, 6 and thresholds 0.95-0.9995 that
+    finds the most turned photos of the held-out upright photos, ``upright_photos:val``, where no
+    upright photo of it, of the held-out panorama crops or of a dev set is turned;
+    docs/experiments/2026-12-23-false-turns-on-held-out-crops.md)."""
+    turn_sure: float = 0.98
     """A turn found with a probability below this (possible where ``turn_threshold`` is set
     lower) is marked ``Estimate.orientation_doubt``: the threshold that turned no upright photo of
     the held-out photos and the dev sets (results.md, "Photos stored sideways")."""
@@ -137,7 +138,7 @@ class EstimatorConfig:
     """How often a photo without EXIF orientation comes turned by 0, 1, 2, 3 quarter-turns: the
     quarter-turn answers are multiplied by it (their classifiers learnt from balanced turns), so an
     upside-down answer needs far stronger evidence than a sideways one."""
-    classifier_turn_weight: float = 4.0
+    classifier_turn_weight: float = 2.0
     """The weight of the classifier's answer in the turn decision (see ``head_turn_weight`` and
     ``turn_threshold``)."""
     head_turn_weight: float = 0.5

@@ -7,8 +7,7 @@ clips rendered from panoramas with per-frame truth (``uprightnet pano-video``),
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from uprightnet.lazy import lazy_getattr
 
 _EXPORTS = {
     **{n: "uprightnet.video.io" for n in ("ClipInfo", "DecodeStats", "VideoError", "probe", "read_frames")},
@@ -30,10 +29,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'uprightnet.video' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_getattr("uprightnet.video", _EXPORTS, globals())
