@@ -372,3 +372,21 @@ def test_the_torch_steps_of_other_devices_match_the_numpy_steps_of_the_cpu():
     assert bool(ours[-1][-1]) and not bool(ours[-1][:40].any())  # the empty problem is told apart
     u, _ = solve_unit_norm_lstsq(H, g)  # the public path on the CPU
     torch.testing.assert_close(u, ours[1], rtol=0, atol=1e-12)
+
+
+def test_a_solve_without_gradients_is_the_same_solve():
+    """Where no gradient is wanted the solver skips autograd; the answer is the same."""
+    from uprightnet.geometry.solver import solve_unit_norm_lstsq
+
+    gen = torch.Generator().manual_seed(3)
+    A = torch.randn(5, 3, 3, dtype=torch.float64, generator=gen)
+    H = A @ A.transpose(-1, -2)
+    g = torch.randn(5, 3, dtype=torch.float64, generator=gen)
+    with torch.no_grad():
+        u0, lam0 = solve_unit_norm_lstsq(H, g)
+    H.requires_grad_(True)
+    u1, lam1 = solve_unit_norm_lstsq(H, g)
+    assert u1.requires_grad and not u0.requires_grad
+    torch.testing.assert_close(u0, u1.detach(), rtol=0, atol=0)
+    torch.testing.assert_close(lam0, lam1.detach(), rtol=0, atol=0)
+    assert torch.allclose(torch.linalg.vector_norm(u0, dim=-1), torch.ones(5, dtype=torch.float64))

@@ -246,7 +246,12 @@ def solve_unit_norm_lstsq(
         raise ValueError(f"method must be 'secular' or 'gander', got {method!r}")
     H, g = torch.broadcast_tensors(H, g.unsqueeze(-1))
     g = g[..., 0]
-    return _UnitNormLstsq.apply(H, g, method)  # type: ignore[no-any-return]
+    if torch.is_grad_enabled() and (H.requires_grad or g.requires_grad):
+        return _UnitNormLstsq.apply(H, g, method)  # type: ignore[no-any-return]
+    # no gradient wanted (the line fit's many small solves): the same forward, without autograd's cost
+    _, u, lam, scale, _ = _solve_parts(H, g, method)
+    out_dtype = torch.promote_types(H.dtype, g.dtype)
+    return u.to(out_dtype), (lam * scale).to(out_dtype)
 
 
 def _work_dtype(device: torch.device) -> torch.dtype:
@@ -333,21 +338,25 @@ def tangent_basis(u: Tensor) -> Tensor:
     return torch.stack((t1, t2), -1)
 
 
+def _solve_parts(H: Tensor, g: Tensor, method: str) -> tuple[Tensor, ...]:
+    """The forward solve in the work dtype: ``(Hn, u, lam, scale, empty)`` (:func:`_solve_arrays`)."""
+    work = _work_dtype(H.device)
+    Hw, gw = H.detach().to(work), g.detach().to(work)
+    tiny = torch.finfo(work).tiny
+    if H.device.type == "cpu" and method == "secular":
+        # the same steps on numpy views: a 3x3 problem is a few dozen operations on 3-vectors,
+        # where torch's per-operation overhead (about 4x numpy's) is the cost
+        with np.errstate(all="ignore"):  # the steps guard their divisions with where()
+            parts = _solve_arrays(np, Hw.numpy(), gw.numpy(), method, tiny)
+        return tuple(torch.as_tensor(np.asarray(a)) for a in parts)
+    return _solve_arrays(torch, Hw, gw, method, tiny)
+
+
 class _UnitNormLstsq(torch.autograd.Function):
     @staticmethod
     def forward(ctx: Any, H: Tensor, g: Tensor, method: str) -> tuple[Tensor, Tensor]:
         out_dtype = torch.promote_types(H.dtype, g.dtype)
-        work = _work_dtype(H.device)
-        Hw, gw = H.to(work), g.to(work)
-        tiny = torch.finfo(work).tiny
-        if H.device.type == "cpu" and method == "secular":
-            # the same steps on numpy views: a 3x3 problem is a few dozen operations on 3-vectors,
-            # where torch's per-operation overhead (about 4x numpy's) is the cost
-            with np.errstate(all="ignore"):  # the steps guard their divisions with where()
-                parts = _solve_arrays(np, Hw.detach().numpy(), gw.detach().numpy(), method, tiny)
-            Hn, u, lam, scale, empty = (torch.as_tensor(np.asarray(a)) for a in parts)
-        else:
-            Hn, u, lam, scale, empty = _solve_arrays(torch, Hw, gw, method, tiny)
+        Hn, u, lam, scale, empty = _solve_parts(H, g, method)
         ctx.save_for_backward(Hn, u, lam, scale, empty)
         ctx.out_dtype = (H.dtype, g.dtype)
         lam_out = (lam * scale).to(out_dtype)
