@@ -48,13 +48,17 @@ MULTIPLE = 32
 
 
 def onnx_available() -> bool:
-    """Whether ONNX Runtime and the ``onnx`` package (which torch's exporter needs) are installed."""
+    """Whether ONNX Runtime and the ``onnx`` package (which torch's exporter needs) are installed.
+
+    ``onnx`` is only looked for, not imported (importing it takes 0.7 s, and an encoder already in
+    the cache never needs it): the exporter imports it when it runs."""
+    import importlib.util
+
     try:
-        import onnx  # noqa: F401
         import onnxruntime  # noqa: F401
     except ImportError:
         return False
-    return True
+    return importlib.util.find_spec("onnx") is not None
 
 
 def cache_dir() -> Path:
