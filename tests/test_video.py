@@ -261,10 +261,15 @@ def test_not_a_video_and_a_clip_without_a_video_stream_are_one_line_errors(tmp_p
     assert not (tmp_path / "out.mp4").exists()
 
 
-def test_the_output_never_overwrites_the_input(clip):
+def test_the_output_never_overwrites_the_input_and_its_format_is_checked_first(clip, monkeypatch):
+    import uprightnet.video.level as level
+
     path, K, _ = clip
     with pytest.raises(VideoError, match="overwrite the input"):
         level_video(path, path, K=K)
+    monkeypatch.setattr(level, "track_video", lambda *a, **k: pytest.fail("estimated before the check"))
+    with pytest.raises(VideoError, match="must end in"):
+        level_video(path, path.with_suffix(".avi"), K=K)
 
 
 def test_a_corrupt_frame_in_the_middle_is_skipped_and_the_rest_written(clip, tmp_path):

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
 from uprightnet.cli.common import (
@@ -72,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
         jobs = read_jobs(args.input)
     except (BatchError, ValueError, OSError) as error:
         raise CliError(str(error)) from None
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise CliError(f"{args.out}: not a folder")
     estimator = build_estimator(args)
     bar = None
     if not args.no_progress and sys.stderr.isatty():

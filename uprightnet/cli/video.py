@@ -66,13 +66,14 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         from uprightnet.video.config import VideoConfig
-        from uprightnet.video.io import VideoError, probe
+        from uprightnet.video.io import VideoError, check_output, probe
         from uprightnet.video.level import level_video, with_smoothing
     except ImportError as error:  # pragma: no cover - the extra is missing
         raise CliError(f'video needs PyAV: pip install "uprightnet[video]" ({error})') from None
 
     source, out = Path(args.input), Path(args.out)
     try:
+        check_output(out)
         info = probe(source)
         config = with_smoothing(VideoConfig(every=args.every, roll_only=args.roll_only), args.smooth)
         if args.workers is not None:

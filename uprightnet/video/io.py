@@ -27,6 +27,7 @@ __all__ = [
     "DecodeStats",
     "Frame",
     "VideoError",
+    "check_output",
     "probe",
     "read_frames",
     "write_clip",
@@ -176,7 +177,8 @@ def _encoder(target: Any, size: tuple[int, int], fps: float, time_base: Any, crf
     return encoder
 
 
-def _check_suffix(out: Path) -> None:
+def check_output(out: Path) -> None:
+    """:class:`VideoError` unless ``out`` names a container the writer makes (by its suffix)."""
     if out.suffix.lower() not in (".mp4", ".mov", ".mkv", ".m4v"):
         raise VideoError(f"{out}: the output must end in .mp4, .mov, .mkv or .m4v")
 
@@ -188,7 +190,7 @@ def write_frames(
     (atomic, as :func:`write_clip`); returns the frames written."""
     av = _av()
     out = Path(out)
-    _check_suffix(out)
+    check_output(out)
     written = 0
 
     def write(tmp: Path) -> None:
@@ -232,7 +234,7 @@ def write_clip(
     written. Atomic: the module's docstring."""
     av = _av()
     out = Path(out)
-    _check_suffix(out)
+    check_output(out)
     stats = stats if stats is not None else DecodeStats()
     info = probe(src)
     container = _open(src)

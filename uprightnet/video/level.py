@@ -43,7 +43,7 @@ from uprightnet.io import atomic_write
 from uprightnet.lines.focal import intrinsics
 from uprightnet.straighten import MIN_SHARE
 from uprightnet.video.config import VideoConfig
-from uprightnet.video.io import DecodeStats, Frame, VideoError, probe, read_frames, write_clip
+from uprightnet.video.io import DecodeStats, Frame, VideoError, check_output, probe, read_frames, write_clip
 from uprightnet.video.smooth import Track, smooth_track
 
 __all__ = [
@@ -382,6 +382,7 @@ def level_video(
 
     config = config or VideoConfig()
     source, out = Path(source), Path(out)
+    check_output(out)  # before any work
     if out.resolve() == source.resolve():
         raise VideoError(f"{out}: the output would overwrite the input")
     if csv_path is not None and Path(csv_path).resolve() in (source.resolve(), out.resolve()):
