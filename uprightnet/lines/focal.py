@@ -46,6 +46,13 @@ class FocalSearch:
     [0, 1]; at twice the typical focal length 0.1 adds 0.048), where the caller gives
     ``typical_focal_px``. Set on held-out panorama crops of three shapes (0.05-0.4 tried), our
     rooms and our streets."""
+    outer_steps: int | None = None
+    """The candidates' line fits' outer steps; ``None``: the line fit's own
+    (:class:`~uprightnet.lines.fit.LineConfig`). One step makes the search 30% faster (370 -> 260 ms), but
+    moved SUN RGB-D's median without ``K`` by 0.12 deg
+    (docs/experiments/2026-12-23-a-cheaper-focal-search.md)."""
+    irls_steps: int | None = None
+    """Likewise, the robust fit's steps."""
     sigma_scale: float = 0.38
     """The standard deviation of ``log f`` is ``sigma_scale / sqrt(c'')``, ``c''`` the cost's
     curvature in ``log f`` at its minimum (with the prior's): set so that the estimated focal
@@ -109,7 +116,15 @@ def search_focal(
     # each candidate's fit stays near the prior (a far search would only add spurious frames) and
     # keeps every vanishing point: at a wrong focal length they leave the horizon, which is what
     # the cost is to see, not to have checked away
-    config = replace(config or LineConfig(), far_from_prior_deg=None, vanishing_check_sigmas=None)
+    config = replace(
+        config or LineConfig(),
+        far_from_prior_deg=None,
+        vanishing_check_sigmas=None,
+    )
+    if search.outer_steps is not None:
+        config = replace(config, outer_steps=search.outer_steps)
+    if search.irls_steps is not None:
+        config = replace(config, irls_steps=search.irls_steps)
     if typical_focal_px is not None and not (math.isfinite(typical_focal_px) and typical_focal_px > 0):
         raise ValueError(f"typical_focal_px must be a positive number, got {typical_focal_px!r}")
     width, height = size
