@@ -167,3 +167,39 @@ def test_a_photo_changed_since_is_estimated_again(photos, tmp_path):
     assert (report.skipped, report.estimated) == (1, 1)
     table = read_results(out)
     assert len(table) == 2 and os.path.getsize(folder / "view01.jpg") in table.column("size").to_pylist()
+
+
+def test_a_killed_ray_run_resumes_and_every_photo_is_there_once(photos, predicted, tmp_path):
+    pytest.importorskip("ray")
+    out = tmp_path / "ray-killed"
+    common = ["--fov-deg", "60", "--batch-size", "4", "--workers", "2", "--engine", "ray"]
+    args = [
+        sys.executable,
+        "-m",
+        "uprightnet.cli.main",
+        "predict-batch",
+        str(photos),
+        "-o",
+        str(out),
+        *common,
+    ]
+    proc = subprocess.Popen(
+        args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    deadline = time.monotonic() + 300
+    while len(list(out.glob("part-*.parquet"))) < 2 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the driver mid-run; its cluster's processes then end
+    proc.wait()
+    stable, last = 0, -1
+    while stable < 30 and time.monotonic() < deadline:  # until no part has come for 3 s
+        count = len(list(out.glob("part-*.parquet")))
+        stable, last = (stable + 1, last) if count == last else (0, count)
+        time.sleep(0.1)
+    before = len(read_results(out))
+    assert 8 <= before < 40
+    result = cli("predict-batch", str(photos), "-o", str(out), *common)
+    assert f"{before} already done" in result.stdout, result.stdout + result.stderr
+    total_rows = sum(pq.read_table(p).num_rows for p in out.glob("part-*.parquet"))
+    assert total_rows == 40  # none estimated twice
+    assert_same_as_predict(read_results(out), predicted)
