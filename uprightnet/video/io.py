@@ -100,13 +100,18 @@ def _open(path: str | Path) -> Any:
     return container
 
 
+def _fps(stream: Any) -> float:
+    """A video stream's average frame rate (30 where the container does not say)."""
+    rate = stream.average_rate or stream.guessed_rate or stream.base_rate
+    return float(rate) if rate else 30.0
+
+
 def probe(path: str | Path) -> ClipInfo:
     """The clip's size, frame rate, length and whether it has sound; :class:`VideoError` otherwise."""
     container = _open(path)
     try:
         stream = container.streams.video[0]
-        rate = stream.average_rate or stream.guessed_rate or stream.base_rate
-        fps = float(rate) if rate else 30.0
+        fps = _fps(stream)
         duration = None
         if stream.duration is not None and stream.time_base is not None:
             duration = float(stream.duration * stream.time_base)
@@ -121,12 +126,16 @@ def probe(path: str | Path) -> ClipInfo:
         container.close()
 
 
-def _frames_of(container: Any, packets: Iterator[Any], fps: float, stats: DecodeStats) -> Iterator[Any]:
-    """Decoded video frames of ``packets`` (other streams' packets passed through as they are),
-    a refused packet counted and skipped."""
+def _decoded(container: Any, streams: tuple[Any, ...], stats: DecodeStats) -> Iterator[Frame | Any]:
+    """The container's video frames, decoded to RGB with their index and time, and the packets
+    of its other ``streams`` as they are, in the order they come; a refused packet counted and
+    skipped."""
     av = _av()
     video = container.streams.video[0]
-    for packet in packets:
+    video.thread_type = "AUTO"
+    fps = _fps(video)
+    index, last = 0, None
+    for packet in container.demux(video, *streams):
         if packet.stream is not video:
             yield packet
             continue
@@ -137,23 +146,17 @@ def _frames_of(container: Any, packets: Iterator[Any], fps: float, stats: Decode
             if len(stats.messages) < 5:
                 stats.messages.append(str(error))
             continue
-        yield from decoded
+        for frame in decoded:
+            last = _frame_time(frame, last, fps, stats)
+            yield Frame(index, last, frame.to_ndarray(format="rgb24"))
+            index += 1
 
 
 def read_frames(path: str | Path, stats: DecodeStats | None = None) -> Iterator[Frame]:
     """The clip's frames, decoded to RGB, in order (the module's docstring)."""
-    stats = stats if stats is not None else DecodeStats()
-    info = probe(path)
     container = _open(path)
     try:
-        stream = container.streams.video[0]
-        stream.thread_type = "AUTO"
-        index, last = 0, None
-        for frame in _frames_of(container, container.demux(stream), info.fps, stats):
-            time = _frame_time(frame, last, info.fps, stats)
-            last = time
-            yield Frame(index, time, frame.to_ndarray(format="rgb24"))
-            index += 1
+        yield from _decoded(container, (), stats if stats is not None else DecodeStats())
     finally:
         container.close()
 
@@ -175,6 +178,29 @@ def _encoder(target: Any, size: tuple[int, int], fps: float, time_base: Any, crf
     # no B-frames: with them a variable frame rate can give two packets one decoding timestamp
     encoder.options = {"crf": str(crf), "preset": preset, "bf": "0"}
     return encoder
+
+
+def _put(target: Any, encoder: Any, rgb: np.ndarray, pts: int) -> None:
+    """Encode one ``(h, w, 3)`` uint8 frame at ``pts`` (in the encoder's time base) and mux it."""
+    av = _av()
+    frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(rgb), format="rgb24")
+    frame.pts, frame.time_base = pts, encoder.time_base
+    for packet in encoder.encode(frame):
+        target.mux(packet)
+
+
+def _flush(target: Any, encoder: Any) -> None:
+    for packet in encoder.encode():
+        target.mux(packet)
+
+
+def _write_atomically(out: Path, write: Callable[[Path], None]) -> None:
+    """``write(tmp)`` through :func:`~uprightnet.io.atomic_write`, FFmpeg's errors as :class:`VideoError`."""
+    av = _av()
+    try:
+        atomic_write(out, write)
+    except av.FFmpegError as error:
+        raise VideoError(f"{out}: writing failed ({error})") from None
 
 
 def check_output(out: Path) -> None:
@@ -201,22 +227,14 @@ def write_frames(
                 if encoder is None:
                     h, w = rgb.shape[:2]
                     encoder = _encoder(target, (w, h), fps, Fraction(1, 90000), crf, preset)
-                frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(rgb), format="rgb24")
-                frame.pts = round(written / fps / encoder.time_base)
-                frame.time_base = encoder.time_base
-                for packet in encoder.encode(frame):
-                    target.mux(packet)
+                _put(target, encoder, rgb, round(written / fps / encoder.time_base))
                 written += 1
             if encoder is not None:
-                for packet in encoder.encode():
-                    target.mux(packet)
+                _flush(target, encoder)
         if not written:
             raise VideoError(f"{out}: no frames to write")
 
-    try:
-        atomic_write(out, write)
-    except av.FFmpegError as error:
-        raise VideoError(f"{out}: writing failed ({error})") from None
+    _write_atomically(out, write)
     return written
 
 
@@ -236,7 +254,6 @@ def write_clip(
     out = Path(out)
     check_output(out)
     stats = stats if stats is not None else DecodeStats()
-    info = probe(src)
     container = _open(src)
     written = 0
 
@@ -244,39 +261,25 @@ def write_clip(
         nonlocal written
         with av.open(str(tmp), "w") as target:
             stream = container.streams.video[0]
-            stream.thread_type = "AUTO"
-            encoder = _encoder(target, size, info.fps, stream.time_base, crf, preset)
+            encoder = _encoder(target, size, _fps(stream), stream.time_base, crf, preset)
             sound = container.streams.audio[0] if container.streams.audio else None
             copied = target.add_stream_from_template(sound) if sound is not None else None
-            streams = (stream, sound) if sound is not None else (stream,)
-            index, last_time, last_pts = 0, None, -1
-            for item in _frames_of(container, container.demux(*streams), info.fps, stats):
-                if isinstance(item, av.Packet):  # audio: copied as it is
-                    if item.dts is None or copied is None:
-                        continue
-                    item.stream = copied
-                    target.mux(item)
+            last_pts = -1
+            for item in _decoded(container, (sound,) if sound is not None else (), stats):
+                if not isinstance(item, Frame):  # audio: copied as it is
+                    if item.dts is not None and copied is not None:
+                        item.stream = copied
+                        target.mux(item)
                     continue
-                time = _frame_time(item, last_time, info.fps, stats)
-                last_time = time
-                image = np.ascontiguousarray(transform(Frame(index, time, item.to_ndarray(format="rgb24"))))
-                frame = av.VideoFrame.from_ndarray(image, format="rgb24")
-                frame.pts = max(round(time / encoder.time_base), last_pts + 1)  # strictly increasing
-                frame.time_base = encoder.time_base
-                last_pts = frame.pts
-                for packet in encoder.encode(frame):
-                    target.mux(packet)
-                index += 1
+                last_pts = max(round(item.time / encoder.time_base), last_pts + 1)  # strictly increasing
+                _put(target, encoder, transform(item), last_pts)
                 written += 1
-            for packet in encoder.encode():
-                target.mux(packet)
+            _flush(target, encoder)
         if written == 0:
             raise VideoError(f"{src}: no frame could be decoded")
 
     try:
-        atomic_write(out, write)
-    except av.FFmpegError as error:
-        raise VideoError(f"{out}: writing failed ({error})") from None
+        _write_atomically(out, write)
     finally:
         container.close()
     return written

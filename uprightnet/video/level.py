@@ -27,9 +27,10 @@ Angles are radians in the API, degrees in the CSV (the project's convention).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -145,7 +146,9 @@ Progress = Callable[[int], None]
 """Called with the number of frames just done (for a progress bar)."""
 
 
-def _frames_of(source: str | Path | Iterable[np.ndarray], fps: float, stats: DecodeStats) -> Iterator[Frame]:
+def _frames_of(
+    source: str | Path | Iterable[np.ndarray], fps: float, stats: DecodeStats
+) -> Generator[Frame, None, None]:
     if isinstance(source, (str, Path)):
         yield from read_frames(source, stats)
         return
@@ -231,10 +234,13 @@ def track_video(
     step = max(1, (total or config.sample_frames) // config.sample_frames)
     samples: list[np.ndarray] = []
     size: tuple[int, ...] | None = None
-    for frame in _frames_of(source, fps, DecodeStats()):
-        size = size or frame.rgb.shape[:2]
-        if frame.index % step == 0 and len(samples) < config.sample_frames:
-            samples.append(frame.rgb)
+    with contextlib.closing(_frames_of(source, fps, DecodeStats())) as decoded:
+        for frame in decoded:
+            size = size or frame.rgb.shape[:2]
+            if frame.index % step == 0:
+                samples.append(frame.rgb)
+                if len(samples) == config.sample_frames:
+                    break  # the rest of the clip need not be decoded for them
     if not samples or size is None:
         raise VideoError(f"{source}: no frame could be decoded")
     h, w = size
@@ -247,13 +253,13 @@ def track_video(
     K_up = quarter_turn(torch.from_numpy(K_stored), w, h, -turned)[0].numpy() if turned else K_stored
     frame_estimator = estimator.sharing(detect_turns=False)
     times: list[float] = []
-    wanted: list[Frame] = []
+    wanted: list[int] = []  # the indices of the frames estimated, in order
 
     def estimated_frames() -> Iterator[np.ndarray]:
         for frame in _frames_of(source, fps, stats):
             times.append(frame.time)
             if frame.index % config.every == 0:
-                wanted.append(Frame(frame.index, frame.time, np.empty(0)))
+                wanted.append(frame.index)
                 yield _upright(frame.rgb, turned)
             elif progress is not None:
                 progress(1)
@@ -263,7 +269,7 @@ def track_video(
     for i, result in enumerate(frame_estimator.estimate_iter(estimated_frames(), K=K_up, workers=workers)):
         if isinstance(result, Estimate):
             result.pixels = None
-            results[wanted[i].index] = result
+            results[wanted[i]] = result
         else:
             errors += 1
         if progress is not None:
@@ -319,7 +325,8 @@ def _cores() -> int:
 
 def clip_homographies(track: VideoTrack, roll_only: bool) -> np.ndarray:
     """``(T, 3, 3)``: each frame's homography from its (upright) pixels to the level view."""
-    ups = torch.from_numpy(np.stack([f.up for f in track.frames]))
+    angles = torch.tensor([(f.pitch, f.roll) for f in track.frames], dtype=torch.float64)
+    ups = up_from_pitch_roll(angles[:, 0], angles[:, 1])  # FrameEstimate.up, all frames at once
     K = torch.from_numpy(track.K).expand(len(ups), 3, 3)
     return straighten_homography(K, ups, remove_pitch=not roll_only).numpy()
 
@@ -393,13 +400,12 @@ def level_video(
     H = clip_homographies(track, roll_only)
     s = clip_crop(H, (w, h))
     if not roll_only and s * s < MIN_SHARE:
-        level_s = clip_crop(clip_homographies(track, True), (w, h))
         note = (
             f"removing the pitch would keep {s * s:.0%} of the frame: removed the roll only "
             "(--roll-only to ask for it)"
         )
-        roll_only, s = True, level_s
-        H = clip_homographies(track, True)
+        roll_only, H = True, clip_homographies(track, True)
+        s = clip_crop(H, (w, h))
     if s < 0.2:
         raise VideoError(f"{source}: the tilt changes too much over the clip for one crop ({s * s:.1%} kept)")
     out_size = (w - w % 2, h - h % 2)  # H.264 in 4:2:0 needs even sides
@@ -415,8 +421,7 @@ def level_video(
             progress(1)
         return image  # type: ignore[no-any-return]
 
-    stats = DecodeStats()
-    written = write_clip(source, out, levelled, out_size, stats)
+    written = write_clip(source, out, levelled, out_size)
     if csv_path is not None:
         _write_csv(Path(csv_path), track)
     return LevelReport(track, written, out_size, s * s, roll_only, note)
