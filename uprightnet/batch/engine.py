@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import glob
+import itertools
 import json
 import math
 import os
@@ -17,7 +18,6 @@ from typing import Any
 import numpy as np
 
 from uprightnet.batch.config import BatchConfig, BatchError
-from uprightnet.data.images import ImageError
 from uprightnet.inference import Estimate, Estimator, EstimatorConfig
 from uprightnet.io import atomic_write, image_files
 
@@ -98,11 +98,12 @@ def read_jobs(source: str | Path) -> list[Job]:
         jobs = [_job(path)]
     else:
         raise BatchError(f"{source}: no such file, folder or pattern")
-    seen: set[str] = set()
-    unique = [j for j in jobs if not (j.path in seen or seen.add(j.path))]  # type: ignore[func-returns-value]
-    if not unique:
+    first: dict[str, Job] = {}
+    for job in jobs:
+        first.setdefault(job.path, job)  # a photo listed twice is estimated once
+    if not first:
         raise BatchError(f"{source}: no photos found")
-    return unique
+    return list(first.values())
 
 
 def _parquet_rows(path: Path) -> list[dict[str, Any]]:
@@ -224,20 +225,21 @@ def _intrinsics(job: Job, config: BatchConfig) -> dict[str, Any]:
     return {"focal_px": config.focal_px, "fov_deg": config.fov_deg}
 
 
-def _groups(jobs: list[Job], config: BatchConfig) -> Iterator[tuple[dict[str, Any], list[Job]]]:
-    """Runs of consecutive jobs that share their intrinsics (``estimate_iter`` takes one set)."""
-    run: list[Job] = []
-    current: str | None = None
-    for job in jobs:
-        options = _intrinsics(job, config)
-        key = repr({k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in options.items()})
-        if run and key != current:
-            yield _intrinsics(run[0], config), run
-            run = []
-        run.append(job)
-        current = key
-    if run:
-        yield _intrinsics(run[0], config), run
+def _rows(
+    estimator: Estimator, jobs: list[Job], config: BatchConfig, workers: int
+) -> Iterator[dict[str, Any]]:
+    """Each job's row (:func:`result_row`), in order, through
+    :meth:`~uprightnet.inference.Estimator.estimate_iter`: one call for each run of consecutive
+    jobs that give their camera alike (it takes one ``K``, focal length or field of view)."""
+    for _, run in itertools.groupby(jobs, key=lambda j: (j.K, j.focal_px, j.fov_deg)):
+        group = list(run)
+        options = _intrinsics(group[0], config)
+        results = estimator.estimate_iter([j.path for j in group], workers=workers, **options)
+        try:
+            for job, result in zip(group, results, strict=True):
+                yield result_row(job, result)
+        finally:
+            results.close()
 
 
 def run_batch(
@@ -269,10 +271,16 @@ def run_batch(
     return report
 
 
-def _record(report: BatchReport, rows: list[dict[str, Any]], name: str) -> None:
+def _counts(rows: list[dict[str, Any]]) -> tuple[int, int]:
+    """``(estimated, errors)`` among a part's rows."""
+    errors = sum(r["error"] is not None for r in rows)
+    return len(rows) - errors, errors
+
+
+def _record(report: BatchReport, name: str, estimated: int, errors: int) -> None:
     report.parts.append(name)
-    report.estimated += sum(r["error"] is None for r in rows)
-    report.errors += sum(r["error"] is not None for r in rows)
+    report.estimated += estimated
+    report.errors += errors
 
 
 def _run_local(
@@ -290,20 +298,15 @@ def _run_local(
 
     def flush() -> None:
         if rows:
-            _record(report, rows, write_part(out, rows))
+            _record(report, write_part(out, rows), *_counts(rows))
             if progress is not None:
                 progress(len(rows))
             rows.clear()
 
-    for options, group in _groups(jobs, config):
-        results = estimator.estimate_iter([j.path for j in group], workers=workers, **options)
-        try:
-            for job, result in zip(group, results, strict=True):
-                rows.append(result_row(job, result))
-                if len(rows) >= config.batch_size:
-                    flush()
-        finally:
-            results.close()
+    for row in _rows(estimator, jobs, config, workers):
+        rows.append(row)
+        if len(rows) >= config.batch_size:
+            flush()
     flush()
 
 
@@ -321,24 +324,14 @@ class _RayWorker:
         self.config = BatchConfig(**batch)
 
     def __call__(self, batch: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        rows = []
+        jobs = []
         for text in batch["job"]:
             fields = json.loads(str(text))
-            job = Job(**{**fields, "K": tuple(fields["K"]) if fields["K"] else None})
-            try:
-                result: Estimate | Exception = self.estimator.estimate(
-                    job.path, **_intrinsics(job, self.config)
-                )
-            except (ImageError, ValueError, OSError) as error:
-                result = error
-            rows.append(result_row(job, result))
+            jobs.append(Job(**{**fields, "K": tuple(fields["K"]) if fields["K"] else None}))
+        rows = list(_rows(self.estimator, jobs, self.config, workers=1))  # one thread: the actor's CPU
+        estimated, errors = _counts(rows)
         name = write_part(self.out, rows)
-        errors = sum(r["error"] is not None for r in rows)
-        return {
-            "part": np.array([name]),
-            "estimated": np.array([len(rows) - errors]),
-            "errors": np.array([errors]),
-        }
+        return {"part": np.array([name]), "estimated": np.array([estimated]), "errors": np.array([errors])}
 
 
 def _run_ray(
@@ -384,9 +377,7 @@ def _run_ray(
             batch_format="numpy",
         )
         for result in done.iter_rows():
-            report.parts.append(str(result["part"]))
-            report.estimated += int(result["estimated"])
-            report.errors += int(result["errors"])
+            _record(report, str(result["part"]), int(result["estimated"]), int(result["errors"]))
             if progress is not None:
                 progress(int(result["estimated"]) + int(result["errors"]))
     finally:
