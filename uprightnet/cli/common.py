@@ -158,6 +158,16 @@ def progress(
     )
 
 
+def progress_bar(total: int | None, enabled: bool, desc: str, unit: str) -> Any:
+    """A tqdm bar to ``update(n)`` as work is done (its rate and time left), on a terminal; ``None``
+    elsewhere or where not ``enabled`` (for work that reports by callback, not by iterating)."""
+    if not enabled or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit=unit)
+
+
 def _plain_progress(items: Iterable[T], total: int | None, desc: str, every: float = 10.0) -> Iterator[T]:
     start = last = time.monotonic()
     done = 0

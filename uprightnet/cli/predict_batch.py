@@ -27,6 +27,7 @@ from uprightnet.cli.common import (
     add_look_arguments,
     add_method_arguments,
     build_estimator,
+    progress_bar,
     verb_parser,
 )
 
@@ -76,11 +77,7 @@ def run(args: argparse.Namespace) -> int:
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise CliError(f"{args.out}: not a folder")
     estimator = build_estimator(args)
-    bar = None
-    if not args.no_progress and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(jobs), desc="predict-batch", unit="img")
+    bar = progress_bar(len(jobs), not args.no_progress, "predict-batch", "img")
     try:
         report = run_batch(jobs, args.out, estimator, config, bar.update if bar is not None else None)
     except (BatchError, ValueError, OSError) as error:

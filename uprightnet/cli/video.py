@@ -26,6 +26,7 @@ from uprightnet.cli.common import (
     add_look_arguments,
     add_method_arguments,
     build_estimator,
+    progress_bar,
     verb_parser,
 )
 
@@ -82,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(str(error)) from None
     estimator = build_estimator(args)
     total = 2 * (info.frames or 0) or None
-    bar = _bar(total, not args.no_progress)
+    bar = progress_bar(total, not args.no_progress, "video", "frame")
     try:
         report = level_video(
             source,
@@ -121,12 +122,3 @@ def run(args: argparse.Namespace) -> int:
 
 def _ordinal(n: int) -> str:
     return "" if n == 1 else {2: "nd", 3: "rd"}.get(n % 10 if n % 100 not in (11, 12, 13) else 0, "th")
-
-
-def _bar(total: int | None, enabled: bool) -> Any:
-    """A tqdm bar (frames a second and time left) on stderr, or ``None``."""
-    if not enabled:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc="video", unit="frame", disable=not sys.stderr.isatty())
