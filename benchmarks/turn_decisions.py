@@ -36,7 +36,7 @@ import numpy as np
 
 from benchmarks.common import PhotoSet, header, photo_set
 from uprightnet.data.images import load_image
-from uprightnet.inference import Estimator, EstimatorConfig, turn_decision
+from uprightnet.inference import Estimator, EstimatorConfig, glance_decision, turn_decision
 from uprightnet.lines.detect import detect_segments
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, resolve
 
@@ -53,6 +53,19 @@ def answers(model: str, photos: PhotoSet, side: int) -> tuple[np.ndarray, np.nda
         centres.append(centre)
         views.append(estimator.turn_probabilities(rgb, centre=centre))
     return np.array(centres), np.array(views)
+
+
+def glances(model: str, photos: PhotoSet, side: int) -> np.ndarray:
+    """``(N, 4, 4)`` the classifier's one look (:attr:`EstimatorConfig.turn_glance`) at the centre
+    square of each upright photo turned by 0-3 counter-clockwise quarter-turns, as the estimator
+    asks it of the turned photo."""
+    config = EstimatorConfig(method="network", orientation_model=model, orientation_side=side)
+    estimator = Estimator(config)
+    out = []
+    for path in photos.paths:
+        rgb = load_image(path).rgb
+        out.append([estimator.turn_probabilities(np.rot90(rgb, t), views=1, looks=1) for t in range(4)])
+    return np.array(out)
 
 
 def axis_line_strength(segments: np.ndarray, width: int, height: int, within_deg: float = 10.0) -> np.ndarray:
@@ -121,6 +134,16 @@ def cached_answers(
     return saved["centres"], saved["views"]
 
 
+def cached_glances(model: str, photos: PhotoSet, side: int, cache: Path | None) -> np.ndarray:
+    """:func:`glances`, :func:`cached` as :func:`cached_answers` is."""
+    weights = resolve(model)
+    stat = weights.stat()
+    identity = "|".join([str(weights.resolve()), str(stat.st_size), str(stat.st_mtime_ns), str(side)])
+    identity += "|" + "|".join(str(path.resolve()) for path in photos.paths)
+    stem = f"glances--{Path(model).stem}--{photos.name.replace(':', '-')}--{side}"
+    return cached(cache, stem, identity, lambda: {"glances": glances(model, photos, side)})["glances"]
+
+
 def cached_lines(photos: PhotoSet, cache: Path | None) -> np.ndarray:
     """:func:`line_strengths`, :func:`cached` by the photos' paths."""
     identity = "|".join(str(path.resolve()) for path in photos.paths)
@@ -134,8 +157,12 @@ def decisions(
     second: tuple[np.ndarray, np.ndarray] | None,
     lines: np.ndarray | None = None,
     line_rule: tuple[float, float] | None = None,
+    glance: np.ndarray | None = None,
 ) -> np.ndarray:
     """``(N, 4)`` the turn the decision finds for each photo turned by 0-3 quarter-turns.
+
+    ``glance``: :func:`glances` of the photos, for ``config.turn_glance``'s first look
+    (:func:`~uprightnet.inference.glance_decision`), asked before the rest where given.
 
     ``line_rule`` ``(strength, sure)`` with ``lines`` (:func:`line_strengths` of the upright
     photos): a quarter-turn is not made where the photo as stored has a strong vertical family
@@ -146,6 +173,8 @@ def decisions(
     for t, i in itertools.product(range(4), range(count)):
         centre, views = (np.roll(a[i], t) for a in first)
         other = None if second is None else np.roll(second[1][i], t)
+        if glance is not None and glance_decision(glance[i, t], other, config) is not None:
+            continue  # settled upright at a glance (out[i, t] stays 0)
         turn, probs = turn_decision(centre, other, config, lambda v=views: v)  # type: ignore[misc]
         if line_rule is not None and lines is not None and turn % 2 == 1 and probs is not None:
             vertical, horizontal = lines[i] if t % 2 == 0 else lines[i][::-1]  # as stored

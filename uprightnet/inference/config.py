@@ -120,6 +120,12 @@ class EstimatorConfig:
     """The classifier looks at the centre square first, and at all ``orientation_views`` only when
     that decision gives an upright photo less than this probability (on held-out and dev photos,
     the same decisions as looking at all of them always, at a third of the cost for most photos)."""
+    turn_glance: float | None = None
+    """Where set, the classifier first looks once at the centre square as it is (a quarter of its
+    four looks' cost); where that answer, weighted and times ``turn_prior`` as in the decision,
+    gives upright at least this probability, the photo is upright without the four looks
+    (:func:`~uprightnet.inference.turns.glance_decision`): a glance never turns a photo, it can
+    only miss a turned one. ``None``: always the four looks."""
     turn_threshold: float = 0.98
     """The probability of one non-zero quarter-turn needed to turn the photo (with
     ``classifier_turn_weight``: the setting among weights 2, 4, 6 and thresholds 0.95-0.9995 that
@@ -180,6 +186,8 @@ class EstimatorConfig:
             raise ValueError(f"orientation_views must be at least 1, got {self.orientation_views!r}")
         if not 0 <= self.turn_recheck <= 1:
             raise ValueError(f"turn_recheck must be in [0, 1], got {self.turn_recheck!r}")
+        if self.turn_glance is not None and not 0 < self.turn_glance <= 1:
+            raise ValueError(f"turn_glance must be in (0, 1] or None, got {self.turn_glance!r}")
         if not 0 < self.turn_threshold <= 1:
             raise ValueError(f"turn_threshold must be in (0, 1], got {self.turn_threshold!r}")
         if not 0 <= self.turn_sure <= 1:

@@ -37,7 +37,7 @@ from uprightnet.inference.images import (
 from uprightnet.inference.networks import Networks
 from uprightnet.inference.result import Estimate
 from uprightnet.inference.runtime import ProcessThread
-from uprightnet.inference.turns import square_views, turn_decision
+from uprightnet.inference.turns import glance_decision, square_views, turn_decision
 from uprightnet.lines.detect import detect_segments, working_scale
 from uprightnet.lines.fit import LineConfig, fit_up
 from uprightnet.lines.focal import focal_from_fov, intrinsics, search_focal
@@ -160,11 +160,12 @@ class Estimator:
         times: dict[str, float] | None = None,
         views: int | None = None,
         centre: np.ndarray | None = None,
+        looks: int = 4,
     ) -> np.ndarray:
         """``(4,)`` probabilities that an ``(H, W, 3)`` uint8 photo is turned by 0-3 counter-clockwise
-        quarter-turns: the classifier's answers on all four turns of each of ``views`` (default
-        :attr:`EstimatorConfig.orientation_views`) squares spread along the photo's long side
-        (:func:`square_views`), combined as a geometric mean (renormalised), as
+        quarter-turns: the classifier's answers on ``looks`` turns (4: all; 1: as it is) of each of
+        ``views`` (default :attr:`EstimatorConfig.orientation_views`) squares spread along the
+        photo's long side (:func:`square_views`), combined as a geometric mean (renormalised), as
         :func:`uprightnet.models.orientation.turn_probabilities` combines the turns. ``centre``:
         the answer already given for the centre square alone (``views=1``), taken as it is rather
         than asked again when an odd number of views includes that square."""
@@ -187,7 +188,7 @@ class Estimator:
         answers = list(known)
         if squares:
             with self._inference():
-                answers.append(turn_probabilities(model, torch.cat(squares)).double().cpu())
+                answers.append(turn_probabilities(model, torch.cat(squares), looks).double().cpu())
         probs = torch.cat([a.reshape(-1, 4) for a in answers])
         combined = torch.softmax(torch.log(probs.clamp_min(1e-12)).mean(0), 0)
         if times is not None:
@@ -528,10 +529,15 @@ class Estimator:
         nothing to decide with), for an ``(H, W, 3)`` photo whose network's own orientation head
         said ``head`` (``None`` without one): the classifier when there is one (with the head,
         weighted), its centre square first and all its views only where that leaves doubt; else
-        the head alone."""
+        the head alone; where :attr:`EstimatorConfig.turn_glance` is set, the classifier's one look
+        at the centre square first (:func:`glance_decision`)."""
         config = self.config
         if config.orientation_model is None:
             return turn_decision(None, head, config)
+        if config.turn_glance is not None:
+            settled = glance_decision(self.turn_probabilities(rgb, times, views=1, looks=1), head, config)
+            if settled is not None:
+                return 0, settled
         centre = self.turn_probabilities(rgb, times, views=1)
         views = None
         if config.orientation_views > 1:

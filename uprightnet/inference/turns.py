@@ -1,6 +1,7 @@
 """The quarter-turn decision's arithmetic: the squares of a photo the classifier looks at
 (:func:`square_views`), the product of the experts' answers with a prior over the turns
-(:func:`combine_turn_probabilities`) and the decision made from them (:func:`turn_decision`),
+(:func:`combine_turn_probabilities`) and the decisions made from them (:func:`glance_decision`,
+:func:`turn_decision`),
 apart from any network, so that a benchmark can replay it on saved answers."""
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 if TYPE_CHECKING:
     from uprightnet.inference.config import EstimatorConfig
 
-__all__ = ["TURN_WORDS", "combine_turn_probabilities", "square_views", "turn_decision"]
+__all__ = ["TURN_WORDS", "combine_turn_probabilities", "glance_decision", "square_views", "turn_decision"]
 
 TURN_WORDS = ("upright", "turned 90 deg counter-clockwise", "upside down", "turned 90 deg clockwise")
 """What 0-3 counter-clockwise quarter-turns from upright look like, in words."""
@@ -55,6 +56,21 @@ def combine_turn_probabilities(
         logits = logits + np.log(np.clip(np.asarray(prior, dtype=np.float64), 1e-12, None))
     out = np.exp(logits - logits.max())
     return out / out.sum()  # type: ignore[no-any-return]
+
+
+def glance_decision(glance: np.ndarray, head: np.ndarray | None, config: EstimatorConfig) -> np.ndarray | None:
+    """The ``(4,)`` probabilities of an upright decision settled at a glance, or ``None`` (the
+    four looks are to be asked, :func:`turn_decision`).
+
+    ``glance``: the classifier's ``(4,)`` answer for the photo's centre square as it is (one look,
+    a quarter of the four looks' cost); ``head``: as for :func:`turn_decision`. Weighted and times
+    the prior as there, an upright probability of at least ``config.turn_glance`` settles it: the
+    photo is upright. A glance can only keep a photo upright, never turn one."""
+    if config.turn_glance is None:
+        return None
+    weights = (config.classifier_turn_weight, config.head_turn_weight)
+    probs = combine_turn_probabilities(glance, head, weights, config.turn_prior)
+    return probs if probs is not None and probs[0] >= config.turn_glance else None
 
 
 def turn_decision(

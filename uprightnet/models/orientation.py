@@ -70,23 +70,27 @@ class OrientationNet(nn.Module):
         return OrientationPrediction(self.turn_logits(centre_square(image)))
 
 
-def turn_probabilities(model: nn.Module, square: Tensor) -> Tensor:
+def turn_probabilities(model: nn.Module, square: Tensor, looks: int = 4) -> Tensor:
     """``(B, 3, S, S)`` squares -> ``(B, 4)`` probabilities of 0-3 quarter-turns, from the
-    classifier's answers for all four turns of each square: turning a square that is turned by
-    ``t`` by ``j`` more makes it turned by ``t + j``, so ``log p(t) = mean_j log p_j(t + j mod 4)``
-    (normalised; the mean, a geometric mean of the four answers, not their product, which would
-    be as sure as four independent looks). The same answer, turned, for every turned copy of a
-    square, and a classifier's preference for one turn whatever it sees cancels out."""
+    classifier's answers for ``looks`` turns of each square (4: all four; 2: 0 and 2; 1: the
+    square as it is, the classifier's own answer): turning a square that is turned by ``t`` by
+    ``j`` more makes it turned by ``t + j``, so ``log p(t) = mean_j log p_j(t + j mod 4)``
+    (normalised; the mean, a geometric mean of the answers, not their product, which would be as
+    sure as independent looks). With four looks the same answer, turned, for every turned copy of
+    a square, and a classifier's preference for one turn whatever it sees cancels out."""
+    if looks not in (1, 2, 4):
+        raise ValueError(f"looks must be 1, 2 or 4, got {looks!r}")
     b = square.shape[0]
-    turned = torch.cat([torch.rot90(square, j, dims=(2, 3)) for j in range(4)])
+    turns = range(0, 4, 4 // looks)
+    turned = torch.cat([torch.rot90(square, j, dims=(2, 3)) for j in turns])
     logits: Tensor = model.turn_logits(turned)  # type: ignore[operator]
-    logp = torch.log_softmax(logits.double(), 1).view(4, b, 4)
-    return torch.softmax(combine_turns(logp), 1)
+    logp = torch.log_softmax(logits.double(), 1).view(looks, b, 4)
+    return torch.softmax(combine_turns(logp, tuple(turns)), 1)
 
 
-def combine_turns(logp: Tensor) -> Tensor:
-    """``(4, B, 4)`` log-probabilities of the quarter-turn for looks ``j = 0..3`` at each square
-    turned ``j`` more -> ``(B, 4)`` their combination, ``mean_j logp_j(t + j mod 4)`` for each
+def combine_turns(logp: Tensor, turns: tuple[int, ...] = (0, 1, 2, 3)) -> Tensor:
+    """``(L, B, 4)`` log-probabilities of the quarter-turn for looks at each square turned
+    ``j = turns[l]`` more -> ``(B, 4)`` their combination, ``mean_j logp_j(t + j mod 4)`` for each
     turn ``t`` (not normalised; :func:`turn_probabilities` describes it)."""
     t = torch.arange(4, device=logp.device)
-    return sum(logp[j][:, (t + j) % 4] for j in range(4)) / 4  # type: ignore[return-value]
+    return sum(logp[k][:, (t + j) % 4] for k, j in enumerate(turns)) / len(turns)  # type: ignore[return-value]
