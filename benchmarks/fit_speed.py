@@ -25,6 +25,7 @@ from benchmarks.common import header, time_call
 from benchmarks.hybrid import default_image
 from uprightnet.data.images import load_image
 from uprightnet.geometry import solve_unit_norm_lstsq
+from uprightnet.geometry.solver import solve_unit_norm_lstsq_numpy
 from uprightnet.inference import Estimator, EstimatorConfig
 from uprightnet.lines.detect import detect_segments
 from uprightnet.lines.fit import fit_up
@@ -64,7 +65,7 @@ def main() -> None:
             estimator.default_focal(w, h),
         )
 
-    solver = fit_module.solve_unit_norm_lstsq
+    solver = fit_module.solve_unit_norm_lstsq_numpy
     calls = [0]
 
     def counted(*a: object, **k: object) -> object:
@@ -73,13 +74,13 @@ def main() -> None:
 
     counts = []
     for fn in (one_fit, search):
-        fit_module.solve_unit_norm_lstsq = counted  # type: ignore[assignment]
+        fit_module.solve_unit_norm_lstsq_numpy = counted  # type: ignore[assignment]
         try:
             calls[0] = 0
             fn()
             counts.append(calls[0])
         finally:
-            fit_module.solve_unit_norm_lstsq = solver
+            fit_module.solve_unit_norm_lstsq_numpy = solver
     print(header(f"the line fit alone on {image.name} ({w}x{h}, {len(segments)} segments)"))
     print("| what | ms (median) | solver calls |")
     print("|---|---|---|")
@@ -87,7 +88,10 @@ def main() -> None:
     A = torch.randn(40, 3, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
     H, g = A.T @ A, A.T @ torch.ones(40, dtype=torch.float64)
     one = time_call(lambda: solve_unit_norm_lstsq(H, g), args.repeats * 50)
-    print(f"| one solver call (3x3) | {one * 1e3:.3f} | 1 |")
+    print(f"| one solver call (3x3, tensors) | {one * 1e3:.3f} | 1 |")
+    Hn, gn = H.numpy(), g.numpy()
+    one = time_call(lambda: solve_unit_norm_lstsq_numpy(Hn, gn), args.repeats * 50)
+    print(f"| one solver call (3x3, numpy: the fit's) | {one * 1e3:.3f} | 1 |")
     repeats = max(args.repeats // 8, 2)
     print(f"| search_focal (16 fits) | {time_call(search, repeats) * 1e3:.1f} | {counts[1]} |")
 

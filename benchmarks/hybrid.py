@@ -124,6 +124,12 @@ def main() -> None:
         action="store_true",
         help="the photo stored turned, with the EXIF orientation tag that turns it back",
     )
+    parser.add_argument(
+        "--turn-glance",
+        type=float,
+        default=EstimatorConfig.turn_glance,
+        help="EstimatorConfig.turn_glance (0: none, the classifier's four looks always)",
+    )
     parser.add_argument("--precision", choices=PRECISIONS, default=EstimatorConfig.precision)
     parser.add_argument("--runtime", choices=RUNTIMES, default=EstimatorConfig.runtime)
     parser.add_argument(
@@ -161,12 +167,14 @@ def main() -> None:
             precision=args.precision,
             runtime=args.runtime,
             threads=args.threads,
+            turn_glance=args.turn_glance or None,
         )
         estimator = Estimator(config)
         given = None if args.no_k or K is None else np.asarray(K)
         for _ in range(3):  # warm-up (model load, first-call allocations)
             est = estimator.estimate(image, K=given)
         print(network_line(estimator))
+        print(f"# quarter-turn classifier: glance {config.turn_glance or 'none'}")
         print(
             f"# image {image.name} {est.width}x{est.height}, focal {est.focal_px:.1f} px ({est.focal_source})"
         )

@@ -51,7 +51,9 @@ def main() -> None:
     sets = {spec: photo_set(spec) for spec in args.sets}
     saved = {s: cached_answers(args.model, sets[s], side, args.cache) for s in args.sets}
     glanced = {s: cached_glances(args.model, sets[s], side, args.cache) for s in args.sets}
-    print("| glance | set | n strict | settled at a glance (upright) | found 1 / 2 / 3 | drop 1 / 2 / 3 | upright turned |")
+    print(
+        "| glance | set | n strict | settled at a glance (upright) | found 1 / 2 / 3 | drop 1 / 2 / 3 | upright turned |"
+    )
     print("|---|---|---|---|---|---|---|")
     always = {s: decisions(replace(base, turn_glance=None), saved[s], None) for s in args.sets}
     passing = []
@@ -60,13 +62,17 @@ def main() -> None:
         ok = True
         for spec in args.sets:
             keep = sets[spec].strict
-            turns = always[spec] if bar is None else decisions(config, saved[spec], None, glance=glanced[spec])
+            turns = (
+                always[spec] if bar is None else decisions(config, saved[spec], None, glance=glanced[spec])
+            )
             found = (turns[keep] == np.arange(4)).mean(0)[1:]
             drop = (always[spec][keep] == np.arange(4)).mean(0)[1:] - found
             settled = (
                 0.0
                 if bar is None
-                else float(np.mean([glance_decision(g, None, config) is not None for g in glanced[spec][keep, 0]]))
+                else float(
+                    np.mean([glance_decision(g, None, config) is not None for g in glanced[spec][keep, 0]])
+                )
             )
             false = int((turns[keep, 0] != 0).sum())
             name = "-" if bar is None else f"{bar:g}"
@@ -74,7 +80,11 @@ def main() -> None:
                 f"| {name} | {sets[spec].name} | {int(keep.sum())} | {settled:.3f} "
                 f"| {' / '.join(f'{x:.3f}' for x in found)} | {' / '.join(f'{x:.3f}' for x in drop)} | {false} |"
             )
-            ok = ok and bool(drop.max() <= MAX_TURN_DROP + 1e-12) and bool(drop.mean() <= MAX_MEAN_DROP + 1e-12)
+            ok = (
+                ok
+                and bool(drop.max() <= MAX_TURN_DROP + 1e-12)
+                and bool(drop.mean() <= MAX_MEAN_DROP + 1e-12)
+            )
         if bar is not None and ok:
             passing.append(bar)
     if passing:

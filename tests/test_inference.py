@@ -29,6 +29,7 @@ CLASSIFIER_ALONE = {
     "head_turn_weight": 0.0,
     "turn_prior": (1, 1, 1, 1),
     "turn_threshold": 0.98,
+    "turn_glance": None,  # the four looks always (the glance: test_a_glance_settles_only_a_sure_upright_photo)
 }
 
 
@@ -57,7 +58,7 @@ def classifier_says(monkeypatch, probs) -> list:
     shapes of the photos it was asked about."""
     asked = []
 
-    def says(self, rgb, times=None, views=None, centre=None):
+    def says(self, rgb, times=None, views=None, centre=None, looks=4):
         asked.append(rgb.shape)
         return np.array(probs)
 
@@ -407,7 +408,7 @@ def test_the_classifier_and_the_network_head_decide_together(monkeypatch, tmp_pa
     monkeypatch.setattr(
         Estimator,
         "turn_probabilities",
-        lambda self, rgb, times=None, views=None, centre=None: np.array([0.1, 0.9, 0, 0]),
+        lambda self, rgb, times=None, views=None, centre=None, looks=4: np.array([0.1, 0.9, 0, 0]),
     )
 
     def turned(head_says: int, weight: float, strength: float = 3.0) -> int:
@@ -433,7 +434,9 @@ def test_the_turn_prior_asks_more_evidence_for_rarer_turns(monkeypatch, says, tu
     K = intrinsics(520.0, 640, 480)
     photo = draw_room(up_deg(8.0, 5.0), K)
     monkeypatch.setattr(
-        Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None, centre=None: np.array(says)
+        Estimator,
+        "turn_probabilities",
+        lambda self, rgb, times=None, views=None, centre=None, looks=4: np.array(says),
     )
     # the default prior, the classifier's answer as it is
     config = EstimatorConfig(**{**CLASSIFIER_ALONE, "turn_prior": EstimatorConfig.turn_prior})
@@ -469,6 +472,31 @@ def test_the_classifier_looks_at_more_only_when_in_doubt(monkeypatch, centre, mo
 
 
 @pytest.mark.parametrize(
+    "glance, four, asked_four, turned",
+    [
+        ([0.99, 0.01, 0.0, 0.0], [0.01, 0.99, 0.0, 0.0], False, 0),  # a sure upright glance settles it
+        ([0.6, 0.4, 0.0, 0.0], [0.01, 0.99, 0.0, 0.0], True, 1),  # in doubt: the four looks decide
+        ([0.0, 1.0, 0.0, 0.0], [0.9, 0.1, 0.0, 0.0], True, 0),  # a glance never turns a photo
+    ],
+)
+def test_a_glance_settles_only_a_sure_upright_photo(monkeypatch, glance, four, asked_four, turned):
+    K = intrinsics(520.0, 640, 480)
+    photo = draw_room(up_deg(8.0, 5.0), K)
+    asked = []
+
+    def says(self, rgb, times=None, views=None, centre=None, looks=4):
+        asked.append(looks)
+        return np.array(glance if looks == 1 else four)
+
+    monkeypatch.setattr(Estimator, "turn_probabilities", says)
+    config = EstimatorConfig(**{**CLASSIFIER_ALONE, "turn_glance": 0.9, "orientation_views": 1})
+    est = Estimator(config).estimate(photo, K=K)
+    assert est.turned == turned and asked == ([1, 4] if asked_four else [1])
+    if not asked_four:  # the glance's answer is the decision's (times the flat prior of the test)
+        assert est.turn_probabilities == pytest.approx(glance, abs=1e-3)
+
+
+@pytest.mark.parametrize(
     "says, turned, doubt",
     [
         ([0.40, 0.55, 0.0, 0.05], 0, True),  # not sure enough to turn, nor that it is upright
@@ -480,7 +508,9 @@ def test_an_orientation_in_doubt_is_reported_with_its_odds(monkeypatch, says, tu
     K = intrinsics(520.0, 640, 480)
     photo = draw_room(up_deg(8.0, 5.0), K)
     monkeypatch.setattr(
-        Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None, centre=None: np.array(says)
+        Estimator,
+        "turn_probabilities",
+        lambda self, rgb, times=None, views=None, centre=None, looks=4: np.array(says),
     )
     config = EstimatorConfig(**CLASSIFIER_ALONE)
     est = Estimator(config).estimate(photo, K=K)
@@ -701,7 +731,7 @@ def test_a_turn_below_the_sure_threshold_is_in_doubt_weak_and_not_confident(monk
     photo = draw_room(up_deg(8.0, 5.0), K)
     says = np.array([0.02, 0.97, 0.0, 0.01])
     monkeypatch.setattr(
-        Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None, centre=None: says
+        Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None, centre=None, looks=4: says
     )
     config = replace(EstimatorConfig(**CLASSIFIER_ALONE), turn_threshold=0.9, turn_sure=0.99)
     est = Estimator(config).estimate(photo, K=K)

@@ -118,7 +118,9 @@ def test_predict_reports_a_sideways_photo_unless_told_not_to_look(tmp_path, caps
     photo = tmp_path / "sideways.png"
     Image.fromarray(np.rot90(np.asarray(Image.open(example_path())), 1).copy()).save(photo)
     monkeypatch.setattr(
-        Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None, centre=None: np.eye(4)[1]
+        Estimator,
+        "turn_probabilities",
+        lambda self, rgb, times=None, views=None, centre=None, looks=4: np.eye(4)[1],
     )
     rows = []
     for flags in ([], ["--no-turns"]):

@@ -390,3 +390,31 @@ def test_a_solve_without_gradients_is_the_same_solve():
     torch.testing.assert_close(u0, u1.detach(), rtol=0, atol=0)
     torch.testing.assert_close(lam0, lam1.detach(), rtol=0, atol=0)
     assert torch.allclose(torch.linalg.vector_norm(u0, dim=-1), torch.ones(5, dtype=torch.float64))
+
+
+def test_the_numpy_solve_and_equations_are_the_tensor_ones():
+    """The line fit's inner loop solves on numpy arrays: the same problems, the same answers
+    (an empty problem included), and its equations are the same matrices."""
+    from uprightnet.geometry.solver import (
+        orthogonality_equations,
+        solve_unit_norm_lstsq,
+        solve_unit_norm_lstsq_numpy,
+    )
+
+    gen = torch.Generator().manual_seed(4)
+    v = torch.randn(4, 30, 3, dtype=torch.float64, generator=gen)
+    w = torch.rand(4, 30, dtype=torch.float64, generator=gen)
+    w[3] = 0  # no data: the level camera
+    H = orthogonality_equations(v, w)
+    H_np = orthogonality_equations(v.numpy(), w.numpy())
+    assert isinstance(H_np, np.ndarray)
+    np.testing.assert_allclose(H_np, H.numpy(), rtol=1e-12, atol=1e-12)
+    g = torch.randn(3, dtype=torch.float64, generator=gen)
+    g = torch.stack([g, g * 0, g, g * 0])
+    u, lam = solve_unit_norm_lstsq(H, g)
+    u_np, lam_np = solve_unit_norm_lstsq_numpy(H_np, g.numpy())
+    np.testing.assert_allclose(u_np, u.numpy(), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(lam_np, lam.numpy(), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(u_np[3], FALLBACK_UP)
+    with pytest.raises(ValueError, match="H must have shape"):
+        solve_unit_norm_lstsq_numpy(np.zeros((3, 2)), np.zeros(3))

@@ -57,6 +57,22 @@ def test_the_four_turn_answer_turns_with_the_square(k):
     torch.testing.assert_close(turned, torch.roll(probs, k, dims=1), rtol=1e-4, atol=1e-6)
 
 
+def test_one_look_is_the_classifiers_own_answer_and_two_looks_the_mean_of_opposite_turns():
+    torch.manual_seed(2)
+    model = build_model(ModelConfig(head="orientation")).eval()
+    with torch.no_grad():
+        model.orientation.weight.mul_(50)
+        square = torch.rand(2, 3, 64, 64)
+        one = turn_probabilities(model, square, looks=1)
+        torch.testing.assert_close(one, torch.softmax(model.turn_logits(square).double(), 1))
+        two = turn_probabilities(model, square, looks=2)
+        upside = torch.log_softmax(model.turn_logits(torch.rot90(square, 2, dims=(2, 3))).double(), 1)
+        mean = (torch.log(one) + torch.roll(upside, 2, dims=1)) / 2  # the upside-down look, turned back
+        torch.testing.assert_close(two, torch.softmax(mean, 1))
+    with pytest.raises(ValueError, match="looks"):
+        turn_probabilities(model, square, looks=3)
+
+
 def test_a_classifier_trains_on_turned_squares_and_keeps_its_best_by_accuracy(tmp_path):
     config = classifier_config(tmp_path / "o", lr=3e-3, epochs=2)
     config = replace(config, data=replace(config.data, val="synthetic", val_limit=8))

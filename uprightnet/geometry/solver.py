@@ -53,7 +53,7 @@ Convention:
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Any, Literal, overload
 
 import numpy as np
 import torch
@@ -67,6 +67,7 @@ __all__ = [
     "normal_equations",
     "orthogonality_equations",
     "solve_unit_norm_lstsq",
+    "solve_unit_norm_lstsq_numpy",
     "solve_up",
 ]
 
@@ -146,7 +147,11 @@ def _normal_equations(
     return H.reshape(*lead, 3, 3), g.reshape(*lead, 3)
 
 
-def orthogonality_equations(vectors: Tensor, weights: Tensor | None = None) -> Tensor:
+@overload
+def orthogonality_equations(vectors: Tensor, weights: Tensor | None = None) -> Tensor: ...
+@overload
+def orthogonality_equations(vectors: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray: ...
+def orthogonality_equations(vectors: Any, weights: Any = None) -> Any:
     """``H = sum_j w_j v_j v_j^T``: the quadratic terms ``w_j (v_j . u)^2`` of constraints ``v_j . u = 0``.
 
     Line segments give such constraints (``m . up = 0`` for the normal ``m`` of a vertical
@@ -155,7 +160,8 @@ def orthogonality_equations(vectors: Tensor, weights: Tensor | None = None) -> T
     unchanged: their right-hand side is zero).
 
     Args:
-        vectors: ``(..., M, 3)`` constraint vectors (any length; ``M`` may be 0).
+        vectors: ``(..., M, 3)`` constraint vectors (any length; ``M`` may be 0): a tensor, or a
+            numpy array (the line fit's inner loop; the result is then one too).
         weights: ``(..., M)`` non-negative weights of the squared residuals, or ``None`` (ones).
 
     Returns:
@@ -164,16 +170,16 @@ def orthogonality_equations(vectors: Tensor, weights: Tensor | None = None) -> T
     check_last_dim(vectors, 3, "vectors")
     if vectors.ndim < 2:
         raise ValueError(f"vectors must have shape (..., M, 3), got {tuple(vectors.shape)}")
+    if weights is not None and weights.shape != vectors.shape[:-1]:
+        raise ValueError(
+            f"weights must have shape {tuple(vectors.shape[:-1])} to match vectors, got {tuple(weights.shape)}"
+        )
+    if isinstance(vectors, np.ndarray):
+        v = vectors.astype(np.promote_types(vectors.dtype, np.float32), copy=False)
+        v_w = v if weights is None else v * weights.astype(v.dtype, copy=False)[..., None]
+        return v_w.swapaxes(-1, -2) @ v
     v = vectors.to(torch.promote_types(vectors.dtype, torch.float32))
-    if weights is not None:
-        if weights.shape != vectors.shape[:-1]:
-            raise ValueError(
-                f"weights must have shape {tuple(vectors.shape[:-1])} to match vectors, "
-                f"got {tuple(weights.shape)}"
-            )
-        v_w = v * weights.to(v.dtype).unsqueeze(-1)
-    else:
-        v_w = v
+    v_w = v if weights is None else v * weights.to(v.dtype).unsqueeze(-1)
     return v_w.transpose(-1, -2) @ v
 
 
@@ -252,6 +258,19 @@ def solve_unit_norm_lstsq(
     _, u, lam, scale, _ = _solve_parts(H, g, method)
     out_dtype = torch.promote_types(H.dtype, g.dtype)
     return u.to(out_dtype), (lam * scale).to(out_dtype)
+
+
+def solve_unit_norm_lstsq_numpy(H: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`solve_unit_norm_lstsq` (``secular``) on numpy arrays, without gradients: ``u``
+    ``(..., 3)`` and ``lambda`` ``(...)`` in float64 for ``H`` ``(..., 3, 3)`` and ``g`` ``(..., 3)``
+    (broadcast). The same steps (:func:`_solve_arrays`) for the line fit's inner loops, which
+    solve dozens of 3x3 problems a photo, where a tensor's overhead would be the cost."""
+    check_matrix(H, 3, 3, "H")
+    check_last_dim(g, 3, "g")
+    H, g = np.broadcast_arrays(np.asarray(H, dtype=np.float64), np.asarray(g, dtype=np.float64)[..., None])
+    with np.errstate(all="ignore"):  # the steps guard their divisions with where()
+        _, u, lam, scale, _ = _solve_arrays(np, H, g[..., 0], "secular", np.finfo(np.float64).tiny)
+    return u, lam * scale
 
 
 def _work_dtype(device: torch.device) -> torch.dtype:

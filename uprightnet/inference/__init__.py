@@ -47,7 +47,12 @@ from uprightnet.inference.config import EstimatorConfig
 from uprightnet.inference.estimator import Estimator, estimate
 from uprightnet.inference.images import ImageLike, focal_from_35mm, input_intrinsics, prepare_image
 from uprightnet.inference.result import Estimate
-from uprightnet.inference.turns import combine_turn_probabilities, glance_decision, square_views, turn_decision
+from uprightnet.inference.turns import (
+    combine_turn_probabilities,
+    glance_decision,
+    square_views,
+    turn_decision,
+)
 from uprightnet.methods import METHODS
 
 __all__ = [

@@ -120,12 +120,14 @@ class EstimatorConfig:
     """The classifier looks at the centre square first, and at all ``orientation_views`` only when
     that decision gives an upright photo less than this probability (on held-out and dev photos,
     the same decisions as looking at all of them always, at a third of the cost for most photos)."""
-    turn_glance: float | None = None
-    """Where set, the classifier first looks once at the centre square as it is (a quarter of its
-    four looks' cost); where that answer, weighted and times ``turn_prior`` as in the decision,
-    gives upright at least this probability, the photo is upright without the four looks
+    turn_glance: float | None = 0.9
+    """The classifier first looks once at the centre square as it is (a quarter of its four
+    looks' cost); where that answer, weighted and times ``turn_prior`` as in the decision, gives
+    upright at least this probability, the photo is upright without the four looks
     (:func:`~uprightnet.inference.turns.glance_decision`): a glance never turns a photo, it can
-    only miss a turned one. ``None``: always the four looks."""
+    only miss a turned one. 0.9, the lowest bar tried, settles 73-92% of the upright photos of the
+    held-out and dev sets and misses 1 of the 834 turned held-out photos that the four looks find
+    (docs/experiments/2026-12-24-a-glance-first.md). ``None``: always the four looks."""
     turn_threshold: float = 0.98
     """The probability of one non-zero quarter-turn needed to turn the photo (with
     ``classifier_turn_weight``: the setting among weights 2, 4, 6 and thresholds 0.95-0.9995 that

@@ -58,7 +58,9 @@ def combine_turn_probabilities(
     return out / out.sum()  # type: ignore[no-any-return]
 
 
-def glance_decision(glance: np.ndarray, head: np.ndarray | None, config: EstimatorConfig) -> np.ndarray | None:
+def glance_decision(
+    glance: np.ndarray, head: np.ndarray | None, config: EstimatorConfig
+) -> np.ndarray | None:
     """The ``(4,)`` probabilities of an upright decision settled at a glance, or ``None`` (the
     four looks are to be asked, :func:`turn_decision`).
 

@@ -1,6 +1,7 @@
 """The up vector from line segments, with an optional prior (the network's answer), in one solver.
 
-Method (per image; every solve is :func:`uprightnet.geometry.solve_unit_norm_lstsq`):
+Method (per image; every solve is :func:`uprightnet.geometry.solve_unit_norm_lstsq`, in its numpy
+form :func:`~uprightnet.geometry.solver.solve_unit_norm_lstsq_numpy` inside the robust fit):
     1. **Vertical candidates**: segments whose image direction is within ``fine_gate_deg`` of the
        direction towards the prior's vertical vanishing point ``K u0``; where that fit is weak or
        keeps the prior (a prior far off), or is less precise than ``fine_sigma_deg``, steps 1-5
@@ -60,7 +61,7 @@ from uprightnet.geometry.lines import (
     segment_residual_std,
     segment_residuals,
 )
-from uprightnet.geometry.solver import FALLBACK_UP, orthogonality_equations, solve_unit_norm_lstsq
+from uprightnet.geometry.solver import FALLBACK_UP, orthogonality_equations, solve_unit_norm_lstsq_numpy
 from uprightnet.geometry.uncertainty import pitch_roll_std, up_covariance
 
 __all__ = ["LineConfig", "LineFit", "fit_up", "manhattan_cost"]
@@ -236,28 +237,34 @@ def _irls(
     re-weighted at every step.
     """
     lead = u.shape[:-1]
-    g = (kappa * prior).expand_as(u)
-    H = torch.zeros(*lead, 3, 3, dtype=DTYPE) if extra_H is None else extra_H.clone()
-    lam = torch.zeros(lead, dtype=DTYPE)
-    z = torch.zeros(*lead, len(normals), dtype=DTYPE)
-    batch_normals = normals.expand(*lead, *normals.shape)
-    s = _stds(segments.expand(*lead, *segments.shape), K, u, config)
+    # the steps on numpy arrays (a step is a dozen operations on a few hundred segments and one
+    # 3x3 solve, where a tensor's overhead per operation would be the cost)
+    g = (kappa * prior).expand_as(u).numpy()
+    extra = None if extra_H is None else extra_H.numpy()
+    H = np.zeros((*lead, 3, 3)) if extra is None else extra.copy()
+    lam = np.zeros(lead)
+    z = np.zeros((*lead, len(normals)))
+    m = normals.numpy()
+    s = _stds(segments.expand(*lead, *segments.shape), K, u, config).numpy()
+    keep = None if mask is None else mask.numpy()
+    v = u.numpy()
+    batch_normals = np.broadcast_to(m, (*lead, *m.shape))
     for _ in range(config.irls_steps):
-        z = segment_residuals(normals, u) / s
+        z = (v @ m.T) / s  # segment_residuals, normalised
         w = 1 / (1 + (z / config.cauchy_scale) ** 2)
-        if mask is not None:
-            w = w * mask
+        if keep is not None:
+            w = w * keep
         H = orthogonality_equations(batch_normals, w / (s * s))
-        if extra_H is not None:
-            H = H + extra_H
-        new, lam = solve_unit_norm_lstsq(H, g)
+        if extra is not None:
+            H = H + extra
+        new, lam = solve_unit_norm_lstsq_numpy(H, g)
         if kappa == 0:  # no prior: a direction's sign is free; keep the start's
-            new = torch.where((new * u).sum(-1, keepdim=True) < 0, -new, new)
-        moved = float(torch.linalg.vector_norm(new - u, dim=-1).max())
-        u = new
+            new = np.where((new * v).sum(-1, keepdims=True) < 0, -new, new)
+        moved = float(np.sqrt(((new - v) ** 2).sum(-1)).max())
+        v = new
         if moved < 1e-6:  # radians
             break
-    return _Irls(u, H, lam, z)
+    return _Irls(*(torch.from_numpy(np.array(a)) for a in (v, H, lam, z)))
 
 
 def _covariance(fit: _Irls, config: LineConfig) -> Tensor:
