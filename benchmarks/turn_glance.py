@@ -52,7 +52,8 @@ def main() -> None:
     saved = {s: cached_answers(args.model, sets[s], side, args.cache) for s in args.sets}
     glanced = {s: cached_glances(args.model, sets[s], side, args.cache) for s in args.sets}
     print(
-        "| glance | set | n strict | settled at a glance (upright) | found 1 / 2 / 3 | drop 1 / 2 / 3 | upright turned |"
+        "| glance | set | n strict | settled at a glance (upright) | found 1 / 2 / 3 | drop 1 / 2 / 3 "
+        "| upright turned |"
     )
     print("|---|---|---|---|---|---|---|")
     always = {s: decisions(replace(base, turn_glance=None), saved[s], None) for s in args.sets}
@@ -78,7 +79,8 @@ def main() -> None:
             name = "-" if bar is None else f"{bar:g}"
             print(
                 f"| {name} | {sets[spec].name} | {int(keep.sum())} | {settled:.3f} "
-                f"| {' / '.join(f'{x:.3f}' for x in found)} | {' / '.join(f'{x:.3f}' for x in drop)} | {false} |"
+                f"| {' / '.join(f'{x:.3f}' for x in found)} | {' / '.join(f'{x:.3f}' for x in drop)} "
+                f"| {false} |"
             )
             ok = (
                 ok

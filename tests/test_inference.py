@@ -29,7 +29,7 @@ CLASSIFIER_ALONE = {
     "head_turn_weight": 0.0,
     "turn_prior": (1, 1, 1, 1),
     "turn_threshold": 0.98,
-    "turn_glance": None,  # the four looks always (the glance: test_a_glance_settles_only_a_sure_upright_photo)
+    "turn_glance": None,  # always the four looks (test_a_glance_settles_only_a_sure_upright_photo)
 }
 
 

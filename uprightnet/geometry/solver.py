@@ -172,7 +172,8 @@ def orthogonality_equations(vectors: Any, weights: Any = None) -> Any:
         raise ValueError(f"vectors must have shape (..., M, 3), got {tuple(vectors.shape)}")
     if weights is not None and weights.shape != vectors.shape[:-1]:
         raise ValueError(
-            f"weights must have shape {tuple(vectors.shape[:-1])} to match vectors, got {tuple(weights.shape)}"
+            f"weights must have shape {tuple(vectors.shape[:-1])} to match vectors, "
+            f"got {tuple(weights.shape)}"
         )
     if isinstance(vectors, np.ndarray):
         v = vectors.astype(np.promote_types(vectors.dtype, np.float32), copy=False)
