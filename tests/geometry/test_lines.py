@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 import torch
 
@@ -122,3 +123,37 @@ def test_covariance_is_calibrated_for_planted_noise():
     within2 = (z < 2).double().mean(0)
     assert ((within1 > 0.6) & (within1 < 0.76)).all(), within1
     assert ((within2 > 0.91) & (within2 < 0.98)).all(), within2
+
+
+def test_the_line_geometry_answers_arrays_as_it_answers_tensors():
+    """The line fit runs on numpy arrays: each shared function gives an array for arrays, the
+    numbers it gives for tensors."""
+    from uprightnet.geometry import angular_error
+    from uprightnet.geometry.lines import segment_directions, segment_residuals
+    from uprightnet.geometry.solver import tangent_basis
+
+    gen = torch.Generator().manual_seed(5)
+    seg = torch.rand(2, 40, 4, dtype=torch.float64, generator=gen) * 600
+    K = torch.tensor([[500.0, 0, 319.5], [0, 510.0, 239.5], [0, 0, 1]], dtype=torch.float64)
+    up = torch.nn.functional.normalize(torch.randn(2, 3, dtype=torch.float64, generator=gen), dim=-1)
+    m = segment_normals(seg, K)
+    H = (m.transpose(-1, -2) @ m) * 50
+    lam = torch.full((2,), -0.5, dtype=torch.float64)
+    cov = up_covariance(H, up, lam)
+    cases = [
+        (segment_normals, (seg, K)),
+        (segment_directions, (seg,)),
+        (segment_residuals, (m, up)),
+        (segment_residual_std, (seg, K, up, 0.5)),
+        (up_covariance, (H, up, lam)),
+        (pitch_roll_std, (up, cov)),
+        (angular_error, (up, up[:1])),
+        (tangent_basis, (up,)),
+    ]
+    for fn, args in cases:
+        expected = fn(*args)
+        got = fn(*(a.numpy() if isinstance(a, torch.Tensor) else a for a in args))
+        assert isinstance(got, np.ndarray), fn.__name__
+        np.testing.assert_allclose(got, expected.numpy(), rtol=1e-10, atol=1e-12, err_msg=fn.__name__)
+    with pytest.raises(TypeError, match=r"torch\.Tensor"):
+        segment_residuals([[1.0, 0.0, 0.0]], up)

@@ -32,19 +32,19 @@ def test_recovers_planted_up_with_noise_and_outliers(pitch, roll):
     segs, vertical = manhattan_segments(up, K, noise_px=0.5, n_outliers=30, seed=int(pitch + 100))
     prior = up_deg(pitch + 7.0, roll - 5.0)  # a coarse network answer
     fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
-    assert angle(fit.up.numpy(), up) < 0.3
+    assert angle(fit.up, up) < 0.3
     assert not fit.weak and fit.lines_used
     assert int(fit.vertical.sum()) >= 0.8 * vertical.sum()
-    assert torch.isfinite(fit.sigma).all() and (fit.sigma > 0).all()
+    assert np.isfinite(fit.sigma).all() and (fit.sigma > 0).all()
     assert len(fit.vanishing) == 2  # both horizontal Manhattan directions
-    assert (fit.vanishing @ fit.up).abs().max() < 0.02
+    assert np.abs(fit.vanishing @ fit.up).max() < 0.02
 
 
 def test_lines_without_a_network_prior():
     up = up_deg(15.0, 8.0)
     segs, _ = manhattan_segments(up, K, noise_px=0.3, n_outliers=20, seed=5)
     fit, _ = fit_up(segs, K, SIZE, None, 45.0)
-    assert angle(fit.up.numpy(), up) < 0.3
+    assert angle(fit.up, up) < 0.3
     assert fit.up[1] < 0  # the level camera's side of the sign
 
 
@@ -57,7 +57,7 @@ def test_outliers_are_rejected_not_averaged():
     fit, _ = fit_up(
         np.concatenate([segs, bad]), K, SIZE, up_deg(0.0, 0.0), 10.0, LineConfig(horizontal=False)
     )
-    assert angle(fit.up.numpy(), up) < 0.3
+    assert angle(fit.up, up) < 0.3
 
 
 @pytest.mark.parametrize(
@@ -74,9 +74,9 @@ def test_outliers_are_rejected_not_averaged():
 def test_degenerate_inputs_keep_the_prior_finite(segments):
     prior = up_deg(4.0, -3.0)
     fit, _ = fit_up(segments, K, SIZE, prior, 10.0)
-    assert torch.isfinite(fit.up).all() and abs(float(fit.up.norm()) - 1) < 1e-9
-    assert not torch.isnan(fit.sigma).any()
-    assert angle(fit.up.numpy(), prior) < 5.0
+    assert np.isfinite(fit.up).all() and abs(float(np.linalg.norm(fit.up)) - 1) < 1e-9
+    assert not np.isnan(fit.sigma).any()
+    assert angle(fit.up, prior) < 5.0
     if len(segments) < 2 or not np.isfinite(segments).all():
         assert fit.weak and not fit.lines_used and fit.reason
 
@@ -88,8 +88,8 @@ def test_disagreeing_lines_are_flagged_and_the_prior_kept():
     fit, _ = fit_up(segs, K, SIZE, prior, 3.0)
     assert fit.weak
     # a few stray segments move it, within two of the prior's sigmas; the lines' answer is 50 deg away
-    assert angle(fit.up.numpy(), prior) < 6.0
-    assert angle(fit.up.numpy(), up) > 45.0
+    assert angle(fit.up, prior) < 6.0
+    assert angle(fit.up, up) > 45.0
 
 
 def test_the_fine_gate_keeps_a_slanted_family_out():
@@ -101,9 +101,9 @@ def test_the_fine_gate_keeps_a_slanted_family_out():
     segs = np.concatenate([true, other])
     prior = up_deg(-8.0, 7.0)  # a good network answer
     fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
-    assert angle(fit.up.numpy(), up) < 0.5 and not fit.weak
+    assert angle(fit.up, up) < 0.5 and not fit.weak
     wide, _ = fit_up(segs, K, SIZE, prior, 10.0, LineConfig(fine_gate_deg=None))
-    assert angle(wide.up.numpy(), slant) < 0.5  # what the wide gate alone does
+    assert angle(wide.up, slant) < 0.5  # what the wide gate alone does
 
 
 def test_a_prior_far_off_still_finds_the_verticals_through_the_wide_gate():
@@ -111,7 +111,7 @@ def test_a_prior_far_off_still_finds_the_verticals_through_the_wide_gate():
     segs, _ = manhattan_segments(up, K, noise_px=0.3, seed=23)
     prior = up_deg(5.0, 14.0)  # 12 deg off in roll: beyond the fine gate, within the wide one
     fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
-    assert angle(fit.up.numpy(), up) < 0.3 and not fit.weak
+    assert angle(fit.up, up) < 0.3 and not fit.weak
     fine_only, _ = fit_up(
         segs, K, SIZE, prior, 10.0, LineConfig(gate_deg=8.0, fine_gate_deg=None, far_from_prior_deg=None)
     )
@@ -125,11 +125,11 @@ def test_a_prior_badly_off_gives_way_to_lines_that_explain_far_more():
     prior = up_deg(10.0, 30.0)
     assert 35.0 < angle(prior, up) < 45.0
     fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
-    assert angle(fit.up.numpy(), up) < 0.3 and fit.strong
+    assert angle(fit.up, up) < 0.3 and fit.strong
     assert "from the network's up vector" in fit.reason
     assert int(fit.vertical.sum()) >= 0.8 * vertical.sum()
     near, _ = fit_up(segs, K, SIZE, prior, 10.0, LineConfig(far_from_prior_deg=None))
-    assert angle(near.up.numpy(), up) > 10.0  # what the gated fit alone says
+    assert angle(near.up, up) > 10.0  # what the gated fit alone says
 
 
 def test_hypotheses_stay_near_the_prior_where_a_family_further_off_outvotes_the_verticals():
@@ -142,9 +142,9 @@ def test_hypotheses_stay_near_the_prior_where_a_family_further_off_outvotes_the_
     segs, prior = np.concatenate([true, other]), up_deg(-3.0, 2.0)
     fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
     assert LineConfig().max_from_prior_deg == 15.0
-    assert angle(fit.up.numpy(), up) < 1.0 and fit.strong
+    assert angle(fit.up, up) < 1.0 and fit.strong
     wider, _ = fit_up(segs, K, SIZE, prior, 10.0, LineConfig(max_from_prior_deg=30.0))
-    assert angle(wider.up.numpy(), slant) < 1.0  # what the wider range does
+    assert angle(wider.up, slant) < 1.0  # what the wider range does
 
 
 def test_the_far_search_keeps_verticals_that_explain_as_much_as_a_slanted_family():
@@ -153,7 +153,7 @@ def test_the_far_search_keeps_verticals_that_explain_as_much_as_a_slanted_family
     true, _ = manhattan_segments(up, K, n_vertical=20, n_horizontal=30, noise_px=0.3, seed=43)
     other, _ = manhattan_segments(slant, K, n_vertical=15, n_horizontal=0, noise_px=0.3, seed=44)
     fit, _ = fit_up(np.concatenate([true, other]), K, SIZE, up_deg(3.0, -2.0), 10.0)
-    assert angle(fit.up.numpy(), up) < 0.3 and fit.strong and fit.reason == ""
+    assert angle(fit.up, up) < 0.3 and fit.strong and fit.reason == ""
 
 
 def test_the_far_search_keeps_a_frame_of_vanishing_points_over_a_slanted_family():
@@ -165,10 +165,10 @@ def test_the_far_search_keeps_a_frame_of_vanishing_points_over_a_slanted_family(
     other, _ = manhattan_segments(slant, K, n_vertical=15, n_horizontal=0, noise_px=0.3, seed=72)
     segs, prior = np.concatenate([ground, other]), up_deg(-31.0, 10.0)
     fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
-    assert angle(fit.up.numpy(), up) < 1.0 and len(fit.vanishing) == 2
+    assert angle(fit.up, up) < 1.0 and len(fit.vanishing) == 2
     assert "from the network's up vector" not in fit.reason
     counting_verticals, _ = fit_up(segs, K, SIZE, prior, 10.0, LineConfig(far_frame_ratio=None))
-    assert angle(counting_verticals.up.numpy(), up) > 20.0  # what comparing verticals alone says
+    assert angle(counting_verticals.up, up) > 20.0  # what comparing verticals alone says
 
 
 def test_a_sloping_family_is_not_taken_for_a_horizontal_vanishing_point():
@@ -183,9 +183,9 @@ def test_a_sloping_family_is_not_taken_for_a_horizontal_vanishing_point():
     ceiling, _ = manhattan_segments(slope, K, n_vertical=40, n_horizontal=0, noise_px=0.3, seed=52)
     segs, prior = np.concatenate([true, ceiling]), up_deg(0.0, 5.0)
     fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
-    assert angle(fit.up.numpy(), up) < 1.0 and len(fit.vanishing) == 0
+    assert angle(fit.up, up) < 1.0 and len(fit.vanishing) == 0
     trusting, _ = fit_up(segs, K, SIZE, prior, 10.0, LineConfig(vanishing_check_sigmas=None))
-    assert len(trusting.vanishing) == 1 and angle(trusting.up.numpy(), up) > 3.0  # pulled by it
+    assert len(trusting.vanishing) == 1 and angle(trusting.up, up) > 3.0  # pulled by it
 
 
 def test_an_imprecise_fine_fit_gives_way_to_a_precise_wide_one():
@@ -202,18 +202,18 @@ def test_an_imprecise_fine_fit_gives_way_to_a_precise_wide_one():
     segs = np.concatenate([true, np.array(spurious)])
     prior = up_deg(3.0, 11.0)
     fit, _ = fit_up(segs, K, SIZE, prior, 10.0)
-    assert angle(fit.up.numpy(), up) < 0.3 and not fit.weak
+    assert angle(fit.up, up) < 0.3 and not fit.weak
     stay, _ = fit_up(
         segs, K, SIZE, prior, 10.0, LineConfig(wide_precision_ratio=100.0, far_from_prior_deg=None)
     )
-    assert angle(stay.up.numpy(), up) > 10.0  # what the fine fit alone says
+    assert angle(stay.up, up) > 10.0  # what the fine fit alone says
 
 
 def test_fit_is_deterministic():
     segs, _ = manhattan_segments(up_deg(10.0, 3.0), K, noise_px=1.0, n_outliers=40, seed=9)
     a, _ = fit_up(segs, K, SIZE, up_deg(12.0, 0.0))
     b, _ = fit_up(segs, K, SIZE, up_deg(12.0, 0.0))
-    assert torch.equal(a.up, b.up)
+    assert np.array_equal(a.up, b.up)
 
 
 @pytest.mark.parametrize("focal", [350.0, 500.0, 800.0])
@@ -289,7 +289,7 @@ def test_invalid_focal_keeps_the_prior_flagged(focal):
     bad[0, 0] = bad[1, 1] = focal
     fit, _ = fit_up(segs, bad, SIZE, up_deg(4.0, 4.0))
     assert fit.weak and "intrinsics" in fit.reason
-    assert torch.isfinite(fit.up).all() and not torch.isnan(fit.sigma).any()
+    assert np.isfinite(fit.up).all() and not np.isnan(fit.sigma).any()
 
 
 def _focal(*args, **kwargs):
@@ -306,17 +306,16 @@ def test_a_batch_of_robust_fits_is_each_fit_alone():
 
     up = up_deg(10.0, -5.0)
     segs, _ = manhattan_segments(up, K, noise_px=0.5, n_outliers=20, seed=4)
-    seg = torch.as_tensor(segs)
-    normals = segment_normals(seg, torch.as_tensor(K))
-    starts = torch.nn.functional.normalize(torch.tensor([[0.9, 0.1, 0.4], [0.3, 0.2, -0.9]]), dim=-1).double()
-    gen = torch.Generator().manual_seed(0)
-    masks = torch.rand(2, len(seg), generator=gen, dtype=torch.float64) < 0.6
+    seg = np.asarray(segs, dtype=np.float64)
+    normals = segment_normals(seg, K)
+    starts = np.array([[0.9, 0.1, 0.4], [0.3, 0.2, -0.9]])
+    starts /= np.linalg.norm(starts, axis=-1, keepdims=True)
+    masks = np.random.default_rng(0).random((2, len(seg))) < 0.6
     config = LineConfig()
-    kt = torch.as_tensor(K)
-    batch = _irls(normals, seg, kt, starts, starts, 0.0, config, mask=masks.double())
+    batch = _irls(normals, seg, K, starts, starts, 0.0, config, mask=masks.astype(float))
     assert batch.u.shape == (2, 3) and batch.z.shape == (2, len(seg))
     for k in range(2):
-        alone = _irls(normals[masks[k]], seg[masks[k]], kt, starts[k], starts[k], 0.0, config)
-        assert angle(batch.u[k].numpy(), alone.u.numpy()) < 1e-4
-        assert torch.allclose(batch.z[k][masks[k]], alone.z, atol=1e-4)
-    assert angle(batch.u[0].numpy(), batch.u[1].numpy()) > 1.0  # two different answers
+        alone = _irls(normals[masks[k]], seg[masks[k]], K, starts[k], starts[k], 0.0, config)
+        assert angle(batch.u[k], alone.u) < 1e-4
+        np.testing.assert_allclose(batch.z[k][masks[k]], alone.z, atol=1e-4)
+    assert angle(batch.u[0], batch.u[1]) > 1.0  # two different answers

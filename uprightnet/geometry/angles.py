@@ -17,6 +17,7 @@ import math
 import torch
 from torch import Tensor
 
+from uprightnet.geometry.arrays import Array, broadcast, namespace
 from uprightnet.geometry.checks import check_last_dim
 
 __all__ = [
@@ -82,14 +83,14 @@ def wrap_angle(angle: Tensor) -> Tensor:
     return torch.where(wrapped <= -math.pi, wrapped + 2 * math.pi, wrapped)
 
 
-def angular_error(up: Tensor, up_gt: Tensor) -> Tensor:
+def angular_error(up: Array, up_gt: Array) -> Array:
     """Angle (radians) between estimated and true up vectors, ``acos(u . u_gt)`` for unit vectors.
 
     Computed as ``atan2(|u x u_gt|, u . u_gt)``, which is accurate near 0 and pi and accepts vectors
     that are not exactly unit length. ``angular_error((0, -1, 0), (0, 0, 1)) = pi / 2``.
 
     Args:
-        up: ``(..., 3)``.
+        up: ``(..., 3)`` (tensors, or numpy arrays: the answer in kind).
         up_gt: ``(..., 3)``, broadcastable with ``up``.
 
     Returns:
@@ -97,8 +98,9 @@ def angular_error(up: Tensor, up_gt: Tensor) -> Tensor:
     """
     check_last_dim(up, 3, "up")
     check_last_dim(up_gt, 3, "up_gt")
-    cross = torch.linalg.vector_norm(torch.linalg.cross(up, up_gt.expand_as(up)), dim=-1)
-    return torch.atan2(cross, (up * up_gt).sum(-1))
+    xp = namespace(up)
+    cross = xp.linalg.vector_norm(xp.linalg.cross(*broadcast(up, up_gt)), axis=-1)
+    return xp.atan2(cross, (up * up_gt).sum(-1))  # type: ignore[no-any-return]
 
 
 def pitch_roll_errors(up: Tensor, up_gt: Tensor) -> tuple[Tensor, Tensor]:

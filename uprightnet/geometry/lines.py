@@ -19,13 +19,14 @@ Noise model:
     ``sigma_px * sqrt(|grad_p1 r|^2 + |grad_p2 r|^2)`` (a Sampson-style error), which makes ``r /
     std`` comparable across segments of any length and position, and ``1 / std^2`` the weight of a
     segment in the solver.
+
+Every function takes torch tensors or numpy arrays (the line fit's) and answers in kind
+(:mod:`uprightnet.geometry.arrays`).
 """
 
 from __future__ import annotations
 
-import torch
-from torch import Tensor
-
+from uprightnet.geometry.arrays import Array, namespace
 from uprightnet.geometry.checks import check_last_dim, check_matrix
 
 __all__ = [
@@ -37,19 +38,26 @@ __all__ = [
 ]
 
 
-def homogeneous_rays(points: Tensor, K: Tensor) -> Tensor:
+def homogeneous_rays(points: Array, K: Array) -> Array:
     """``K^-1 (x, y, 1)``: ``(..., N, 2)`` pixels, ``(..., 3, 3)`` -> ``(..., N, 3)`` rays (not unit)."""
     check_last_dim(points, 2, "points")
     check_matrix(K, 3, 3, "K")
-    return _rays(points, torch.linalg.inv(K))
+    return _rays(points, namespace(K).linalg.inv(K))
 
 
-def _rays(points: Tensor, K_inv: Tensor) -> Tensor:
+def _rays(points: Array, K_inv: Array) -> Array:
     """:func:`homogeneous_rays` given ``K^-1`` ``(..., 3, 3)``."""
-    return torch.cat((points, torch.ones_like(points[..., :1])), -1) @ K_inv.transpose(-1, -2)
+    xp = namespace(points)
+    return xp.concat((points, xp.ones_like(points[..., :1])), -1) @ K_inv.swapaxes(-1, -2)  # type: ignore[no-any-return]
 
 
-def segment_normals(segments: Tensor, K: Tensor) -> Tensor:
+def _unit(x: Array, tiny: float) -> Array:
+    """``x / |x|`` along the last axis, the norm at least ``tiny``."""
+    xp = namespace(x)
+    return x / xp.clip(xp.linalg.vector_norm(x, axis=-1, keepdims=True), tiny, None)  # type: ignore[no-any-return]
+
+
+def segment_normals(segments: Array, K: Array) -> Array:
     """Unit normals of the segments' interpretation planes.
 
     Args:
@@ -60,25 +68,25 @@ def segment_normals(segments: Tensor, K: Tensor) -> Tensor:
         ``(..., N, 3)`` unit normals ``m`` (zero for a segment of zero length).
     """
     check_last_dim(segments, 4, "segments")
+    xp = namespace(segments)
     r1 = homogeneous_rays(segments[..., :2], K)
     r2 = homogeneous_rays(segments[..., 2:], K)
-    m = torch.linalg.cross(r1, r2)
-    norm = torch.linalg.vector_norm(m, dim=-1, keepdim=True)
-    scale = torch.linalg.vector_norm(r1, dim=-1, keepdim=True) * torch.linalg.vector_norm(
-        r2, dim=-1, keepdim=True
+    m = xp.linalg.cross(r1, r2)
+    norm = xp.linalg.vector_norm(m, axis=-1, keepdims=True)
+    scale = xp.linalg.vector_norm(r1, axis=-1, keepdims=True) * xp.linalg.vector_norm(
+        r2, axis=-1, keepdims=True
     )
     ok = norm > 1e-12 * scale  # rounding leaves a tiny cross product for coincident end points
-    return torch.where(ok, m / norm.clamp_min(torch.finfo(m.dtype).tiny), 0)
+    return xp.where(ok, m / xp.clip(norm, xp.finfo(m.dtype).tiny, None), 0)  # type: ignore[no-any-return]
 
 
-def segment_directions(segments: Tensor) -> Tensor:
+def segment_directions(segments: Array) -> Array:
     """Unit image directions of the segments: ``(..., N, 4) -> (..., N, 2)``."""
     check_last_dim(segments, 4, "segments")
-    d = segments[..., 2:] - segments[..., :2]
-    return d / torch.linalg.vector_norm(d, dim=-1, keepdim=True).clamp_min(1e-12)
+    return _unit(segments[..., 2:] - segments[..., :2], 1e-12)
 
 
-def segment_residuals(normals: Tensor, up: Tensor) -> Tensor:
+def segment_residuals(normals: Array, up: Array) -> Array:
     """``m . up``: the sine of the angle between ``up`` and each interpretation plane.
 
     Args:
@@ -90,10 +98,10 @@ def segment_residuals(normals: Tensor, up: Tensor) -> Tensor:
     """
     check_last_dim(normals, 3, "normals")
     check_last_dim(up, 3, "up")
-    return (normals * up.unsqueeze(-2)).sum(-1)
+    return (normals * up[..., None, :]).sum(-1)  # type: ignore[no-any-return]
 
 
-def segment_residual_std(segments: Tensor, K: Tensor, up: Tensor, sigma_px: float = 1.0) -> Tensor:
+def segment_residual_std(segments: Array, K: Array, up: Array, sigma_px: float = 1.0) -> Array:
     """First-order standard deviation of ``m . up`` under end-point noise of ``sigma_px`` pixels.
 
     With ``c = r1 x r2`` (``r_i = K^-1 p_i``), ``m = c / |c|`` and ``v = (I - m m^T) u / |c|``, the
@@ -112,15 +120,16 @@ def segment_residual_std(segments: Tensor, K: Tensor, up: Tensor, sigma_px: floa
     check_last_dim(segments, 4, "segments")
     check_last_dim(up, 3, "up")
     check_matrix(K, 3, 3, "K")
-    K_inv = torch.linalg.inv(K)  # once (a 3x3 inverse costs as much as the rest on a few hundred segments)
+    xp = namespace(segments)
+    K_inv = xp.linalg.inv(K)  # once (a 3x3 inverse costs as much as the rest on a few hundred segments)
     r1, r2 = _rays(segments[..., :2], K_inv), _rays(segments[..., 2:], K_inv)
-    c = torch.linalg.cross(r1, r2)
-    cn = torch.linalg.vector_norm(c, dim=-1, keepdim=True).clamp_min(1e-12)
+    c = xp.linalg.cross(r1, r2)
+    cn = xp.clip(xp.linalg.vector_norm(c, axis=-1, keepdims=True), 1e-12, None)
     m = c / cn
-    u = up.unsqueeze(-2).expand_as(r1)
-    v = (u - (u * m).sum(-1, keepdim=True) * m) / cn
-    k_inv = K_inv[..., :, :2].unsqueeze(-3)  # (..., 1, 3, 2): d ray / d pixel
-    g1 = (torch.linalg.cross(r2, v).unsqueeze(-2) @ k_inv).squeeze(-2)  # (..., N, 2)
-    g2 = (torch.linalg.cross(v, r1).unsqueeze(-2) @ k_inv).squeeze(-2)
+    u = up[..., None, :]
+    v = (u - (u * m).sum(-1, keepdims=True) * m) / cn
+    k_inv = K_inv[..., None, :, :2]  # (..., 1, 3, 2): d ray / d pixel
+    g1 = (xp.linalg.cross(r2, v)[..., None, :] @ k_inv)[..., 0, :]  # (..., N, 2)
+    g2 = (xp.linalg.cross(v, r1)[..., None, :] @ k_inv)[..., 0, :]
     var = (g1 * g1).sum(-1) + (g2 * g2).sum(-1)
-    return sigma_px * var.sqrt().clamp_min(1e-12)
+    return sigma_px * xp.clip(xp.sqrt(var), 1e-12, None)  # type: ignore[no-any-return]

@@ -59,6 +59,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from uprightnet.geometry.arrays import Array, namespace
 from uprightnet.geometry.checks import check_last_dim, check_matrix
 
 __all__ = [
@@ -348,14 +349,15 @@ def _gander_solve(H: Tensor, g: Tensor) -> tuple[Tensor, Tensor]:
     return u / torch.linalg.vector_norm(u, dim=-1, keepdim=True), lam
 
 
-def tangent_basis(u: Tensor) -> Tensor:
-    """``(..., 3) -> (..., 3, 2)``: an orthonormal basis of the plane orthogonal to unit ``u``."""
-    axis = torch.zeros_like(u)
-    axis.scatter_(-1, u.abs().argmin(-1, keepdim=True), 1.0)
-    t1 = axis - (axis * u).sum(-1, keepdim=True) * u
-    t1 = t1 / torch.linalg.vector_norm(t1, dim=-1, keepdim=True)
-    t2 = torch.linalg.cross(u, t1)
-    return torch.stack((t1, t2), -1)
+def tangent_basis(u: Array) -> Array:
+    """``(..., 3) -> (..., 3, 2)``: an orthonormal basis of the plane orthogonal to unit ``u`` (a
+    tensor or a numpy array, :mod:`uprightnet.geometry.arrays`)."""
+    xp = namespace(u)
+    axis = xp.eye(3, dtype=u.dtype, device=u.device)[abs(u).argmin(-1)]  # the axis least along u
+    t1 = axis - (axis * u).sum(-1, keepdims=True) * u
+    t1 = t1 / xp.linalg.vector_norm(t1, axis=-1, keepdims=True)
+    t2 = xp.linalg.cross(u, t1)
+    return xp.stack((t1, t2), -1)  # type: ignore[no-any-return]
 
 
 def _solve_parts(H: Tensor, g: Tensor, method: str) -> tuple[Tensor, ...]:

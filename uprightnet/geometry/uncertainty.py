@@ -12,20 +12,20 @@ Worked example:
     ``H = diag(100, 0, 100)``, ``g = 0``: the minimiser is ``u = (0, -1, 0)`` with ``lambda = 0``;
     the covariance is ``diag(0.01, 0, 0.01)``, so pitch and roll each have a standard deviation of
     0.1 rad.
+
+Both functions take torch tensors or numpy arrays (the line fit's) and answer in kind.
 """
 
 from __future__ import annotations
 
-import torch
-from torch import Tensor
-
+from uprightnet.geometry.arrays import Array, namespace
 from uprightnet.geometry.checks import check_last_dim, check_matrix
 from uprightnet.geometry.solver import tangent_basis
 
 __all__ = ["pitch_roll_std", "up_covariance"]
 
 
-def up_covariance(H: Tensor, u: Tensor, lam: Tensor, eps: float = 1e-12) -> Tensor:
+def up_covariance(H: Array, u: Array, lam: Array, eps: float = 1e-12) -> Array:
     """Covariance of the constrained minimiser ``u`` on its tangent plane.
 
     Args:
@@ -39,19 +39,20 @@ def up_covariance(H: Tensor, u: Tensor, lam: Tensor, eps: float = 1e-12) -> Tens
     """
     check_matrix(H, 3, 3, "H")
     check_last_dim(u, 3, "u")
-    dtype = torch.promote_types(H.dtype, torch.float64)
-    H, u, lam = H.to(dtype), u.to(dtype), lam.to(dtype)
-    eye = torch.eye(3, dtype=dtype, device=H.device)
+    xp = namespace(H)
+    dtype = xp.promote_types(H.dtype, xp.float64)
+    H, u, lam = (xp.asarray(a, dtype=dtype) for a in (H, u, lam))
+    eye = xp.eye(3, dtype=dtype, device=H.device)
     basis = tangent_basis(u)  # (..., 3, 2), the same basis as the solver's backward pass
-    M = basis.transpose(-1, -2) @ (0.5 * (H + H.transpose(-1, -2)) - lam[..., None, None] * eye) @ basis
-    evals, evecs = torch.linalg.eigh(M)  # (..., 2)
-    inv = torch.where(evals > eps, 1 / evals.clamp_min(eps), torch.inf)
-    cov2 = evecs @ (inv.unsqueeze(-1) * evecs.transpose(-1, -2))
-    cov2 = torch.where(torch.isnan(cov2), torch.inf, cov2)
-    return basis @ cov2 @ basis.transpose(-1, -2)
+    M = basis.swapaxes(-1, -2) @ (0.5 * (H + H.swapaxes(-1, -2)) - lam[..., None, None] * eye) @ basis
+    evals, evecs = xp.linalg.eigh(M)  # (..., 2)
+    inv = xp.where(evals > eps, 1 / xp.clip(evals, eps, None), xp.inf)
+    cov2 = evecs @ (inv[..., None] * evecs.swapaxes(-1, -2))
+    cov2 = xp.where(xp.isnan(cov2), xp.inf, cov2)
+    return basis @ cov2 @ basis.swapaxes(-1, -2)  # type: ignore[no-any-return]
 
 
-def pitch_roll_std(u: Tensor, cov: Tensor) -> Tensor:
+def pitch_roll_std(u: Array, cov: Array) -> Array:
     """Standard deviations of pitch and roll (radians) of ``u`` with covariance ``cov``.
 
     Args:
@@ -63,14 +64,16 @@ def pitch_roll_std(u: Tensor, cov: Tensor) -> Tensor:
     """
     check_last_dim(u, 3, "u")
     check_matrix(cov, 3, 3, "cov")
-    x, y, z = u.to(cov.dtype).unbind(-1)
-    zero = torch.zeros_like(z)
-    rho2 = (x * x + y * y).clamp_min(1e-24)
-    d_pitch = torch.stack((zero, zero, 1 / rho2.sqrt()), -1)  # d asin(z) = dz / sqrt(1 - z^2)
-    d_roll = torch.stack((-y / rho2, x / rho2, zero), -1)  # d atan2(x, -y)
-    J = torch.stack((d_pitch, d_roll), -2)  # (..., 2, 3)
-    finite = torch.isfinite(cov).all(-1).all(-1)
-    safe = torch.where(finite[..., None, None], cov, torch.zeros_like(cov))
+    xp = namespace(cov)
+    u = xp.asarray(u, dtype=cov.dtype)
+    x, y, z = u[..., 0], u[..., 1], u[..., 2]
+    zero = xp.zeros_like(z)
+    rho2 = xp.clip(x * x + y * y, 1e-24, None)
+    d_pitch = xp.stack((zero, zero, 1 / xp.sqrt(rho2)), -1)  # d asin(z) = dz / sqrt(1 - z^2)
+    d_roll = xp.stack((-y / rho2, x / rho2, zero), -1)  # d atan2(x, -y)
+    J = xp.stack((d_pitch, d_roll), -2)  # (..., 2, 3)
+    finite = xp.isfinite(cov).all(-1).all(-1)
+    safe = xp.where(finite[..., None, None], cov, xp.zeros_like(cov))
     var = ((J @ safe) * J).sum(-1)
-    std = var.clamp_min(0).sqrt()
-    return torch.where(finite.unsqueeze(-1), std, torch.inf)
+    std = xp.sqrt(xp.clip(var, 0, None))
+    return xp.where(finite[..., None], std, xp.inf)  # type: ignore[no-any-return]

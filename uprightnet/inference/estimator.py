@@ -625,19 +625,19 @@ class Estimator:
             weak, reason = config.method != "network", "" if config.method == "network" else "image too small"
             n_vert, n_vp, used, vertical = 0, 0, None, None
         else:
-            fit, used_t = fit_up(segments, Kp, (w, h), prior, prior_sigma, prepared.lines)
+            fit, used = fit_up(segments, Kp, (w, h), prior, prior_sigma, prepared.lines)
             if fit.weak and rests_on_network and net_up is not None:
                 # the estimate rests on the network: ask it about the mirror image too, fit again
                 net_up = prior = self._mirrored_mean(rgb, net_up, K_network, times)
-                fit, used_t = fit_up(segments, Kp, (w, h), prior, prior_sigma, prepared.lines)
-            up = fit.up.numpy()
+                fit, used = fit_up(segments, Kp, (w, h), prior, prior_sigma, prepared.lines)
+            up = fit.up
             sigma = (float(fit.sigma[0]), float(fit.sigma[1]))
             weak, reason = fit.weak, fit.reason
             if fit.doubt and fit.rival is not None:  # weak, and sigma covers the other answer
                 weak, reason = True, fit.doubt
                 sigma = _covering(fit.up, fit.rival, sigma)
             n_vert, n_vp = int(fit.vertical.sum()), len(fit.vanishing)
-            used, vertical = used_t.numpy(), fit.vertical.numpy()
+            vertical = fit.vertical
         looked = times.get("resize", 0.0) + times.get("network", 0.0) - looked
         times["solver"] = time.perf_counter() - t - looked
         pitch, roll = (float(a) for a in pitch_roll_from_up(torch.from_numpy(up)))
@@ -684,10 +684,10 @@ def _doubt_orientation(est: Estimate, probs: np.ndarray) -> None:
     est.reason = "; ".join(r for r in (est.reason, est.orientation_note) if r)
 
 
-def _covering(up: torch.Tensor, rival: torch.Tensor, sigma: tuple[float, float]) -> tuple[float, float]:
+def _covering(up: np.ndarray, rival: np.ndarray, sigma: tuple[float, float]) -> tuple[float, float]:
     """The standard deviations ``sigma`` of pitch and roll (radians) of the ``(3,)`` answer ``up``,
     grown to at least its pitch and roll differences from the ``(3,)`` ``rival`` answer."""
-    (p, r), (p2, r2) = (pitch_roll_from_up(v.to(torch.float64)) for v in (up, rival))
+    (p, r), (p2, r2) = (pitch_roll_from_up(torch.as_tensor(v, dtype=torch.float64)) for v in (up, rival))
     droll = math.remainder(float(r - r2), 2 * math.pi)
     return max(sigma[0], abs(float(p - p2))), max(sigma[1], abs(droll))
 

@@ -43,6 +43,11 @@ the answer is farther than ``doubt_sigmas`` combined standard deviations from th
 search's best hypothesis explains more segment length than the answer (``doubt_support_ratio``)
 without being taken; the answer rests on fewer than ``few_vertical`` vertical segments and no
 horizontal vanishing point; or the prior was kept against lines that disagree with it.
+
+The fit runs on numpy arrays in float64 (it needs no gradient; on a few hundred segments a
+tensor's overhead per operation was its cost), through the geometry functions written once for
+tensors and arrays (:mod:`uprightnet.geometry.arrays`); RANSAC draws its pairs with torch's
+generator, as it always has, so that a seed gives the same pairs.
 """
 
 from __future__ import annotations
@@ -52,7 +57,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
-from torch import Tensor
 
 from uprightnet.geometry.angles import angular_error
 from uprightnet.geometry.lines import (
@@ -65,8 +69,6 @@ from uprightnet.geometry.solver import FALLBACK_UP, orthogonality_equations, sol
 from uprightnet.geometry.uncertainty import pitch_roll_std, up_covariance
 
 __all__ = ["LineConfig", "LineFit", "fit_up", "manhattan_cost"]
-
-DTYPE = torch.float64
 
 
 @dataclass(frozen=True)
@@ -163,19 +165,19 @@ class LineConfig:
 
 @dataclass
 class LineFit:
-    """The result of :func:`fit_up` for one image (float64 tensors)."""
+    """The result of :func:`fit_up` for one image (float64 numpy arrays)."""
 
-    up: Tensor  # (3,) unit up vector, camera frame
-    cov: Tensor  # (3, 3) covariance on the tangent plane at ``up``
-    sigma: Tensor  # (2,) standard deviations of pitch and roll, radians
-    vertical: Tensor  # (N,) bool: vertical inliers among the input segments
-    vanishing: Tensor  # (k, 3) horizontal vanishing directions used (k <= 2)
-    horizontal: list[Tensor] = field(default_factory=list)  # (N,) bool per vanishing direction
+    up: np.ndarray  # (3,) unit up vector, camera frame
+    cov: np.ndarray  # (3, 3) covariance on the tangent plane at ``up``
+    sigma: np.ndarray  # (2,) standard deviations of pitch and roll, radians
+    vertical: np.ndarray  # (N,) bool: vertical inliers among the input segments
+    vanishing: np.ndarray  # (k, 3) horizontal vanishing directions used (k <= 2)
+    horizontal: list[np.ndarray] = field(default_factory=list)  # (N,) bool per vanishing direction
     weak: bool = False
     reason: str = ""  # why it is weak; on a strong fit, a note (far from the prior) or ""
     lines_used: bool = True  # False: the prior was kept
     doubt: str = ""  # why the answer is in doubt (the module's docstring), or ""
-    rival: Tensor | None = None  # (3,) the other answer of a doubt: the prior's or the lines'
+    rival: np.ndarray | None = None  # (3,) the other answer of a doubt: the prior's or the lines'
 
     @property
     def strong(self) -> bool:
@@ -183,47 +185,51 @@ class LineFit:
         return self.lines_used and not self.weak
 
 
-def _vp_angle(segments: Tensor, dirs: Tensor, K: Tensor, u: Tensor) -> Tensor:
+def _unit(x: np.ndarray) -> np.ndarray:
+    return x / np.linalg.norm(x)  # type: ignore[no-any-return]
+
+
+def _vp_angle(segments: np.ndarray, dirs: np.ndarray, K: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Angle (radians) between each segment's direction and the direction to the vanishing point ``K u``."""
     v = K @ u  # homogeneous
     mid = 0.5 * (segments[:, :2] + segments[:, 2:])
-    to_vp = v[:2].unsqueeze(0) - mid * v[2]
-    to_vp = to_vp / torch.linalg.vector_norm(to_vp, dim=-1, keepdim=True).clamp_min(1e-12)
-    cos = (dirs * to_vp).sum(-1).abs().clamp(max=1.0)
-    return torch.acos(cos)
+    to_vp = v[:2] - mid * v[2]
+    to_vp = to_vp / np.maximum(np.linalg.norm(to_vp, axis=-1, keepdims=True), 1e-12)
+    cos = np.minimum(np.abs((dirs * to_vp).sum(-1)), 1.0)
+    return np.arccos(cos)  # type: ignore[no-any-return]
 
 
-def _stds(segments: Tensor, K: Tensor, u: Tensor, config: LineConfig) -> Tensor:
+def _stds(segments: np.ndarray, K: np.ndarray, u: np.ndarray, config: LineConfig) -> np.ndarray:
     s = segment_residual_std(segments, K, u, config.sigma_px)
     floor = math.sin(math.radians(config.sigma_structure_deg))
-    return torch.sqrt(s * s + floor * floor)
+    return np.sqrt(s * s + floor * floor)  # type: ignore[no-any-return]
 
 
 def _normalised_residuals(
-    normals: Tensor, segments: Tensor, K: Tensor, d: Tensor, config: LineConfig
-) -> Tensor:
+    normals: np.ndarray, segments: np.ndarray, K: np.ndarray, d: np.ndarray, config: LineConfig
+) -> np.ndarray:
     """``(N,)`` each segment's residual ``m . d`` in units of its standard deviation at ``d``."""
     return segment_residuals(normals, d) / _stds(segments, K, d, config)
 
 
 @dataclass
 class _Irls:
-    u: Tensor
-    H: Tensor
-    lam: Tensor
-    z: Tensor  # normalised residuals of the segments used
+    u: np.ndarray
+    H: np.ndarray
+    lam: np.ndarray
+    z: np.ndarray  # normalised residuals of the segments used
 
 
 def _irls(
-    normals: Tensor,
-    segments: Tensor,
-    K: Tensor,
-    u: Tensor,
-    prior: Tensor,
+    normals: np.ndarray,
+    segments: np.ndarray,
+    K: np.ndarray,
+    u: np.ndarray,
+    prior: np.ndarray,
     kappa: float,
     config: LineConfig,
-    extra_H: Tensor | None = None,
-    mask: Tensor | None = None,
+    extra_H: np.ndarray | None = None,
+    mask: np.ndarray | None = None,
 ) -> _Irls:
     """Robust fit of a direction ``u`` with ``m_j . u = 0`` for the given segments, and a prior.
 
@@ -237,71 +243,65 @@ def _irls(
     re-weighted at every step.
     """
     lead = u.shape[:-1]
-    # the steps on numpy arrays (a step is a dozen operations on a few hundred segments and one
-    # 3x3 solve, where a tensor's overhead per operation would be the cost)
-    g = (kappa * prior).expand_as(u).numpy()
-    extra = None if extra_H is None else extra_H.numpy()
-    H = np.zeros((*lead, 3, 3)) if extra is None else extra.copy()
+    g = np.broadcast_to(kappa * prior, u.shape)
+    H = np.zeros((*lead, 3, 3)) if extra_H is None else extra_H.copy()
     lam = np.zeros(lead)
     z = np.zeros((*lead, len(normals)))
-    m = normals.numpy()
-    s = _stds(segments.expand(*lead, *segments.shape), K, u, config).numpy()
-    keep = None if mask is None else mask.numpy()
-    v = u.numpy()
-    batch_normals = np.broadcast_to(m, (*lead, *m.shape))
+    s = _stds(np.broadcast_to(segments, (*lead, *segments.shape)), K, u, config)
+    batch_normals = np.broadcast_to(normals, (*lead, *normals.shape))
     for _ in range(config.irls_steps):
-        z = (v @ m.T) / s  # segment_residuals, normalised
+        z = (u @ normals.T) / s  # segment_residuals, normalised
         w = 1 / (1 + (z / config.cauchy_scale) ** 2)
-        if keep is not None:
-            w = w * keep
+        if mask is not None:
+            w = w * mask
         H = orthogonality_equations(batch_normals, w / (s * s))
-        if extra is not None:
-            H = H + extra
+        if extra_H is not None:
+            H = H + extra_H
         new, lam = solve_unit_norm_lstsq_numpy(H, g)
         if kappa == 0:  # no prior: a direction's sign is free; keep the start's
-            new = np.where((new * v).sum(-1, keepdims=True) < 0, -new, new)
-        moved = float(np.sqrt(((new - v) ** 2).sum(-1)).max())
-        v = new
+            new = np.where((new * u).sum(-1, keepdims=True) < 0, -new, new)
+        moved = float(np.linalg.norm(new - u, axis=-1).max())
+        u = new
         if moved < 1e-6:  # radians
             break
-    return _Irls(*(torch.from_numpy(np.array(a)) for a in (v, H, lam, z)))
+    return _Irls(u, H, lam, z)
 
 
-def _covariance(fit: _Irls, config: LineConfig) -> Tensor:
+def _covariance(fit: _Irls, config: LineConfig) -> np.ndarray:
     """``(3, 3)`` covariance of an IRLS fit on the sphere, inflated by the residuals' variance factor
     where the inliers scatter more than their noise model says."""
     cov = up_covariance(fit.H, fit.u, fit.lam)
-    z_in = fit.z[fit.z.abs() < config.inlier_sigmas]
+    z_in = fit.z[np.abs(fit.z) < config.inlier_sigmas]
     factor = float((z_in * z_in).sum()) / max(len(z_in) - 2, 1) if len(z_in) > 2 else 1.0
     return cov * max(1.0, factor)
 
 
 def _hypotheses(
-    normals: Tensor,
-    lengths: Tensor,
-    prior: Tensor,
+    normals: np.ndarray,
+    lengths: np.ndarray,
+    prior: np.ndarray,
     count: int,
     max_deg: float,
     seed: int,
     min_deg: float = 0.0,
-) -> Tensor:
+) -> np.ndarray:
     """Up vectors of ``count`` random pairs of segments (length-weighted; plus the prior) between
     ``min_deg`` and ``max_deg`` from the prior, sign towards the prior: ``(M, 3)``."""
     n = len(normals)
-    gen = torch.Generator().manual_seed(seed)
-    out = [prior.unsqueeze(0)]
+    out = [prior[None]]
     if n >= 2:
-        p = (lengths / lengths.sum()).float()
-        i = torch.multinomial(p, count, replacement=True, generator=gen)
-        j = torch.multinomial(p, count, replacement=True, generator=gen)
+        gen = torch.Generator().manual_seed(seed)
+        p = torch.from_numpy(lengths / lengths.sum()).float()
+        i = torch.multinomial(p, count, replacement=True, generator=gen).numpy()
+        j = torch.multinomial(p, count, replacement=True, generator=gen).numpy()
         keep = i != j
-        h = torch.linalg.cross(normals[i[keep]], normals[j[keep]])
-        norm = torch.linalg.vector_norm(h, dim=-1, keepdim=True)
+        h = np.linalg.cross(normals[i[keep]], normals[j[keep]])
+        norm = np.linalg.norm(h, axis=-1, keepdims=True)
         ok = norm[:, 0] > 1e-9
         h = h[ok] / norm[ok]
-        h = torch.where((h @ prior).unsqueeze(-1) < 0, -h, h)
+        h = np.where((h @ prior)[:, None] < 0, -h, h)
         out.append(h)
-    hyp = torch.cat(out)
+    hyp = np.concatenate(out)
     cos = hyp @ prior
     keep = cos >= math.cos(math.radians(max_deg))
     if min_deg > 0:
@@ -309,80 +309,76 @@ def _hypotheses(
     return hyp[keep]
 
 
-def _support(normals: Tensor, lengths: Tensor, hyp: Tensor, stds: Tensor, config: LineConfig) -> Tensor:
+def _support(
+    normals: np.ndarray, lengths: np.ndarray, hyp: np.ndarray, stds: np.ndarray, config: LineConfig
+) -> np.ndarray:
     """The length of the segments each hypothesis (``(M, 3)``) explains within ``inlier_sigmas``: ``(M,)``.
 
     ``stds``: the segments' ``(N,)`` residual standard deviations, taken at one direction for all
     hypotheses (they vary slowly with it).
     """
-    z = (normals @ hyp.T) / stds.unsqueeze(-1)  # (N, M)
-    return (lengths.unsqueeze(-1) * (z.abs() < config.inlier_sigmas)).sum(0)
+    z = (normals @ hyp.T) / stds[:, None]  # (N, M)
+    return (lengths[:, None] * (np.abs(z) < config.inlier_sigmas)).sum(0)  # type: ignore[no-any-return]
 
 
 def _best_hypothesis(
-    normals: Tensor,
-    segments: Tensor,
-    lengths: Tensor,
-    K: Tensor,
-    prior: Tensor,
+    normals: np.ndarray,
+    segments: np.ndarray,
+    lengths: np.ndarray,
+    K: np.ndarray,
+    prior: np.ndarray,
     max_deg: float,
     config: LineConfig,
-) -> Tensor:
+) -> np.ndarray:
     """The hypothesis (:func:`_hypotheses`: ``config.hypotheses`` pairs within ``max_deg`` of
     ``prior``, and the prior) that explains the longest total length of segments: ``(3,)``."""
     hyp = _hypotheses(normals, lengths, prior, config.hypotheses, max_deg, config.seed)
     if len(hyp) == 1:
-        return hyp[0]
+        return hyp[0]  # type: ignore[no-any-return]
     stds = _stds(segments, K, prior, config)
-    return hyp[int(torch.argmax(_support(normals, lengths, hyp, stds, config)))]
+    return hyp[int(np.argmax(_support(normals, lengths, hyp, stds, config)))]  # type: ignore[no-any-return]
 
 
-def _horizontal_basis(u: Tensor) -> tuple[Tensor, Tensor]:
+def _horizontal_basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors orthogonal to ``u`` and to each other, the first near the optical axis."""
-    axis = torch.tensor([0.0, 0.0, 1.0], dtype=DTYPE)
-    if abs(float(u[2])) > 0.9:
-        axis = torch.tensor([1.0, 0.0, 0.0], dtype=DTYPE)
-    e1 = axis - (axis @ u) * u
-    e1 = e1 / torch.linalg.vector_norm(e1)
-    return e1, torch.linalg.cross(u, e1)
+    axis = np.array([1.0, 0.0, 0.0]) if abs(float(u[2])) > 0.9 else np.array([0.0, 0.0, 1.0])
+    e1 = _unit(axis - (axis @ u) * u)
+    return e1, np.linalg.cross(u, e1)
 
 
-def _manhattan_azimuth(normals: Tensor, lengths: Tensor, u: Tensor) -> Tensor | None:
+def _manhattan_azimuth(normals: np.ndarray, lengths: np.ndarray, u: np.ndarray) -> float | None:
     """The azimuth (radians, modulo 90 degrees) of the horizontal lines' dominant Manhattan axes."""
     if len(normals) == 0:
         return None
     e1, e2 = _horizontal_basis(u)
-    d = torch.linalg.cross(normals, u.expand_as(normals))  # horizontal direction of each segment
-    strength = torch.linalg.vector_norm(d, dim=-1)
-    theta = torch.atan2(d @ e2, d @ e1)
+    d = np.linalg.cross(normals, u)  # horizontal direction of each segment
+    strength = np.linalg.norm(d, axis=-1)
+    theta = np.arctan2(d @ e2, d @ e1)
     a = lengths * strength**2
     if float(a.sum()) <= 0:
         return None
     # a length-weighted histogram of 4 theta (Manhattan axes repeat every 90 degrees), smoothed by
     # a circular Gaussian of 12 degrees in 4 theta (3 degrees in theta)
     bins = 360
-    phi = torch.remainder(4 * theta, 2 * math.pi)
-    index = (phi / (2 * math.pi) * bins).long().clamp(0, bins - 1)
-    hist = torch.zeros(bins, dtype=DTYPE).index_add_(0, index, a)
-    # (numpy's convolution: torch's conv1d in float64 is a parallel kernel, whose threads wait
-    # on each other for milliseconds when the host is busy)
+    phi = np.remainder(4 * theta, 2 * math.pi)
+    index = np.clip((phi / (2 * math.pi) * bins).astype(np.int64), 0, bins - 1)
+    h = np.bincount(index, weights=a, minlength=bins)
     kernel = np.exp(-0.5 * (np.arange(-36, 37) / 12.0) ** 2)
-    h = hist.numpy()
     density = np.convolve(np.concatenate((h[-36:], h, h[:36])), kernel, "valid")
     centre = (int(np.argmax(density)) + 0.5) / bins * 2 * math.pi
-    return torch.tensor(centre / 4, dtype=DTYPE)
+    return centre / 4
 
 
 def _horizontal_vps(
-    normals: Tensor,
-    segments: Tensor,
-    lengths: Tensor,
-    K: Tensor,
-    u: Tensor,
-    free: Tensor,
+    normals: np.ndarray,
+    segments: np.ndarray,
+    lengths: np.ndarray,
+    K: np.ndarray,
+    u: np.ndarray,
+    free: np.ndarray,
     config: LineConfig,
-    vertical_fit: tuple[Tensor, Tensor] | None = None,
-) -> tuple[Tensor, list[Tensor], Tensor]:
+    vertical_fit: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
     """Horizontal vanishing directions among the ``free`` segments and their term in the up problem.
 
     ``vertical_fit``: ``(u_v, cov_v)``, the up vector ``(3,)`` of the vertical segments and the
@@ -393,28 +389,30 @@ def _horizontal_vps(
     Returns ``(k, 3)`` directions, their ``(N,)`` inlier masks and ``H`` ``(3, 3)`` of
     ``sum_k (d_k . u)^2 / var(d_k . u)``.
     """
-    idx = torch.nonzero(free).squeeze(-1)
-    H = torch.zeros(3, 3, dtype=DTYPE)
-    found: list[Tensor] = []
-    masks: list[Tensor] = []
+    idx = np.flatnonzero(free)
+    H = np.zeros((3, 3))
+    found: list[np.ndarray] = []
+    masks: list[np.ndarray] = []
     theta0 = _manhattan_azimuth(normals[idx], lengths[idx], u)
     if theta0 is None:
-        return torch.zeros(0, 3, dtype=DTYPE), masks, H
+        return np.zeros((0, 3)), masks, H
     e1, e2 = _horizontal_basis(u)
-    theta = torch.stack((theta0, theta0 + math.pi / 2))
-    d0 = torch.cos(theta).unsqueeze(-1) * e1 + torch.sin(theta).unsqueeze(-1) * e2  # (2, 3)
+    theta = np.array([theta0, theta0 + math.pi / 2])
+    d0 = np.cos(theta)[:, None] * e1 + np.sin(theta)[:, None] * e2  # (2, 3)
     free_normals, free_segments = normals[idx], segments[idx]
-    stds = _stds(free_segments.expand(2, *free_segments.shape), K, d0, config)
-    near = (segment_residuals(free_normals, d0) / stds).abs() < 2 * config.inlier_sigmas  # (2, N_free)
+    stds = _stds(np.broadcast_to(free_segments, (2, *free_segments.shape)), K, d0, config)
+    near = np.abs(segment_residuals(free_normals, d0) / stds) < 2 * config.inlier_sigmas  # (2, N_free)
     tried = near.sum(-1) >= config.min_horizontal
     if not bool(tried.any()):
-        return torch.zeros(0, 3, dtype=DTYPE), masks, H
+        return np.zeros((0, 3)), masks, H
     # both directions in one batched fit, each on the segments near it
-    fit = _irls(free_normals, free_segments, K, d0[tried], d0[tried], 0.0, config, mask=near[tried].to(DTYPE))
+    fit = _irls(
+        free_normals, free_segments, K, d0[tried], d0[tried], 0.0, config, mask=near[tried].astype(float)
+    )
     covs = up_covariance(fit.H, fit.u, fit.lam)
     floor = math.sin(math.radians(config.sigma_vanishing_deg)) ** 2
     for k in range(len(fit.u)):
-        inl = (fit.z[k].abs() < config.inlier_sigmas) & near[tried][k]
+        inl = (np.abs(fit.z[k]) < config.inlier_sigmas) & near[tried][k]
         if int(inl.sum()) < config.min_horizontal:
             continue
         var = float(u @ covs[k] @ u)
@@ -426,37 +424,39 @@ def _horizontal_vps(
             spread = math.sqrt(var + floor + float(d @ cov_v @ d))
             if abs(float(d @ u_v)) > config.vanishing_check_sigmas * spread:
                 continue
-        H = H + torch.outer(d, d) / (var + floor)
+        H = H + np.outer(d, d) / (var + floor)
         found.append(d)
-        mask = torch.zeros(len(normals), dtype=torch.bool)
+        mask = np.zeros(len(normals), dtype=bool)
         mask[idx[inl]] = True
         masks.append(mask)
-    vps = torch.stack(found) if found else torch.zeros(0, 3, dtype=DTYPE)
+    vps = np.stack(found) if found else np.zeros((0, 3))
     return vps, masks, H
 
 
-def _as_tensor(x: np.ndarray | Tensor | tuple[float, ...]) -> Tensor:
-    return torch.as_tensor(np.asarray(x, dtype=np.float64) if not isinstance(x, Tensor) else x).to(DTYPE)
+def _as_array(x: np.ndarray | torch.Tensor | tuple[float, ...]) -> np.ndarray:
+    if isinstance(x, torch.Tensor):
+        x = x.detach().cpu().numpy()
+    return np.asarray(x, dtype=np.float64)
 
 
-def _prepared(segments: np.ndarray | Tensor, K: Tensor, size: tuple[int, int], config: LineConfig) -> Tensor:
-    seg = _as_tensor(segments).reshape(-1, 4)
-    seg = seg[torch.isfinite(seg).all(-1)]
-    lengths = torch.linalg.vector_norm(seg[:, 2:] - seg[:, :2], dim=-1)
+def _prepared(segments: np.ndarray | torch.Tensor, size: tuple[int, int], config: LineConfig) -> np.ndarray:
+    seg = _as_array(segments).reshape(-1, 4)
+    seg = seg[np.isfinite(seg).all(-1)]
+    lengths = np.linalg.norm(seg[:, 2:] - seg[:, :2], axis=-1)
     keep = lengths >= config.min_length_frac * math.hypot(*size)
     seg, lengths = seg[keep], lengths[keep]
-    order = torch.argsort(lengths, descending=True)[: config.max_segments]
-    return seg[order]
+    order = np.argsort(-lengths, kind="stable")[: config.max_segments]
+    return seg[order]  # type: ignore[no-any-return]
 
 
 def fit_up(
-    segments: np.ndarray | Tensor,
-    K: np.ndarray | Tensor,
+    segments: np.ndarray | torch.Tensor,
+    K: np.ndarray | torch.Tensor,
     size: tuple[int, int],
-    prior: np.ndarray | Tensor | None = None,
+    prior: np.ndarray | torch.Tensor | None = None,
     prior_sigma_deg: float = 10.0,
     config: LineConfig | None = None,
-) -> tuple[LineFit, Tensor]:
+) -> tuple[LineFit, np.ndarray]:
     """The up vector from line segments and a prior.
 
     Args:
@@ -469,35 +469,33 @@ def fit_up(
         config: :class:`LineConfig`.
 
     Returns:
-        The :class:`LineFit` and the ``(N', 3)`` segments it used (the longest ones kept, in the
-        order of the fit's masks).
+        The :class:`LineFit` and the ``(N', 4)`` segments it used (the longest ones kept, in the
+        order of the fit's masks), float64 numpy arrays.
     """
     config = config or LineConfig()
-    Kt = _as_tensor(K).reshape(3, 3)
-    u0 = _as_tensor(FALLBACK_UP if prior is None else prior).reshape(3)
-    u0 = u0 / torch.linalg.vector_norm(u0)
-    if not bool(torch.isfinite(u0).all()):
+    Kt = _as_array(K).reshape(3, 3)
+    u0 = _as_array(FALLBACK_UP if prior is None else prior).reshape(3)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u0 = u0 / np.linalg.norm(u0)
+    if not bool(np.isfinite(u0).all()):
         raise ValueError("the prior up vector must be finite and non-zero")
     sigma0 = math.radians(prior_sigma_deg)
     kappa = 1 / (sigma0 * sigma0)
-    seg = _prepared(segments, Kt, size, config)
+    seg = _prepared(segments, size, config)
 
-    def prior_only(reason: str, lines: Tensor | None = None) -> LineFit:
+    def prior_only(reason: str, lines: np.ndarray | None = None) -> LineFit:
         """The prior kept; ``lines``: the lines' own answer, where they disagree with it."""
-        cov = torch.eye(3, dtype=DTYPE) * sigma0**2
-        cov = cov - torch.outer(u0, u0) * sigma0**2
-        empty = torch.zeros(len(seg), dtype=torch.bool)
-        kept = LineFit(
-            u0, cov, pitch_roll_std(u0, cov), empty, torch.zeros(0, 3, dtype=DTYPE), [], True, reason, False
-        )
+        cov = np.eye(3) * sigma0**2 - np.outer(u0, u0) * sigma0**2
+        empty = np.zeros(len(seg), dtype=bool)
+        kept = LineFit(u0, cov, pitch_roll_std(u0, cov), empty, np.zeros((0, 3)), [], True, reason, False)
         if lines is not None:
             kept.doubt, kept.rival = reason, lines
         return kept
 
-    if not bool(torch.isfinite(Kt).all()) or not (Kt[0, 0] > 0 and Kt[1, 1] > 0):
+    if not bool(np.isfinite(Kt).all()) or not (Kt[0, 0] > 0 and Kt[1, 1] > 0):
         return prior_only("invalid intrinsics (focal length not positive and finite)"), seg[:0]
     normals = segment_normals(seg, Kt)
-    lengths = torch.linalg.vector_norm(seg[:, 2:] - seg[:, :2], dim=-1)
+    lengths = np.linalg.norm(seg[:, 2:] - seg[:, :2], axis=-1)
     dirs = segment_directions(seg)
 
     hypothesis_deg = config.max_from_level_deg if prior is None else config.max_from_prior_deg
@@ -509,18 +507,18 @@ def fit_up(
             if not config.horizontal:
                 return prior_only("no vertical lines")
         u = _best_hypothesis(normals[cand], seg[cand], lengths[cand], Kt, u0, hypothesis_deg, config)
-        extra: Tensor | None = None
-        vps = torch.zeros(0, 3, dtype=DTYPE)
-        hmasks: list[Tensor] = []
+        extra: np.ndarray | None = None
+        vps = np.zeros((0, 3))
+        hmasks: list[np.ndarray] = []
         fit = None
-        vertical = torch.zeros(len(seg), dtype=torch.bool)
-        vertical_fit: tuple[Tensor, Tensor] | None = None
+        vertical = np.zeros(len(seg), dtype=bool)
+        vertical_fit: tuple[np.ndarray, np.ndarray] | None = None
         for step in range(config.outer_steps + 1):
             cand = _vp_angle(seg, dirs, Kt, u) < gate
             fit = _irls(normals[cand], seg[cand], Kt, u, u0, kappa, config, extra)
             u = fit.u
-            vertical = torch.zeros(len(seg), dtype=torch.bool)
-            vertical[torch.nonzero(cand).squeeze(-1)[fit.z.abs() < config.inlier_sigmas]] = True
+            vertical = np.zeros(len(seg), dtype=bool)
+            vertical[np.flatnonzero(cand)[np.abs(fit.z) < config.inlier_sigmas]] = True
             if not config.horizontal or step == config.outer_steps:
                 break
             if step == 0 and config.vanishing_check_sigmas is not None:
@@ -534,16 +532,16 @@ def fit_up(
         # covariance of the whole estimate (lines, vanishing points and prior), inflated by the
         # residuals' variance factor; it also sets the tolerance of the disagreement test below
         cov = _covariance(fit, config)
-        floor = torch.tensor([math.radians(x) for x in config.sigma_floor_deg], dtype=DTYPE)
-        sigma = torch.sqrt(pitch_roll_std(u, cov) ** 2 + floor**2)
-        lines_var = float(torch.trace(cov).clamp_min(0)) / 2
+        floor = np.radians(np.array(config.sigma_floor_deg, dtype=np.float64))
+        sigma = np.sqrt(pitch_roll_std(u, cov) ** 2 + floor**2)
+        lines_var = max(float(np.trace(cov)), 0.0) / 2
         angle = math.acos(max(-1.0, min(1.0, float(u @ u0))))
         weak, reason = False, ""
         if angle > config.disagree_sigmas * math.sqrt(sigma0**2 + lines_var):
             return prior_only(f"lines and prior disagree by {math.degrees(angle):.1f} deg", u)
         if n_vertical < config.min_vertical:
             weak, reason = True, f"only {n_vertical} vertical lines"
-        if not bool(torch.isfinite(u).all()):
+        if not bool(np.isfinite(u).all()):
             return prior_only("non-finite fit")
         return LineFit(u, cov, sigma, vertical, vps, hmasks, weak, reason, True)
 
@@ -571,7 +569,7 @@ def fit_up(
     return fit, seg
 
 
-def _doubt(fit: LineFit, u0: Tensor, sigma0: float, config: LineConfig) -> None:
+def _doubt(fit: LineFit, u0: np.ndarray, sigma0: float, config: LineConfig) -> None:
     """Set ``fit.doubt`` and ``fit.rival`` where a strong fit is far from the prior ``u0`` (whose
     standard deviation is ``sigma0``, radians) or rests on few segments (the module's docstring)."""
     if not fit.strong or fit.doubt:
@@ -590,12 +588,12 @@ def _doubt(fit: LineFit, u0: Tensor, sigma0: float, config: LineConfig) -> None:
 
 def _far_search(
     fit: LineFit,
-    seg: Tensor,
-    normals: Tensor,
-    lengths: Tensor,
-    K: Tensor,
+    seg: np.ndarray,
+    normals: np.ndarray,
+    lengths: np.ndarray,
+    K: np.ndarray,
     size: tuple[int, int],
-    u0: Tensor,
+    u0: np.ndarray,
     prior_sigma_deg: float,
     config: LineConfig,
 ) -> LineFit:
@@ -606,15 +604,15 @@ def _far_search(
     assert config.far_from_prior_deg is not None  # fit_up calls this only with a far search
     stds = _stds(seg, K, u0, config)  # once: every support below is scored at the prior
 
-    def explained(u: Tensor) -> float:
-        return float(_support(normals, lengths, u.unsqueeze(0), stds, config)[0])
+    def explained(u: np.ndarray) -> float:
+        return float(_support(normals, lengths, u[None], stds, config)[0])
 
     hyp = _hypotheses(
         normals, lengths, u0, config.far_hypotheses, config.far_from_prior_deg, config.seed, config.gate_deg
     )
     if len(hyp) == 0:  # no pair between the two bounds
         return fit
-    far = hyp[int(torch.argmax(_support(normals, lengths, hyp, stds, config)))]
+    far = hyp[int(np.argmax(_support(normals, lengths, hyp, stds, config)))]
     first, far_support = explained(fit.up), explained(far)
     if (
         config.doubt_support_ratio is not None
@@ -634,9 +632,9 @@ def _far_search(
     if config.far_frame_ratio is not None:
 
         def frame(f: LineFit) -> float:  # segments explained by the up vector or a vanishing direction
-            inlier = torch.zeros(len(seg), dtype=torch.bool)
+            inlier = np.zeros(len(seg), dtype=bool)
             for d in (f.up, *f.vanishing):
-                inlier |= _normalised_residuals(normals, seg, K, d, config).abs() < config.inlier_sigmas
+                inlier |= np.abs(_normalised_residuals(normals, seg, K, d, config)) < config.inlier_sigmas
             return float((lengths * inlier).sum())
 
         if frame(again) <= config.far_frame_ratio * frame(fit):
@@ -647,7 +645,7 @@ def _far_search(
 
 
 def manhattan_cost(
-    fit: LineFit, segments: Tensor, K: np.ndarray | Tensor, config: LineConfig | None = None
+    fit: LineFit, segments: np.ndarray, K: np.ndarray | torch.Tensor, config: LineConfig | None = None
 ) -> float:
     """Mean robust cost of all segments against the fit's Manhattan frame (for choosing a focal length).
 
@@ -656,20 +654,22 @@ def manhattan_cost(
     its best axis: ``log(1 + (z / c)^2)`` of its normalised residual, capped at ``z = inlier_sigmas``.
     """
     config = config or LineConfig()
-    K = _as_tensor(K).reshape(3, 3)
+    K = _as_array(K).reshape(3, 3)
+    segments = _as_array(segments).reshape(-1, 4)
     u = fit.up
     axes = [u]
     if len(fit.vanishing):
         d = fit.vanishing[0] - (fit.vanishing[0] @ u) * u
-        d = d / torch.linalg.vector_norm(d).clamp_min(1e-12)
-        axes += [d, torch.linalg.cross(u, d)]
+        d = d / max(float(np.linalg.norm(d)), 1e-12)
+        axes += [d, np.linalg.cross(u, d)]
+    if not len(segments):
+        return 1.0
     normals = segment_normals(segments, K)
     costs = []
     for a in axes:
         z = _normalised_residuals(normals, segments, K, a, config)
         costs.append(
-            torch.log1p((z.clamp(-config.inlier_sigmas, config.inlier_sigmas) / config.cauchy_scale) ** 2)
+            np.log1p((np.clip(z, -config.inlier_sigmas, config.inlier_sigmas) / config.cauchy_scale) ** 2)
         )
     cap = math.log1p((config.inlier_sigmas / config.cauchy_scale) ** 2)
-    best = torch.stack(costs).amin(0) if len(segments) else torch.zeros(0, dtype=DTYPE)
-    return float(best.mean()) / cap if len(best) else 1.0
+    return float(np.stack(costs).min(0).mean()) / cap

@@ -138,7 +138,7 @@ def search_focal(
     for f in focals:
         K = intrinsics(float(f), width, height)
         fit, used = fit_up(segments, K, size, prior, prior_sigma_deg, config)
-        near = u0 is None or float(fit.up.numpy() @ u0) >= reach
+        near = u0 is None or float(fit.up @ u0) >= reach
         usable = fit.lines_used and len(fit.vanishing) and near
         costs.append(manhattan_cost(fit, used, K, config) if usable else 1.0)
     c = np.array(costs)

@@ -1,0 +1,42 @@
+"""Geometry written once for torch tensors and numpy arrays.
+
+The line fit (:mod:`uprightnet.lines.fit`) runs on numpy arrays: it needs no gradient, and its
+operations are on a few hundred segments, where a tensor's overhead per operation (several times
+numpy's) was its cost. The functions it shares with the networks' side (:mod:`.lines`,
+:mod:`.uncertainty`, :func:`~uprightnet.geometry.angles.angular_error`,
+:func:`~uprightnet.geometry.solver.tangent_basis`) take either and answer in kind, calling the
+array module :func:`namespace` gives them by the names and arguments the two share
+(``linalg.vector_norm(x, axis=-1, keepdims=True)``, ``linalg.cross``, ``linalg.eigh``, ``clip``,
+``where``, ``concat``, ``stack``, ``asarray``, ``promote_types``, ``finfo``, ``eye(..., device=)``;
+``x.swapaxes``, ``x.sum(-1, keepdims=True)``, ``x.argmin(-1)``). The solver's 3x3 steps do the same
+(:func:`~uprightnet.geometry.solver.solve_unit_norm_lstsq_numpy`).
+"""
+
+from __future__ import annotations
+
+from typing import Any, TypeVar
+
+import numpy as np
+import torch
+from torch import Tensor
+
+__all__ = ["Array", "broadcast", "namespace"]
+
+Array = TypeVar("Array", Tensor, np.ndarray)
+"""A torch tensor or a numpy array; a function taking several answers in the kind of its first."""
+
+
+def namespace(x: Tensor | np.ndarray) -> Any:
+    """``numpy`` for a numpy array, ``torch`` for a tensor (anything else: ``TypeError``)."""
+    if isinstance(x, np.ndarray):
+        return np
+    if isinstance(x, Tensor):
+        return torch
+    raise TypeError(f"expected a torch.Tensor or a numpy array, got {type(x).__name__}")
+
+
+def broadcast(a: Array, b: Array) -> tuple[Array, Array]:
+    """``a`` and ``b`` broadcast to one shape (views)."""
+    if isinstance(a, np.ndarray):
+        return tuple(np.broadcast_arrays(a, b))  # type: ignore[return-value]
+    return torch.broadcast_tensors(a, b)  # type: ignore[return-value]
