@@ -17,7 +17,7 @@ import math
 import torch
 from torch import Tensor
 
-from uprightnet.geometry.arrays import Array, broadcast, namespace
+from uprightnet.geometry.arrays import Array, cross, namespace
 from uprightnet.geometry.checks import check_last_dim
 
 __all__ = [
@@ -99,8 +99,8 @@ def angular_error(up: Array, up_gt: Array) -> Array:
     check_last_dim(up, 3, "up")
     check_last_dim(up_gt, 3, "up_gt")
     xp = namespace(up)
-    cross = xp.linalg.vector_norm(xp.linalg.cross(*broadcast(up, up_gt)), axis=-1)
-    return xp.atan2(cross, (up * up_gt).sum(-1))  # type: ignore[no-any-return]
+    sine = xp.linalg.vector_norm(cross(up, up_gt), axis=-1)
+    return xp.atan2(sine, (up * up_gt).sum(-1))  # type: ignore[no-any-return]
 
 
 def pitch_roll_errors(up: Tensor, up_gt: Tensor) -> tuple[Tensor, Tensor]:

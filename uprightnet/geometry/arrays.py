@@ -6,10 +6,10 @@ numpy's) was its cost. The functions it shares with the networks' side (:mod:`.l
 :mod:`.uncertainty`, :func:`~uprightnet.geometry.angles.angular_error`,
 :func:`~uprightnet.geometry.solver.tangent_basis`) take either and answer in kind, calling the
 array module :func:`namespace` gives them by the names and arguments the two share
-(``linalg.vector_norm(x, axis=-1, keepdims=True)``, ``linalg.cross``, ``linalg.eigh``, ``clip``,
-``where``, ``concat``, ``stack``, ``asarray``, ``promote_types``, ``finfo``, ``eye(..., device=)``;
-``x.swapaxes``, ``x.sum(-1, keepdims=True)``, ``x.argmin(-1)``). The solver's 3x3 steps do the same
-(:func:`~uprightnet.geometry.solver.solve_unit_norm_lstsq_numpy`).
+(``linalg.vector_norm(x, axis=-1, keepdims=True)``, ``linalg.eigh``, ``clip``, ``where``,
+``concat``, ``stack``, ``asarray``, ``promote_types``, ``finfo``, ``eye(..., device=)``;
+``x.swapaxes``, ``x.sum(-1, keepdims=True)``, ``x.argmin(-1)``), and :func:`cross`. The solver's
+3x3 steps do the same (:func:`~uprightnet.geometry.solver.solve_unit_norm_lstsq_numpy`).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-__all__ = ["Array", "broadcast", "namespace"]
+__all__ = ["Array", "broadcast", "cross", "namespace"]
 
 Array = TypeVar("Array", Tensor, np.ndarray)
 """A torch tensor or a numpy array; a function taking several answers in the kind of its first."""
@@ -40,3 +40,14 @@ def broadcast(a: Array, b: Array) -> tuple[Array, Array]:
     if isinstance(a, np.ndarray):
         return tuple(np.broadcast_arrays(a, b))  # type: ignore[return-value]
     return torch.broadcast_tensors(a, b)  # type: ignore[return-value]
+
+
+def cross(a: Array, b: Array) -> Array:
+    """``a x b`` along the last axis (3), broadcast: ``torch.linalg.cross`` for tensors; for numpy
+    arrays the products of their components (``numpy.linalg.cross`` moves axes about first, several
+    times the cost of the product itself on a few hundred vectors)."""
+    if isinstance(a, np.ndarray):
+        a1, a2, a3 = a[..., 0], a[..., 1], a[..., 2]
+        b1, b2, b3 = b[..., 0], b[..., 1], b[..., 2]
+        return np.stack((a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1), -1)
+    return torch.linalg.cross(*broadcast(a, b))

@@ -26,7 +26,7 @@ Every function takes torch tensors or numpy arrays (the line fit's) and answers 
 
 from __future__ import annotations
 
-from uprightnet.geometry.arrays import Array, namespace
+from uprightnet.geometry.arrays import Array, cross, namespace
 from uprightnet.geometry.checks import check_last_dim, check_matrix
 
 __all__ = [
@@ -71,7 +71,7 @@ def segment_normals(segments: Array, K: Array) -> Array:
     xp = namespace(segments)
     r1 = homogeneous_rays(segments[..., :2], K)
     r2 = homogeneous_rays(segments[..., 2:], K)
-    m = xp.linalg.cross(r1, r2)
+    m = cross(r1, r2)
     norm = xp.linalg.vector_norm(m, axis=-1, keepdims=True)
     scale = xp.linalg.vector_norm(r1, axis=-1, keepdims=True) * xp.linalg.vector_norm(
         r2, axis=-1, keepdims=True
@@ -123,13 +123,13 @@ def segment_residual_std(segments: Array, K: Array, up: Array, sigma_px: float =
     xp = namespace(segments)
     K_inv = xp.linalg.inv(K)  # once (a 3x3 inverse costs as much as the rest on a few hundred segments)
     r1, r2 = _rays(segments[..., :2], K_inv), _rays(segments[..., 2:], K_inv)
-    c = xp.linalg.cross(r1, r2)
+    c = cross(r1, r2)
     cn = xp.clip(xp.linalg.vector_norm(c, axis=-1, keepdims=True), 1e-12, None)
     m = c / cn
     u = up[..., None, :]
     v = (u - (u * m).sum(-1, keepdims=True) * m) / cn
     k_inv = K_inv[..., None, :, :2]  # (..., 1, 3, 2): d ray / d pixel
-    g1 = (xp.linalg.cross(r2, v)[..., None, :] @ k_inv)[..., 0, :]  # (..., N, 2)
-    g2 = (xp.linalg.cross(v, r1)[..., None, :] @ k_inv)[..., 0, :]
+    g1 = (cross(r2, v)[..., None, :] @ k_inv)[..., 0, :]  # (..., N, 2)
+    g2 = (cross(v, r1)[..., None, :] @ k_inv)[..., 0, :]
     var = (g1 * g1).sum(-1) + (g2 * g2).sum(-1)
     return sigma_px * xp.clip(xp.sqrt(var), 1e-12, None)  # type: ignore[no-any-return]

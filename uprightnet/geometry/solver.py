@@ -59,7 +59,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from uprightnet.geometry.arrays import Array, namespace
+from uprightnet.geometry.arrays import Array, cross, namespace
 from uprightnet.geometry.checks import check_last_dim, check_matrix
 
 __all__ = [
@@ -77,6 +77,8 @@ FALLBACK_UP = (0.0, -1.0, 0.0)
 
 DAMPING = 1e-6
 """Relative Tikhonov damping of the backward pass's pseudo-inverse (relative to ``tr H + |g|``)."""
+
+TINY = float(np.finfo(np.float64).tiny)
 
 NEWTON_STEPS = 60
 """At most this many Newton steps; typically 4 to 7 reach machine precision."""
@@ -269,9 +271,12 @@ def solve_unit_norm_lstsq_numpy(H: np.ndarray, g: np.ndarray) -> tuple[np.ndarra
     solve dozens of 3x3 problems a photo, where a tensor's overhead would be the cost."""
     check_matrix(H, 3, 3, "H")
     check_last_dim(g, 3, "g")
-    H, g = np.broadcast_arrays(np.asarray(H, dtype=np.float64), np.asarray(g, dtype=np.float64)[..., None])
+    H, g = np.asarray(H, dtype=np.float64), np.asarray(g, dtype=np.float64)
+    if H.shape[:-2] != g.shape[:-1]:
+        H, g = np.broadcast_arrays(H, g[..., None])
+        g = g[..., 0]
     with np.errstate(all="ignore"):  # the steps guard their divisions with where()
-        _, u, lam, scale, _ = _solve_arrays(np, H, g[..., 0], "secular", np.finfo(np.float64).tiny)
+        _, u, lam, scale, _ = _solve_arrays(np, H, g, "secular", TINY)
     return u, lam * scale
 
 
@@ -312,14 +317,12 @@ def _secular_steps(xp: Any, H: Any, g: Any) -> tuple[Any, Any]:
     mu = lo
     for _ in range(NEWTON_STEPS):  # vectorised; no gradient flows through it (see backward)
         den = delta + mu[..., None]
-        safe = den > 0
-        inv = xp.where(safe, 1 / xp.where(safe, den, 1), 0)
+        inv = 1 / xp.where(den > 0, den, xp.inf)  # 0 where the gap and mu are both 0
         terms = gp2 * inv * inv
         phi = terms.sum(-1)
         dphi = -2 * (terms * inv).sum(-1)
         # Newton on h = phi^-1/2 - 1: step = -h / h' with h' = -phi' / (2 phi^3/2)
-        root = xp.sqrt(phi)
-        step = (1 / root - 1) * 2 * phi * root / dphi
+        step = 2 * phi * (1 - xp.sqrt(phi)) / dphi
         new = xp.minimum(xp.maximum(xp.where(xp.isfinite(step), mu + step, mu), mu), hi)
         moved = new - mu
         mu = new
@@ -356,7 +359,7 @@ def tangent_basis(u: Array) -> Array:
     axis = xp.eye(3, dtype=u.dtype, device=u.device)[abs(u).argmin(-1)]  # the axis least along u
     t1 = axis - (axis * u).sum(-1, keepdims=True) * u
     t1 = t1 / xp.linalg.vector_norm(t1, axis=-1, keepdims=True)
-    t2 = xp.linalg.cross(u, t1)
+    t2 = cross(u, t1)
     return xp.stack((t1, t2), -1)  # type: ignore[no-any-return]
 
 

@@ -59,6 +59,7 @@ import numpy as np
 import torch
 
 from uprightnet.geometry.angles import angular_error
+from uprightnet.geometry.arrays import cross
 from uprightnet.geometry.lines import (
     segment_directions,
     segment_normals,
@@ -295,7 +296,7 @@ def _hypotheses(
         i = torch.multinomial(p, count, replacement=True, generator=gen).numpy()
         j = torch.multinomial(p, count, replacement=True, generator=gen).numpy()
         keep = i != j
-        h = np.linalg.cross(normals[i[keep]], normals[j[keep]])
+        h = cross(normals[i[keep]], normals[j[keep]])
         norm = np.linalg.norm(h, axis=-1, keepdims=True)
         ok = norm[:, 0] > 1e-9
         h = h[ok] / norm[ok]
@@ -343,7 +344,7 @@ def _horizontal_basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors orthogonal to ``u`` and to each other, the first near the optical axis."""
     axis = np.array([1.0, 0.0, 0.0]) if abs(float(u[2])) > 0.9 else np.array([0.0, 0.0, 1.0])
     e1 = _unit(axis - (axis @ u) * u)
-    return e1, np.linalg.cross(u, e1)
+    return e1, cross(u, e1)
 
 
 def _manhattan_azimuth(normals: np.ndarray, lengths: np.ndarray, u: np.ndarray) -> float | None:
@@ -351,7 +352,7 @@ def _manhattan_azimuth(normals: np.ndarray, lengths: np.ndarray, u: np.ndarray) 
     if len(normals) == 0:
         return None
     e1, e2 = _horizontal_basis(u)
-    d = np.linalg.cross(normals, u)  # horizontal direction of each segment
+    d = cross(normals, u)  # horizontal direction of each segment
     strength = np.linalg.norm(d, axis=-1)
     theta = np.arctan2(d @ e2, d @ e1)
     a = lengths * strength**2
@@ -661,7 +662,7 @@ def manhattan_cost(
     if len(fit.vanishing):
         d = fit.vanishing[0] - (fit.vanishing[0] @ u) * u
         d = d / max(float(np.linalg.norm(d)), 1e-12)
-        axes += [d, np.linalg.cross(u, d)]
+        axes += [d, cross(u, d)]
     if not len(segments):
         return 1.0
     normals = segment_normals(segments, K)
