@@ -23,7 +23,8 @@ centre of the focal search's weak prior). ``Estimate.focal_source`` says which:
 A photo taken sideways or upside down (without EXIF to say so) is told by the quarter-turn
 classifier (:attr:`EstimatorConfig.orientation_model`) and the network's own orientation head (when
 it has one) together, times a prior over the turns (:func:`combine_turn_probabilities`;
-:func:`turn_decision` decides): when one turn is sure enough, the estimate is made on the photo
+:func:`turn_decision` decides, after the classifier's glance, :func:`glance_decision`, has not
+already found the photo upright): when one turn is sure enough, the estimate is made on the photo
 turned upright and reported in the photo's own frame (``Estimate.turned``); where the orientation
 reported is less likely than :attr:`EstimatorConfig.turn_doubt`, ``Estimate.orientation_doubt``
 says so.

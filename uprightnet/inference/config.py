@@ -110,7 +110,8 @@ class EstimatorConfig:
     for (``Estimate.exif_orientation``). With the tag 1 or none they are."""
     orientation_model: str | None = DEFAULT_ORIENTATION_MODEL
     """The quarter-turn classifier (registry name or checkpoint of a ``model.head=orientation``
-    network), asked about all four turns of squares of the photo (``orientation_views``);
+    network), asked about the centre square as it is (``turn_glance``), then where that leaves
+    doubt about all four turns of squares of the photo (``orientation_views``);
     ``None``: the network's own orientation head, when it has one."""
     orientation_side: int = 192
     """The side, in pixels, each square is resized to for the classifier."""
