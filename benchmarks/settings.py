@@ -61,7 +61,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    candidates = {"default": {}} | {t: parse_candidate(t) for t in args.tries}
+    candidates: dict[str, dict[str, Any]] = {"default": {}} | {t: parse_candidate(t) for t in args.tries}
     print(header("the default beside other settings"))
     print("| setting | set | K | mean | median | s / photo |")
     print("|---|---|---|---|---|---|")
