@@ -327,3 +327,22 @@ def test_the_truth_csv_reads_back(tmp_path, room):
     ups = read_truth(tmp_path / "clips" / index[0]["truth"])
     assert ups.shape == (5, 3) and np.allclose(np.linalg.norm(ups, axis=1), 1)
     assert len(list(read_frames(tmp_path / "clips" / index[0]["clip"]))) == 5
+
+
+@pytest.mark.parametrize(
+    "n, words",
+    [
+        (1, "every frame"),
+        (2, "every 2nd frame"),
+        (3, "every 3rd frame"),
+        (11, "every 11th frame"),
+        (21, "every 21st frame"),
+        (22, "every 22nd frame"),
+        (113, "every 113th frame"),
+        (5, "every 5th frame"),
+    ],
+)
+def test_the_summary_says_which_frames_were_estimated_in_words(n, words):
+    from uprightnet.cli.video import _every
+
+    assert _every(n) == words

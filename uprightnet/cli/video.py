@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     kind = "roll only" if report.roll_only else "pitch and roll"
     print(
         f"{out}: {report.frames} frames {report.size[0]}x{report.size[1]} levelled ({kind}), "
-        f"every {track.every}{_ordinal(track.every)} frame estimated ({estimated}), crop keeps "
+        f"{_every(track.every)} estimated ({estimated}), crop keeps "
         f"{report.share:.0%}, focal {f:.0f} px ({track.focal_source})"
         + (f", stored turned by {90 * track.turned} deg" if track.turned else "")
     )
@@ -120,5 +120,9 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _ordinal(n: int) -> str:
-    return "" if n == 1 else {2: "nd", 3: "rd"}.get(n % 10 if n % 100 not in (11, 12, 13) else 0, "th")
+def _every(n: int) -> str:
+    """``every frame``, ``every 2nd frame``, ``every 21st frame``, ``every 13th frame``..."""
+    if n == 1:
+        return "every frame"
+    suffix = {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th") if n % 100 not in (11, 12, 13) else "th"
+    return f"every {n}{suffix} frame"
