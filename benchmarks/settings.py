@@ -3,47 +3,71 @@
 Run: ``python -m benchmarks.settings --sets data/val_crops --try lsd_scale=0.7 lsd_scale=0.6
 [--intrinsics manifest none] --out eval/settings``. Each ``--try`` is one
 :class:`~uprightnet.inference.EstimatorConfig` field set to a value (a number, ``true``/``false`` or
-``none``; several comma-separated fields make one candidate: ``lsd_scale=0.6,lines_max_pixels=none``).
+``none``; a dotted name sets a field of a nested config, ``focal.steps=8``; several comma-separated
+fields make one candidate: ``lsd_scale=0.6,lines_max_pixels=none``).
 Every candidate and the default are run by :func:`uprightnet.evaluation.run.predict_set` (the
 predictions kept under ``OUT/NAME/SET-INTRINSICS``, so a run resumes) and scored; prints, per set and
-``K`` given or hidden, the mean and median angular error (degrees) and the seconds per photo (the
-evaluation's own timing, one process, one thread).
+``K`` given or hidden, the mean and median angular error (degrees), with ``K`` hidden the median
+error of the focal length used (``|log f / f_true|``), and the seconds per photo (the evaluation's
+own timing, one process, one thread).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import math
 from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from benchmarks.common import header
+from uprightnet.data.manifest import read_manifest
 from uprightnet.evaluation.run import predict_set, score_predictions
 from uprightnet.inference import Estimator, EstimatorConfig
 
 
-def parse_candidate(text: str) -> dict[str, Any]:
-    """``"a=1,b=none"`` -> ``{"a": 1, "b": None}``, each name a field of :class:`EstimatorConfig`."""
+def _value(text: str) -> Any:
+    lowered = text.lower()
+    if lowered in ("none", "null"):
+        return None
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    try:
+        return int(text) if text.lstrip("-").isdigit() else float(text)
+    except ValueError:
+        return text
+
+
+def parse_candidate(text: str) -> EstimatorConfig:
+    """``"a=1,b=none,focal.steps=8"`` -> the default :class:`EstimatorConfig` with those fields
+    set (a dotted name: a field of one of its nested configs, ``lines`` or ``focal``)."""
+    config = EstimatorConfig()
     names = {f.name for f in fields(EstimatorConfig)}
-    out: dict[str, Any] = {}
     for part in text.split(","):
         name, sep, value = part.partition("=")
-        if not sep or name not in names:
+        outer, _, inner = name.partition(".")
+        nested: Any = getattr(config, outer, None) if inner else None
+        known = outer in names and (not inner or inner in {f.name for f in fields(nested)})
+        if not sep or not known:
             raise SystemExit(f"--try {text!r}: expected FIELD=VALUE with a field of EstimatorConfig")
-        lowered = value.lower()
-        if lowered in ("none", "null"):
-            out[name] = None
-        elif lowered in ("true", "false"):
-            out[name] = lowered == "true"
-        else:
-            try:
-                out[name] = int(value) if value.lstrip("-").isdigit() else float(value)
-            except ValueError:
-                out[name] = value
-    return out
+        changes: dict[str, Any] = {
+            outer: replace(nested, **{inner: _value(value)}) if inner else _value(value)
+        }
+        config = replace(config, **changes)
+    return config
+
+
+def median_focal_error(predictions: Path, folder: Path) -> float:
+    """The median of ``|log(f / f_true)|`` over a predictions file's photos (their manifest's ``K``)."""
+    _, entries = read_manifest(folder)
+    truth = {e.id: float(e.K[0][0]) for e in entries}
+    with predictions.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    return float(np.median([abs(math.log(float(r["focal_px"]) / truth[r["id"]])) for r in rows]))
 
 
 def seconds_per_photo(predictions: Path) -> float:
@@ -61,12 +85,12 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    candidates: dict[str, dict[str, Any]] = {"default": {}} | {t: parse_candidate(t) for t in args.tries}
+    candidates = {"default": EstimatorConfig()} | {t: parse_candidate(t) for t in args.tries}
     print(header("the default beside other settings"))
-    print("| setting | set | K | mean | median | s / photo |")
-    print("|---|---|---|---|---|---|")
-    for name, overrides in candidates.items():
-        estimator = Estimator(replace(EstimatorConfig(), **overrides))
+    print("| setting | set | K | mean | median | focal error (median abs log) | s / photo |")
+    print("|---|---|---|---|---|---|---|")
+    for name, config in candidates.items():
+        estimator = Estimator(config)
         for folder in map(Path, args.sets):
             for intrinsics in args.intrinsics:
                 out = args.out / name.replace("/", "_") / f"{folder.name}-{intrinsics}" / "predictions.csv"
@@ -74,9 +98,10 @@ def main() -> None:
                     predict_set(estimator, folder, out, intrinsics=intrinsics)  # type: ignore[arg-type]
                 scored = score_predictions(out, folder)["all"]
                 k = "given" if intrinsics == "manifest" else "hidden"
+                focal = "-" if intrinsics == "manifest" else f"{median_focal_error(out, folder):.4f}"
                 print(
                     f"| {name} | {folder.name} | {k} | {scored['angle_mean_deg']:.3f} "
-                    f"| {scored['angle_median_deg']:.3f} | {seconds_per_photo(out):.3f} |",
+                    f"| {scored['angle_median_deg']:.3f} | {focal} | {seconds_per_photo(out):.3f} |",
                     flush=True,
                 )
 
