@@ -58,7 +58,7 @@ def answers(model: str, photos: PhotoSet, side: int) -> tuple[np.ndarray, np.nda
 def glances(model: str, photos: PhotoSet, side: int) -> np.ndarray:
     """``(N, 4, 4)`` the classifier's one look (:attr:`EstimatorConfig.turn_glance`) at the centre
     square of each upright photo turned by 0-3 counter-clockwise quarter-turns, as the estimator
-    asks it of the turned photo."""
+    asks it of the turned photo, the square resized to ``side`` pixels."""
     config = EstimatorConfig(method="network", orientation_model=model, orientation_side=side)
     estimator = Estimator(config)
     out = []

@@ -2,7 +2,7 @@
 
 Run: ``python -m benchmarks.turn_glance --sets data/val_crops ../shared/realdata/upright_photos:val
 ../shared/realdata/{pano_crops_dev,yud_train,sunrgbd} --glances 0.9 0.95 0.98 0.99 0.995 0.998
---cache DIR``. With the shipped weights and threshold, for each bar of
+--cache DIR [--glance-sides 160 128]``. With the shipped weights and threshold, for each bar of
 :attr:`~uprightnet.inference.EstimatorConfig.turn_glance` (the classifier's one look at the centre
 square first; an upright probability of at least the bar settles the photo as upright without the
 four looks) the decision of :mod:`benchmarks.turn_decisions` is replayed from saved answers, each
@@ -11,7 +11,10 @@ photo as the estimator asks it. Prints, per bar and set, the share of upright ph
 glance (what the glance saves: three of four classifier passes, and the other views), the share
 of turned photos found (1 / 2 / 3 quarter-turns, strict) and its drop from always asking the four
 looks, and upright photos turned (a glance can only lower that count). The rule of
-docs/experiments/2026-12-24-a-glance-first.md then names the bar it chooses.
+docs/experiments/2026-12-24-a-glance-first.md then names the bar it chooses; with
+``--glance-sides``, the glance's square is also resized to those sides
+(:attr:`~uprightnet.inference.EstimatorConfig.turn_glance_side`), and the rule of
+docs/experiments/2026-12-24-a-smaller-glance.md names the side it chooses at the shipped bar.
 """
 
 from __future__ import annotations
@@ -33,11 +36,23 @@ MAX_MEAN_DROP = 0.005
 """... nor the mean share over the three turns by more than this."""
 
 
+SETTLED_SHARE = 0.9
+"""The rule for a smaller glance: on every set it settles at least this share of what the glance
+at the four looks' side settles (at the same bar)."""
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--sets", nargs="+", required=True, help="sets of upright photos")
     parser.add_argument("--model", default=DEFAULT_ORIENTATION_MODEL, help="the quarter-turn classifier")
     parser.add_argument("--glances", type=float, nargs="+", required=True, help="bars of turn_glance")
+    parser.add_argument(
+        "--glance-sides",
+        type=int,
+        nargs="+",
+        default=[],
+        help="smaller glance squares (turn_glance_side), px",
+    )
     parser.add_argument("--cache", type=Path, default=None, help="a folder for the saved answers")
     args = parser.parse_args()
     base = EstimatorConfig()
@@ -50,35 +65,36 @@ def main() -> None:
     )
     sets = {spec: photo_set(spec) for spec in args.sets}
     saved = {s: cached_answers(args.model, sets[s], side, args.cache) for s in args.sets}
-    glanced = {s: cached_glances(args.model, sets[s], side, args.cache) for s in args.sets}
+    sides = [side, *sorted(set(args.glance_sides) - {side}, reverse=True)]
+    glanced = {(g, s): cached_glances(args.model, sets[s], g, args.cache) for g in sides for s in args.sets}
     print(
-        "| glance | set | n strict | settled at a glance (upright) | found 1 / 2 / 3 | drop 1 / 2 / 3 "
-        "| upright turned |"
+        "| glance side | glance | set | n strict | settled at a glance (upright) | found 1 / 2 / 3 "
+        "| drop 1 / 2 / 3 | upright turned |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     always = {s: decisions(replace(base, turn_glance=None), saved[s], None) for s in args.sets}
-    passing = []
-    for bar in [None, *sorted(args.glances)]:
+    passing: dict[int, list[float]] = {g: [] for g in sides}
+    settled_at: dict[tuple[int, float, str], float] = {}
+    grid = [(side, None)] + [(g, bar) for g in sides for bar in sorted(args.glances)]
+    for glance_side, bar in grid:
         config = replace(base, turn_glance=bar)
         ok = True
         for spec in args.sets:
             keep = sets[spec].strict
-            turns = (
-                always[spec] if bar is None else decisions(config, saved[spec], None, glance=glanced[spec])
-            )
+            looks = glanced[glance_side, spec]
+            turns = always[spec] if bar is None else decisions(config, saved[spec], None, glance=looks)
             found = (turns[keep] == np.arange(4)).mean(0)[1:]
             drop = (always[spec][keep] == np.arange(4)).mean(0)[1:] - found
-            settled = (
-                0.0
-                if bar is None
-                else float(
-                    np.mean([glance_decision(g, None, config) is not None for g in glanced[spec][keep, 0]])
+            settled = 0.0
+            if bar is not None:
+                settled = float(
+                    np.mean([glance_decision(g, None, config) is not None for g in looks[keep, 0]])
                 )
-            )
+                settled_at[glance_side, bar, spec] = settled
             false = int((turns[keep, 0] != 0).sum())
             name = "-" if bar is None else f"{bar:g}"
             print(
-                f"| {name} | {sets[spec].name} | {int(keep.sum())} | {settled:.3f} "
+                f"| {glance_side} | {name} | {sets[spec].name} | {int(keep.sum())} | {settled:.3f} "
                 f"| {' / '.join(f'{x:.3f}' for x in found)} | {' / '.join(f'{x:.3f}' for x in drop)} "
                 f"| {false} |"
             )
@@ -88,11 +104,27 @@ def main() -> None:
                 and bool(drop.mean() <= MAX_MEAN_DROP + 1e-12)
             )
         if bar is not None and ok:
-            passing.append(bar)
-    if passing:
-        print(f"# chosen: turn_glance {min(passing):g} (the lowest bar within the rule's drops on every set)")
+            passing[glance_side].append(bar)
+    if passing[side]:
+        print(
+            f"# chosen: turn_glance {min(passing[side]):g} "
+            "(the lowest bar within the rule's drops on every set)"
+        )
     else:
         print("# chosen: none (every bar misses more turned photos than the rule allows on some set)")
+    if len(sides) > 1:  # docs/experiments/2026-12-24-a-smaller-glance.md
+        bar = base.turn_glance
+        small = [
+            g
+            for g in sides[1:]
+            if bar in passing[g]
+            and all(settled_at[g, bar, s] >= SETTLED_SHARE * settled_at[side, bar, s] for s in args.sets)
+        ]
+        chosen = f"turn_glance_side {min(small)}" if small else f"none ({side} px stays)"
+        print(
+            f"# smaller glance at bar {bar:g}: {chosen} (within the drops, settling >= "
+            f"{SETTLED_SHARE:g} of the {side} px glance's on every set)"
+        )
 
 
 if __name__ == "__main__":

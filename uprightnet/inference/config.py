@@ -129,6 +129,8 @@ class EstimatorConfig:
     only miss a turned one. 0.9, the lowest bar tried, settles 73-92% of the upright photos of the
     held-out and dev sets and misses 1 of the 834 turned held-out photos that the four looks find
     (docs/experiments/2026-12-24-a-glance-first.md). ``None``: always the four looks."""
+    turn_glance_side: int | None = None
+    """The side, in pixels, of the glance's square (``None``: ``orientation_side``, as the four looks')."""
     turn_threshold: float = 0.98
     """The probability of one non-zero quarter-turn needed to turn the photo (with
     ``classifier_turn_weight``: the setting among weights 2, 4, 6 and thresholds 0.95-0.9995 that
@@ -191,6 +193,8 @@ class EstimatorConfig:
             raise ValueError(f"turn_recheck must be in [0, 1], got {self.turn_recheck!r}")
         if self.turn_glance is not None and not 0 < self.turn_glance <= 1:
             raise ValueError(f"turn_glance must be in (0, 1] or None, got {self.turn_glance!r}")
+        if self.turn_glance_side is not None and self.turn_glance_side < 32:
+            raise ValueError(f"turn_glance_side must be at least 32 or None, got {self.turn_glance_side!r}")
         if not 0 < self.turn_threshold <= 1:
             raise ValueError(f"turn_threshold must be in (0, 1], got {self.turn_threshold!r}")
         if not 0 <= self.turn_sure <= 1:

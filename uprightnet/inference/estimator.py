@@ -161,6 +161,7 @@ class Estimator:
         views: int | None = None,
         centre: np.ndarray | None = None,
         looks: int = 4,
+        side: int | None = None,
     ) -> np.ndarray:
         """``(4,)`` probabilities that an ``(H, W, 3)`` uint8 photo is turned by 0-3 counter-clockwise
         quarter-turns: the classifier's answers on ``looks`` turns (4: all; 1: as it is) of each of
@@ -168,14 +169,15 @@ class Estimator:
         photo's long side (:func:`square_views`), combined as a geometric mean (renormalised), as
         :func:`uprightnet.models.orientation.turn_probabilities` combines the turns. ``centre``:
         the answer already given for the centre square alone (``views=1``), taken as it is rather
-        than asked again when an odd number of views includes that square."""
+        than asked again when an odd number of views includes that square. ``side``: the squares'
+        side in pixels (default :attr:`EstimatorConfig.orientation_side`)."""
         from uprightnet.models.orientation import turn_probabilities
 
         model = self.orientation_model
         if model is None:
             raise ValueError("no quarter-turn classifier: set orientation_model")
         t = time.perf_counter()
-        side = self.config.orientation_side
+        side = side or self.config.orientation_side
         chosen = square_views(rgb, views or self.config.orientation_views)
         known = []
         if centre is not None and len(chosen) % 2 == 1:
@@ -535,7 +537,8 @@ class Estimator:
         if config.orientation_model is None:
             return turn_decision(None, head, config)
         if config.turn_glance is not None:
-            settled = glance_decision(self.turn_probabilities(rgb, times, views=1, looks=1), head, config)
+            glance = self.turn_probabilities(rgb, times, views=1, looks=1, side=config.turn_glance_side)
+            settled = glance_decision(glance, head, config)
             if settled is not None:
                 return 0, settled
         centre = self.turn_probabilities(rgb, times, views=1)
