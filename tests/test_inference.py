@@ -331,6 +331,12 @@ def test_config_rejects_bad_values():
         with pytest.raises(ValueError, match="network_aspect"):
             EstimatorConfig(network_aspect=aspect)
     assert EstimatorConfig(network_aspect=None).network_aspect is None
+    for glance in (0.0, 1.5):
+        with pytest.raises(ValueError, match="turn_glance"):
+            EstimatorConfig(turn_glance=glance)
+    with pytest.raises(ValueError, match="turn_glance_side"):
+        EstimatorConfig(turn_glance_side=16)
+    assert EstimatorConfig(turn_glance=None).turn_glance is None
 
 
 def model_that_says(tmp_path, turned: int, strength: float = 20.0):
@@ -484,14 +490,18 @@ def test_a_glance_settles_only_a_sure_upright_photo(monkeypatch, glance, four, a
     photo = draw_room(up_deg(8.0, 5.0), K)
     asked = []
 
-    def says(self, rgb, times=None, views=None, centre=None, looks=4):
-        asked.append(looks)
+    def says(self, rgb, times=None, views=None, centre=None, looks=4, side=None):
+        asked.append((looks, side))
         return np.array(glance if looks == 1 else four)
 
     monkeypatch.setattr(Estimator, "turn_probabilities", says)
     config = EstimatorConfig(**{**CLASSIFIER_ALONE, "turn_glance": 0.9, "orientation_views": 1})
     est = Estimator(config).estimate(photo, K=K)
-    assert est.turned == turned and asked == ([1, 4] if asked_four else [1])
+    assert est.turned == turned and asked == ([(1, None), (4, None)] if asked_four else [(1, None)])
+    asked.clear()
+    Estimator(replace(config, turn_glance_side=128)).estimate(photo, K=K)
+    assert asked[0] == (1, 128)  # the glance on its own square; the four looks on orientation_side
+    assert all(side is None for looks, side in asked[1:])
     if not asked_four:  # the glance's answer is the decision's (times the flat prior of the test)
         assert est.turn_probabilities == pytest.approx(glance, abs=1e-3)
 
