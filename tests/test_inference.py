@@ -58,7 +58,7 @@ def classifier_says(monkeypatch, probs) -> list:
     shapes of the photos it was asked about."""
     asked = []
 
-    def says(self, rgb, times=None, views=None, centre=None, looks=4):
+    def says(self, rgb, times=None, views=None, centre=None, looks=4, side=None):
         asked.append(rgb.shape)
         return np.array(probs)
 
@@ -414,7 +414,7 @@ def test_the_classifier_and_the_network_head_decide_together(monkeypatch, tmp_pa
     monkeypatch.setattr(
         Estimator,
         "turn_probabilities",
-        lambda self, rgb, times=None, views=None, centre=None, looks=4: np.array([0.1, 0.9, 0, 0]),
+        lambda self, rgb, times=None, views=None, centre=None, looks=4, side=None: np.array([0.1, 0.9, 0, 0]),
     )
 
     def turned(head_says: int, weight: float, strength: float = 3.0) -> int:
@@ -442,7 +442,7 @@ def test_the_turn_prior_asks_more_evidence_for_rarer_turns(monkeypatch, says, tu
     monkeypatch.setattr(
         Estimator,
         "turn_probabilities",
-        lambda self, rgb, times=None, views=None, centre=None, looks=4: np.array(says),
+        lambda self, rgb, times=None, views=None, centre=None, looks=4, side=None: np.array(says),
     )
     # the default prior, the classifier's answer as it is
     config = EstimatorConfig(**{**CLASSIFIER_ALONE, "turn_prior": EstimatorConfig.turn_prior})
@@ -520,7 +520,7 @@ def test_an_orientation_in_doubt_is_reported_with_its_odds(monkeypatch, says, tu
     monkeypatch.setattr(
         Estimator,
         "turn_probabilities",
-        lambda self, rgb, times=None, views=None, centre=None, looks=4: np.array(says),
+        lambda self, rgb, times=None, views=None, centre=None, looks=4, side=None: np.array(says),
     )
     config = EstimatorConfig(**CLASSIFIER_ALONE)
     est = Estimator(config).estimate(photo, K=K)
@@ -741,7 +741,9 @@ def test_a_turn_below_the_sure_threshold_is_in_doubt_weak_and_not_confident(monk
     photo = draw_room(up_deg(8.0, 5.0), K)
     says = np.array([0.02, 0.97, 0.0, 0.01])
     monkeypatch.setattr(
-        Estimator, "turn_probabilities", lambda self, rgb, times=None, views=None, centre=None, looks=4: says
+        Estimator,
+        "turn_probabilities",
+        lambda self, rgb, times=None, views=None, centre=None, looks=4, side=None: says,
     )
     config = replace(EstimatorConfig(**CLASSIFIER_ALONE), turn_threshold=0.9, turn_sure=0.99)
     est = Estimator(config).estimate(photo, K=K)

@@ -120,7 +120,7 @@ def test_predict_reports_a_sideways_photo_unless_told_not_to_look(tmp_path, caps
     monkeypatch.setattr(
         Estimator,
         "turn_probabilities",
-        lambda self, rgb, times=None, views=None, centre=None, looks=4: np.eye(4)[1],
+        lambda self, rgb, times=None, views=None, centre=None, looks=4, side=None: np.eye(4)[1],
     )
     rows = []
     for flags in ([], ["--no-turns"]):
