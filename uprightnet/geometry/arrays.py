@@ -8,7 +8,7 @@ numpy's) was its cost. The functions it shares with the networks' side (:mod:`.l
 array module :func:`namespace` gives them by the names and arguments the two share
 (``linalg.vector_norm(x, axis=-1, keepdims=True)``, ``linalg.eigh``, ``clip``, ``where``,
 ``concat``, ``stack``, ``asarray``, ``promote_types``, ``finfo``, ``eye(..., device=)``;
-``x.swapaxes``, ``x.sum(-1, keepdims=True)``, ``x.argmin(-1)``), and :func:`cross`. The solver's
+``x.swapaxes``, ``x.sum(-1, keepdims=True)``, ``x.argmin(-1)``), :func:`cross` and :func:`clamp_min`. The solver's
 3x3 steps do the same (:func:`~uprightnet.geometry.solver.solve_unit_norm_lstsq_numpy`).
 """
 
@@ -20,7 +20,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-__all__ = ["Array", "broadcast", "cross", "namespace"]
+__all__ = ["Array", "broadcast", "clamp_min", "cross", "namespace"]
 
 Array = TypeVar("Array", Tensor, np.ndarray)
 """A torch tensor or a numpy array; a function taking several answers in the kind of its first."""
@@ -51,3 +51,11 @@ def cross(a: Array, b: Array) -> Array:
         b1, b2, b3 = b[..., 0], b[..., 1], b[..., 2]
         return np.stack((a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1), -1)
     return torch.linalg.cross(*broadcast(a, b))
+
+
+def clamp_min(x: Array, low: float) -> Array:
+    """``max(x, low)`` elementwise (``numpy.maximum``: a third of ``numpy.clip``'s cost on a few
+    numbers; ``Tensor.clamp_min``)."""
+    if isinstance(x, Tensor):
+        return x.clamp_min(low)
+    return np.maximum(x, low)  # an array, or the numpy scalar a reduction of one gives

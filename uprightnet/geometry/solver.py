@@ -59,7 +59,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from uprightnet.geometry.arrays import Array, cross, namespace
+from uprightnet.geometry.arrays import Array, clamp_min, cross, namespace
 from uprightnet.geometry.checks import check_last_dim, check_matrix
 
 __all__ = [
@@ -297,9 +297,7 @@ def _solve_arrays(xp: Any, H: Any, g: Any, method: str, tiny: float) -> tuple[An
     Hn = H / scale[..., None, None]
     gn = g / scale[..., None]
     u, lam = _gander_solve(Hn, gn) if method == "gander" else _secular_steps(xp, Hn, gn)
-    fallback = xp.zeros_like(u)
-    fallback[..., 0], fallback[..., 1], fallback[..., 2] = FALLBACK_UP
-    u = xp.where(empty[..., None], fallback, u)
+    u = xp.where(empty[..., None], xp.asarray(FALLBACK_UP, dtype=u.dtype, device=u.device), u)
     u = u / xp.sqrt((u * u).sum(-1))[..., None]
     lam = xp.where(empty, 0.0, lam)
     return Hn, u, lam, scale, empty
@@ -311,8 +309,8 @@ def _secular_steps(xp: Any, H: Any, g: Any) -> tuple[Any, Any]:
     sigma, Q = xp.linalg.eigh(H)  # ascending; (..., 3), (..., 3, 3)
     gp = (Q.swapaxes(-1, -2) @ g[..., None])[..., 0]  # g' = Q^T g
     gp2 = gp * gp
-    delta = xp.clip(sigma - sigma[..., :1], 0, None)  # gaps to the smallest eigenvalue
-    lo = xp.clip(xp.amax(abs(gp) - delta, -1), 0, None)
+    delta = clamp_min(sigma - sigma[..., :1], 0.0)  # gaps to the smallest eigenvalue
+    lo = clamp_min(xp.amax(abs(gp) - delta, -1), 0.0)
     hi = xp.maximum(xp.sqrt((g * g).sum(-1)), lo)
     mu = lo
     for _ in range(NEWTON_STEPS):  # vectorised; no gradient flows through it (see backward)
@@ -329,10 +327,9 @@ def _secular_steps(xp: Any, H: Any, g: Any) -> tuple[Any, Any]:
         if not bool((moved > 1e-15 * mu).any()):  # converged everywhere (one sync per step)
             break
     den = delta + mu[..., None]
-    safe = den > 0
-    coef = xp.where(safe, gp / xp.where(safe, den, 1), 0)  # |coef_k| <= 1 by the bracket
+    coef = gp / xp.where(den > 0, den, xp.inf)  # 0 where den is; |coef_k| <= 1 by the bracket
     rest = (coef[..., 1:] ** 2).sum(-1)
-    first = xp.sqrt(xp.maximum(coef[..., 0] ** 2, xp.clip(1 - rest, 0, None)))
+    first = xp.sqrt(xp.maximum(coef[..., 0] ** 2, clamp_min(1 - rest, 0.0)))
     # tie-break where the sign is free (hard case): prefer the level camera's side (u_y < 0)
     sign = xp.where(coef[..., 0] != 0, xp.sign(coef[..., 0]), xp.where(Q[..., 1, 0] > 0, -1.0, 1.0))
     coef = xp.concatenate(((sign * first)[..., None], coef[..., 1:]), -1)
