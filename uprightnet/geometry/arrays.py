@@ -8,8 +8,9 @@ numpy's) was its cost. The functions it shares with the networks' side (:mod:`.l
 array module :func:`namespace` gives them by the names and arguments the two share
 (``linalg.vector_norm(x, axis=-1, keepdims=True)``, ``linalg.eigh``, ``clip``, ``where``,
 ``concat``, ``stack``, ``asarray``, ``promote_types``, ``finfo``, ``eye(..., device=)``;
-``x.swapaxes``, ``x.sum(-1, keepdims=True)``, ``x.argmin(-1)``), :func:`cross` and :func:`clamp_min`. The solver's
-3x3 steps do the same (:func:`~uprightnet.geometry.solver.solve_unit_norm_lstsq_numpy`).
+``x.swapaxes``, ``x.sum(-1, keepdims=True)``, ``x.argmin(-1)``), :func:`cross` and
+:func:`clamp_min`. The solver's 3x3 steps do the same
+(:func:`~uprightnet.geometry.solver.solve_unit_norm_lstsq_numpy`).
 """
 
 from __future__ import annotations
