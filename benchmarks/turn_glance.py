@@ -14,7 +14,9 @@ looks, and upright photos turned (a glance can only lower that count). The rule 
 docs/experiments/2026-12-24-a-glance-first.md then names the bar it chooses; with
 ``--glance-sides``, the glance's square is also resized to those sides
 (:attr:`~uprightnet.inference.EstimatorConfig.turn_glance_side`), and the rule of
-docs/experiments/2026-12-24-a-smaller-glance.md names the side it chooses at the shipped bar.
+docs/experiments/2026-12-24-a-smaller-glance.md names the side it chooses at the shipped bar;
+with ``--rechecks``, ``turn_recheck`` (below which the centre's four looks send for the other
+squares) is lowered at the shipped glance (docs/experiments/2026-12-24-fewer-rechecks.md).
 """
 
 from __future__ import annotations
@@ -25,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import header, photo_set
+from benchmarks.common import PhotoSet, header, photo_set
 from benchmarks.turn_decisions import cached_answers, cached_glances, decisions
-from uprightnet.inference import EstimatorConfig, glance_decision
+from uprightnet.inference import EstimatorConfig, combine_turn_probabilities, glance_decision
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL
 
 MAX_TURN_DROP = 0.01
@@ -52,6 +54,13 @@ def main() -> None:
         nargs="+",
         default=[],
         help="smaller glance squares (turn_glance_side), px",
+    )
+    parser.add_argument(
+        "--rechecks",
+        type=float,
+        nargs="+",
+        default=[],
+        help="lower turn_recheck values, at the shipped glance",
     )
     parser.add_argument("--cache", type=Path, default=None, help="a folder for the saved answers")
     args = parser.parse_args()
@@ -125,6 +134,54 @@ def main() -> None:
             f"# smaller glance at bar {bar:g}: {chosen} (within the drops, settling >= "
             f"{SETTLED_SHARE:g} of the {side} px glance's on every set)"
         )
+    if args.rechecks:
+        rechecks(args.rechecks, base, sets, saved, {s: glanced[side, s] for s in args.sets})
+
+
+def rechecks(
+    values: list[float],
+    base: EstimatorConfig,
+    sets: dict[str, PhotoSet],
+    saved: dict[str, tuple[np.ndarray, np.ndarray]],
+    glanced: dict[str, np.ndarray],
+) -> None:
+    """The rule of docs/experiments/2026-12-24-fewer-rechecks.md: ``turn_recheck`` lowered (the
+    other squares asked less often), at the shipped glance, against the shipped decision."""
+    print(
+        "| recheck | set | upright photos asking the other squares | found 1 / 2 / 3 | drop 1 / 2 / 3 "
+        "| upright turned |"
+    )
+    print("|---|---|---|---|---|---|")
+    weights = (base.classifier_turn_weight, base.head_turn_weight)
+    shipped = {s: decisions(base, saved[s], None, glance=glanced[s]) for s in sets}
+    passing = []
+    for value in sorted({base.turn_recheck, *values}, reverse=True):
+        config = replace(base, turn_recheck=value)
+        ok = True
+        for spec, photos in sets.items():
+            keep = photos.strict
+            turns = decisions(config, saved[spec], None, glance=glanced[spec])
+            found = (turns[keep] == np.arange(4)).mean(0)[1:]
+            drop = (shipped[spec][keep] == np.arange(4)).mean(0)[1:] - found
+            centres = saved[spec][0][keep]
+            asking = np.mean(
+                [
+                    glance_decision(g, None, config) is None
+                    and combine_turn_probabilities(c, None, weights, config.turn_prior)[0] < value  # type: ignore[index]
+                    for g, c in zip(glanced[spec][keep, 0], centres, strict=True)
+                ]
+            )
+            false = int((turns[keep, 0] != 0).sum())
+            print(
+                f"| {value:g} | {photos.name} | {asking:.3f} | {' / '.join(f'{x:.3f}' for x in found)} "
+                f"| {' / '.join(f'{x:.3f}' for x in drop)} | {false} |"
+            )
+            ok = ok and false == 0 and bool(drop.max() <= MAX_TURN_DROP + 1e-12)
+            ok = ok and bool(drop.mean() <= MAX_MEAN_DROP + 1e-12)
+        if ok:
+            passing.append(value)
+    chosen = f"turn_recheck {min(passing):g}" if passing else "none"
+    print(f"# lowest recheck within the drops and with no upright photo turned on every set: {chosen}")
 
 
 if __name__ == "__main__":
