@@ -64,6 +64,12 @@ def main() -> None:
         default=EstimatorConfig.turn_prior,
         help="how often photos come turned by 0-3 quarter-turns (1 1 1 1: no prior)",
     )
+    parser.add_argument(
+        "--recheck",
+        type=float,
+        default=EstimatorConfig.turn_recheck,
+        help="EstimatorConfig.turn_recheck: below it the centre's answer sends for the other squares",
+    )
     parser.add_argument("--limit", type=int, default=None, help="at most this many photos per set")
     args = parser.parse_args()
     orientation = None if args.orientation_model in (None, "none") else args.orientation_model
@@ -77,11 +83,13 @@ def main() -> None:
             orientation_views=args.views,
             head_turn_weight=args.head_weight,
             turn_prior=tuple(args.turn_prior),
+            turn_recheck=args.recheck,
         )
     )
     weights = f"weight {args.classifier_weight:g}; head weight {args.head_weight:g}"
     by = f"{orientation} ({args.views} views, {weights})" if orientation else "the network's head"
     by += f", turn prior {' '.join(f'{x:g}' for x in args.turn_prior)}, threshold {args.threshold:g}"
+    by += f", recheck {args.recheck:g}"
     print(header(f"turned photos, {args.method}, intrinsics {args.intrinsics}, turns told by {by}"))
     columns = "set | turn | n | turn found | upright turned / turned wrongly | in doubt | not found, in doubt"
     print(f"| {columns} | mean | median |")

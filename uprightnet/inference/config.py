@@ -117,10 +117,12 @@ class EstimatorConfig:
     """The side, in pixels, each square is resized to for the classifier."""
     orientation_views: int = 3
     """How many squares along the photo's long side the classifier looks at (1: the centre one)."""
-    turn_recheck: float = 0.99
-    """The classifier looks at the centre square first, and at all ``orientation_views`` only when
-    that decision gives an upright photo less than this probability (on held-out and dev photos,
-    the same decisions as looking at all of them always, at a third of the cost for most photos)."""
+    turn_recheck: float = 0.8
+    """Where the glance leaves doubt the classifier looks at the centre square's four turns, and
+    at all ``orientation_views`` only when that decision gives an upright photo less than this
+    probability. 0.8, the lowest tried (0.99 before), asks the other squares of 0-13% of the upright
+    photos of the held-out and dev sets instead of 0-24%, with the same turns found and none made
+    wrongly (docs/experiments/2026-12-24-fewer-rechecks.md)."""
     turn_glance: float | None = 0.9
     """The classifier first looks once at the centre square as it is (a quarter of its four
     looks' cost); where that answer, weighted and times ``turn_prior`` as in the decision, gives
