@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from benchmarks.common import header
+from benchmarks.common import header, seconds_per_photo
 from uprightnet.data.manifest import read_manifest
 from uprightnet.evaluation.run import predict_set, score_predictions
 from uprightnet.inference import Estimator, EstimatorConfig
@@ -70,13 +70,6 @@ def median_focal_error(predictions: Path, folder: Path) -> float:
     return float(np.median([abs(math.log(float(r["focal_px"]) / truth[r["id"]])) for r in rows]))
 
 
-def seconds_per_photo(predictions: Path) -> float:
-    """The mean of the ``seconds`` column of a predictions file."""
-    with predictions.open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    return sum(float(r["seconds"]) for r in rows) / max(len(rows), 1)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--sets", nargs="+", required=True, help="folders in the manifest format")
@@ -101,7 +94,7 @@ def main() -> None:
                 focal = "-" if intrinsics == "manifest" else f"{median_focal_error(out, folder):.4f}"
                 print(
                     f"| {name} | {folder.name} | {k} | {scored['angle_mean_deg']:.3f} "
-                    f"| {scored['angle_median_deg']:.3f} | {focal} | {seconds_per_photo(out):.3f} |",
+                    f"| {scored['angle_median_deg']:.3f} | {focal} | {seconds_per_photo(out.parent):.3f} |",
                     flush=True,
                 )
 

@@ -114,16 +114,22 @@ def cached(
     return arrays
 
 
+def classifier_identity(model: str, photos: PhotoSet, side: int) -> str:
+    """What makes a classifier's saved answers what they are: the model file's path, size and
+    time, the side of its squares and the photos' paths."""
+    weights = resolve(model)
+    stat = weights.stat()
+    identity = "|".join([str(weights.resolve()), str(stat.st_size), str(stat.st_mtime_ns), str(side)])
+    return identity + "|" + "|".join(str(path.resolve()) for path in photos.paths)
+
+
 def cached_answers(
     model: str, photos: PhotoSet, side: int, cache: Path | None
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`answers`, :func:`cached` under the model's file name (or registry name), the set's
     name and the side, by the model file's path, size and time and the photos' paths: another
     file or set of the same name is asked anew."""
-    weights = resolve(model)
-    stat = weights.stat()
-    identity = "|".join([str(weights.resolve()), str(stat.st_size), str(stat.st_mtime_ns), str(side)])
-    identity += "|" + "|".join(str(path.resolve()) for path in photos.paths)
+    identity = classifier_identity(model, photos, side)
 
     def compute() -> dict[str, np.ndarray]:
         centres, views = answers(model, photos, side)
@@ -136,10 +142,7 @@ def cached_answers(
 
 def cached_glances(model: str, photos: PhotoSet, side: int, cache: Path | None) -> np.ndarray:
     """:func:`glances`, :func:`cached` as :func:`cached_answers` is."""
-    weights = resolve(model)
-    stat = weights.stat()
-    identity = "|".join([str(weights.resolve()), str(stat.st_size), str(stat.st_mtime_ns), str(side)])
-    identity += "|" + "|".join(str(path.resolve()) for path in photos.paths)
+    identity = classifier_identity(model, photos, side)
     stem = f"glances--{Path(model).stem}--{photos.name.replace(':', '-')}--{side}"
     return cached(cache, stem, identity, lambda: {"glances": glances(model, photos, side)})["glances"]
 
