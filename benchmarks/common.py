@@ -44,15 +44,13 @@ def cpu_line() -> str:
 
 def network_line(estimator) -> str:
     """The precision, runtime and threads that ``estimator`` (networks loaded) runs its networks with."""
-    from uprightnet.inference.runtime import OnnxEncoder
     from uprightnet.precision import autocast_dtype
 
     config = estimator.config
     dtype = autocast_dtype(config.precision, config.device)
     precision = "float32" if dtype is None else str(dtype).removeprefix("torch.")
-    nets = [n for n in (estimator.model, estimator.orientation_model) if n is not None]
-    onnx = {isinstance(getattr(n, "encoder", None), OnnxEncoder) for n in nets}
-    runtimes = "+".join(sorted("onnx" if o else "torch" for o in onnx))
+    held = estimator.networks.runtimes()
+    runtimes = ", ".join(f"{role} {how}" for role, how in sorted(held.items())) or "none loaded"
     return (
         f"# networks: precision {config.precision} -> {precision}, runtime {config.runtime} -> {runtimes}, "
         f"{config.threads} thread(s) for torch and ONNX Runtime during an estimate (EstimatorConfig.threads)"

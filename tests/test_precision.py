@@ -4,8 +4,9 @@ no test depends on the CPU it runs on."""
 import pytest
 import torch
 
+import uprightnet.precision as precision
 from uprightnet.inference import Estimator, EstimatorConfig
-from uprightnet.precision import _native_bf16, autocast_dtype, cpu_runs_bf16
+from uprightnet.precision import _native_bf16, autocast_dtype, cpu_lacks_bf16, cpu_runs_bf16, float32_on_cpu
 
 AMX = {"amx_bf16": True, "avx512_bf16": True, "avx2": True}
 AVX512_ONLY = {"amx_bf16": False, "avx512_bf16": False, "avx512_f": True, "avx2": True}
@@ -38,6 +39,9 @@ def cpu_kind(monkeypatch):
         capability, features = {"amx": ("AVX512", AMX), "avx2": ("AVX2", AVX2_ONLY)}[kind]
         monkeypatch.setattr(torch.backends.cpu, "get_cpu_capability", lambda: capability)
         monkeypatch.setattr(torch.cpu, "get_capabilities", lambda: dict(features), raising=False)
+        flags = frozenset(k for k, v in features.items() if v)  # what Linux would list
+        monkeypatch.setattr(precision, "_linux_cpu_flags", lambda: flags)
+        monkeypatch.delenv("ATEN_CPU_CAPABILITY", raising=False)
         monkeypatch.delenv("ONEDNN_MAX_CPU_ISA", raising=False)
         monkeypatch.delenv("DNNL_MAX_CPU_ISA", raising=False)
         cpu_runs_bf16.cache_clear()
@@ -101,3 +105,23 @@ def test_the_trainer_autocasts_as_the_rule_says(cpu_kind, tmp_path):
     assert Trainer(config).amp is None
     cpu_kind("amx")
     assert Trainer(config).amp == torch.bfloat16
+
+
+def test_float32_is_told_without_torch_where_the_cpu_flags_show_no_bf16(cpu_kind, monkeypatch):
+    cpu_kind("avx2")
+    assert cpu_lacks_bf16() and float32_on_cpu("auto")
+    cpu_kind("amx")  # the flags show bf16: torch is asked, and says bf16
+    assert not cpu_lacks_bf16() and not float32_on_cpu("auto")
+    assert float32_on_cpu("fp32") and not float32_on_cpu("bf16")
+    monkeypatch.setenv("ATEN_CPU_CAPABILITY", "avx2")  # torch capped below bf16 on the AMX host
+    assert cpu_lacks_bf16() and float32_on_cpu("auto")
+    monkeypatch.delenv("ATEN_CPU_CAPABILITY")
+    monkeypatch.setattr(precision, "_linux_cpu_flags", lambda: None)  # not Linux: torch decides
+    assert not cpu_lacks_bf16() and not float32_on_cpu("auto")
+
+
+def test_an_amx_cpu_keeps_torch_bf16_rather_than_graphs(cpu_kind):
+    cpu_kind("amx")
+    assert not Estimator(EstimatorConfig()).networks.graphs_allowed()
+    cpu_kind("avx2")
+    assert Estimator(EstimatorConfig()).networks.graphs_allowed()

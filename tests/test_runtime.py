@@ -8,11 +8,11 @@ import pytest
 import torch
 
 from uprightnet.examples import example_path, example_truth
-from uprightnet.inference import Estimator, EstimatorConfig
+from uprightnet.inference import Estimator, EstimatorConfig, graphs
 from uprightnet.inference import runtime as rt
 from uprightnet.registry import DEFAULT_MODEL, load_model
 
-pytestmark = pytest.mark.skipif(not rt.onnx_available(), reason="onnx and onnxruntime not installed")
+pytestmark = pytest.mark.skipif(not graphs.onnx_available(), reason="onnx and onnxruntime not installed")
 
 
 @pytest.fixture(scope="module")
@@ -102,7 +102,8 @@ def test_auto_takes_onnx_only_for_float32_on_the_cpu(monkeypatch, tmp_path):
     assert not isinstance(Estimator(EstimatorConfig(precision="bf16")).model.encoder, rt.OnnxEncoder)
     with pytest.raises(ValueError, match="runtime onnx needs"):
         Estimator(EstimatorConfig(precision="bf16", runtime="onnx")).model  # noqa: B018
-    monkeypatch.setattr(rt, "onnx_available", lambda: False)
+    monkeypatch.setattr(graphs, "onnx_available", lambda: False)
+    monkeypatch.setattr(graphs, "onnxruntime_available", lambda: False)
     assert not isinstance(Estimator(EstimatorConfig(precision="fp32")).model.encoder, rt.OnnxEncoder)
 
 
@@ -178,22 +179,22 @@ def test_a_batch_runs_in_two_halves_unless_told_not_to(onnx, monkeypatch):
 
     x = torch.rand(3, 3, 192, 192, generator=torch.Generator().manual_seed(1))
     threads, sizes = set(), []
-    run = onnx._run
+    run = onnx.batched._run
 
     def spy(array):
         threads.add(threading.current_thread().name)
         sizes.append(len(array))
         return run(array)
 
-    monkeypatch.setattr(onnx, "_run", spy)
+    monkeypatch.setattr(onnx.batched, "_run", spy)
     split = onnx(x)
     assert sorted(sizes) == [1, 2] and len(threads) == 2
     sizes.clear()
     try:
-        rt.split_batches(False)
+        graphs.split_batches(False)
         whole = onnx(x)
     finally:
-        rt.split_batches(True)
+        graphs.split_batches(True)
     assert sizes == [3]
     for a, b in zip(split, whole, strict=True):
         torch.testing.assert_close(a, b, atol=1e-6, rtol=1e-5)

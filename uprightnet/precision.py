@@ -12,7 +12,9 @@ cloud VMs) emulates it, about ten times slower than float32. So ``auto`` means:
 
 ``fp32`` and ``bf16`` ask for one or the other whatever the hardware (``fp16``: training on a GPU).
 Apart from the layers that use it, with torch imported only when asked, so that the command line
-can offer :data:`PRECISIONS` without loading torch.
+can offer :data:`PRECISIONS` without loading torch; and :func:`float32_on_cpu` answers without
+torch where Linux's CPU flags show no bfloat16 instructions (an estimate whose networks run on
+ONNX Runtime then never loads it).
 """
 
 from __future__ import annotations
@@ -24,7 +26,15 @@ from typing import TYPE_CHECKING, Literal, get_args
 if TYPE_CHECKING:
     import torch
 
-__all__ = ["PRECISIONS", "Precision", "autocast_dtype", "cpu_runs_bf16", "onednn_isa_cap"]
+__all__ = [
+    "PRECISIONS",
+    "Precision",
+    "autocast_dtype",
+    "cpu_lacks_bf16",
+    "cpu_runs_bf16",
+    "float32_on_cpu",
+    "onednn_isa_cap",
+]
 
 Precision = Literal["auto", "fp32", "bf16"]
 PRECISIONS: tuple[str, ...] = get_args(Precision)
@@ -61,6 +71,42 @@ def onednn_isa_cap() -> str:
     """oneDNN's instruction-set cap as the environment sets it (``ONEDNN_MAX_CPU_ISA``, or its
     older name ``DNNL_MAX_CPU_ISA``); ``""``: none."""
     return os.environ.get("ONEDNN_MAX_CPU_ISA") or os.environ.get("DNNL_MAX_CPU_ISA") or ""
+
+
+@functools.cache
+def _linux_cpu_flags() -> frozenset[str] | None:
+    """The CPU's flags as Linux lists them (``/proc/cpuinfo``); ``None`` where it cannot be read."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            for line in f:
+                if line.startswith("flags"):
+                    return frozenset(line.partition(":")[2].split())
+    except OSError:
+        return None
+    return None
+
+
+def cpu_lacks_bf16() -> bool:
+    """Whether this CPU surely does not run bfloat16 natively, told without torch: the environment
+    caps torch or oneDNN below it (``ATEN_CPU_CAPABILITY`` ``default`` or ``avx2``, an
+    ``ONEDNN_MAX_CPU_ISA`` below AVX-512 BF16), or Linux lists neither ``amx_bf16`` nor
+    ``avx512_bf16`` among its flags. ``False`` means "ask :func:`cpu_runs_bf16`"."""
+    if os.environ.get("ATEN_CPU_CAPABILITY", "").lower() in ("default", "avx2"):
+        return True
+    if onednn_isa_cap().upper() in _BELOW_BF16:
+        return True
+    flags = _linux_cpu_flags()
+    return flags is not None and not flags & {"amx_bf16", "avx512_bf16"}
+
+
+def float32_on_cpu(precision: str) -> bool:
+    """Whether ``precision`` means float32 on the CPU (:func:`autocast_dtype` ``None``), without
+    importing torch where :func:`cpu_lacks_bf16` already tells."""
+    if precision == "fp32":
+        return True
+    if precision != "auto":
+        return False
+    return cpu_lacks_bf16() or not cpu_runs_bf16()
 
 
 @functools.cache

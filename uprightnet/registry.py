@@ -12,9 +12,8 @@ import dataclasses
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import torch
-
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # torch only where a network is loaded: resolving a name needs none
+    import torch
     from torch import nn
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"

@@ -13,9 +13,15 @@ Worked example:
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-import torch
-from torch import Tensor
+from uprightnet.lazy import is_tensor
+
+if TYPE_CHECKING:
+    import torch
+    from torch import Tensor
+else:  # imported where a tensor first needs it (uprightnet.geometry.arrays)
+    from uprightnet.lazy import torch_lazy as torch
 
 from uprightnet.geometry.arrays import Array, cross, namespace
 from uprightnet.geometry.checks import check_last_dim
@@ -48,7 +54,7 @@ def up_from_pitch_roll(pitch: Tensor | float, roll: Tensor | float) -> Tensor:
     return torch.stack((torch.sin(roll_t) * cp, -torch.cos(roll_t) * cp, torch.sin(pitch_t)), dim=-1)
 
 
-def pitch_roll_from_up(up: Tensor) -> tuple[Tensor, Tensor]:
+def pitch_roll_from_up(up: Array) -> tuple[Array, Array]:
     """Pitch and roll (radians) of up vectors.
 
     Convention:
@@ -59,15 +65,17 @@ def pitch_roll_from_up(up: Tensor) -> tuple[Tensor, Tensor]:
     equals ``asin(up_z)`` for unit vectors and keeps finite gradients at the poles.
 
     Args:
-        up: ``(..., 3)`` up vectors in camera coordinates.
+        up: ``(..., 3)`` up vectors in camera coordinates (a tensor, or a numpy array: the answer
+            in kind).
 
     Returns:
         ``(pitch, roll)``, each ``(...)``.
     """
     check_last_dim(up, 3, "up")
-    x, y, z = up.unbind(-1)
-    horizontal = torch.sqrt(x * x + y * y + torch.finfo(up.dtype).tiny)
-    return torch.atan2(z, horizontal), torch.atan2(x, 0.0 - y)  # 0 - y: no -0.0, so roll(0) = 0, not pi
+    xp = namespace(up)
+    x, y, z = up[..., 0], up[..., 1], up[..., 2]
+    horizontal = xp.sqrt(x * x + y * y + xp.finfo(up.dtype).tiny)
+    return xp.atan2(z, horizontal), xp.atan2(x, 0.0 - y)  # 0 - y: no -0.0, so roll(0) = 0, not pi
 
 
 def wrap_angle(angle: Tensor) -> Tensor:
@@ -121,10 +129,10 @@ def pitch_roll_errors(up: Tensor, up_gt: Tensor) -> tuple[Tensor, Tensor]:
 
 
 def _as_tensors(a: Tensor | float, b: Tensor | float) -> tuple[Tensor, Tensor]:
-    like = a if isinstance(a, Tensor) else b if isinstance(b, Tensor) else None
+    like = a if is_tensor(a) else b if is_tensor(b) else None
     if like is None:
         dtype = torch.get_default_dtype()
         return torch.tensor(a, dtype=dtype), torch.tensor(b, dtype=dtype)
-    a_t = a if isinstance(a, Tensor) else torch.tensor(a, dtype=like.dtype, device=like.device)
-    b_t = b if isinstance(b, Tensor) else torch.tensor(b, dtype=like.dtype, device=like.device)
+    a_t = a if is_tensor(a) else torch.tensor(a, dtype=like.dtype, device=like.device)
+    b_t = b if is_tensor(b) else torch.tensor(b, dtype=like.dtype, device=like.device)
     return torch.broadcast_tensors(a_t, b_t)  # type: ignore[return-value]

@@ -11,27 +11,42 @@ array module :func:`namespace` gives them by the names and arguments the two sha
 ``x.swapaxes``, ``x.sum(-1, keepdims=True)``, ``x.argmin(-1)``), :func:`cross` and
 :func:`clamp_min`. The solver's 3x3 steps do the same
 (:func:`~uprightnet.geometry.solver.solve_unit_norm_lstsq_numpy`).
+
+The geometry modules import torch only when a tensor reaches them (:data:`uprightnet.lazy.torch_lazy`):
+an estimate whose networks run on ONNX Runtime never loads it (1.6 s of a cold start).
 """
 
 from __future__ import annotations
 
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
-import torch
-from torch import Tensor
 
-__all__ = ["Array", "broadcast", "clamp_min", "cross", "namespace"]
+from uprightnet.lazy import is_tensor
 
-Array = TypeVar("Array", Tensor, np.ndarray)
+if TYPE_CHECKING:
+    import torch
+    from torch import Tensor
+    from typing_extensions import TypeIs
+else:
+    from uprightnet.lazy import torch_lazy as torch
+
+__all__ = ["Array", "broadcast", "clamp_min", "cross", "is_array", "is_tensor", "namespace"]
+
+Array = TypeVar("Array", "Tensor", np.ndarray)
 """A torch tensor or a numpy array; a function taking several answers in the kind of its first."""
 
 
+def is_array(x: object) -> TypeIs[np.ndarray | np.generic]:
+    """Whether ``x`` is a numpy array or a numpy scalar (what the numpy paths take)."""
+    return isinstance(x, np.ndarray | np.generic)
+
+
 def namespace(x: Tensor | np.ndarray) -> Any:
-    """``numpy`` for a numpy array, ``torch`` for a tensor (anything else: ``TypeError``)."""
-    if isinstance(x, np.ndarray):
+    """``numpy`` for a numpy array (or scalar), ``torch`` for a tensor (anything else: ``TypeError``)."""
+    if is_array(x):
         return np
-    if isinstance(x, Tensor):
+    if is_tensor(x):
         return torch
     raise TypeError(f"expected a torch.Tensor or a numpy array, got {type(x).__name__}")
 
@@ -57,6 +72,6 @@ def cross(a: Array, b: Array) -> Array:
 def clamp_min(x: Array, low: float) -> Array:
     """``max(x, low)`` elementwise (``numpy.maximum``: a third of ``numpy.clip``'s cost on a few
     numbers; ``Tensor.clamp_min``)."""
-    if isinstance(x, Tensor):
+    if is_tensor(x):
         return x.clamp_min(low)
-    return np.maximum(x, low)  # an array, or the numpy scalar a reduction of one gives
+    return np.maximum(x, low)  # type: ignore[return-value]  # an array, or the numpy scalar a reduction of one gives

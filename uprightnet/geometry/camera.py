@@ -10,17 +10,30 @@ Worked example:
     Level camera, ``K = [[500, 0, 319.5], [0, 500, 239.5], [0, 0, 1]]``: the horizon is the row
     ``y = 239.5`` (``l`` proportional to ``(0, 1, -239.5)``); pitched up 10 degrees it moves down the
     image to ``y = 239.5 + 500 tan(10 deg) = 327.66``.
+
+Numpy arrays: the functions the estimator calls on its numpy path (:func:`focal_for_fov` and
+:func:`centred_intrinsics` given a numpy number, :func:`horizon_line`,
+:func:`vertical_vanishing_point`, :func:`centring_rotation`, :func:`quarter_turn`,
+:func:`mirror`) take numpy arrays too and answer in kind (:mod:`uprightnet.geometry.arrays`).
 """
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Any, overload
 
-import torch
-from torch import Tensor
+import numpy as np
 
+from uprightnet.geometry.arrays import Array, clamp_min, cross, is_array, namespace
 from uprightnet.geometry.checks import check_last_dim, check_matrix
 from uprightnet.geometry.vectors import normalize
+from uprightnet.lazy import is_tensor
+
+if TYPE_CHECKING:
+    import torch
+    from torch import Tensor
+else:  # imported where a tensor first needs it (uprightnet.geometry.arrays)
+    from uprightnet.lazy import torch_lazy as torch
 
 __all__ = [
     "DEFAULT_FOV_DEG",
@@ -48,10 +61,17 @@ FOV_LIMITS_DEG = (1.0, 170.0)
 of view may be (the estimator, the command line, the synthetic cameras)."""
 
 
-def focal_for_fov(fov: Tensor | float, extent: float) -> Tensor:
+@overload
+def focal_for_fov(fov: np.ndarray | np.generic, extent: float) -> np.ndarray: ...
+@overload
+def focal_for_fov(fov: Tensor | float, extent: float) -> Tensor: ...
+def focal_for_fov(fov: Any, extent: float) -> Any:
     """The focal length (pixels) at which ``extent`` pixels span the field of view ``fov``
-    (radians), any shape: ``(extent / 2) / tan(fov / 2)``. 640 px across 90 deg: 320 px."""
-    if not isinstance(fov, Tensor):  # a number: float64, libm's tangent
+    (radians), any shape: ``(extent / 2) / tan(fov / 2)``. 640 px across 90 deg: 320 px. A
+    numpy array or number gives numpy's answer; a plain number, a float64 tensor."""
+    if is_array(fov):
+        return (extent / 2) / np.tan(np.asarray(fov) / 2)  # type: ignore[no-any-return]
+    if not is_tensor(fov):  # a number: float64, libm's tangent
         return torch.tensor((extent / 2) / math.tan(fov / 2), dtype=torch.float64)
     return (extent / 2) / torch.tan(fov / 2)
 
@@ -60,35 +80,46 @@ def extent_for_fov(fov: Tensor | float, focal: Tensor | float) -> Tensor:
     """The extent (pixels) that the field of view ``fov`` (radians) spans at ``focal`` pixels, any
     shape: ``2 focal tan(fov / 2)``, the inverse of :func:`focal_for_fov` in its extent. 90 deg
     at 320 px: 640 px."""
-    if not isinstance(fov, Tensor):  # libm's tangent; a float64 tensor for numbers alone
-        extent = 2 * focal * math.tan(fov / 2)
-        return extent if isinstance(extent, Tensor) else torch.tensor(extent, dtype=torch.float64)
+    if not is_tensor(fov):  # libm's tangent; a float64 tensor for numbers alone
+        extent = 2 * focal * math.tan(fov / 2)  # type: ignore[arg-type]
+        return extent if is_tensor(extent) else torch.tensor(extent, dtype=torch.float64)  # type: ignore[return-value]
     return 2 * focal * torch.tan(fov / 2)
 
 
 def fov_for_focal(focal: Tensor | float, extent: float) -> Tensor:
     """The field of view (radians) that ``extent`` pixels span at ``focal`` pixels, any shape:
     the inverse of :func:`focal_for_fov`."""
-    if not isinstance(focal, Tensor):
-        return torch.tensor(2 * math.atan((extent / 2) / focal), dtype=torch.float64)
+    if not is_tensor(focal):
+        return torch.tensor(2 * math.atan((extent / 2) / focal), dtype=torch.float64)  # type: ignore[operator]
     return 2 * torch.atan((extent / 2) / focal)
 
 
-def centred_intrinsics(focal: Tensor | float, width: int, height: int) -> Tensor:
+@overload
+def centred_intrinsics(focal: np.ndarray | np.generic, width: int, height: int) -> np.ndarray: ...
+@overload
+def centred_intrinsics(focal: Tensor | float, width: int, height: int) -> Tensor: ...
+def centred_intrinsics(focal: Any, width: int, height: int) -> Any:
     """``K`` ``(..., 3, 3)`` of square pixels with focal lengths ``focal`` (pixels, any shape
     ``(...)``) and the principal point at the centre of a ``width x height`` image,
-    ``((width - 1) / 2, (height - 1) / 2)`` (this module's pixel-centre convention)."""
+    ``((width - 1) / 2, (height - 1) / 2)`` (this module's pixel-centre convention). A numpy
+    array or number of focal lengths gives numpy ``K`` (float64 for a number)."""
     cx, cy = (width - 1) / 2, (height - 1) / 2
-    if not isinstance(focal, Tensor):  # one number: one float64 K, built at once (a tenth of the time)
+    if is_array(focal):
+        fa = np.asarray(focal, dtype=np.result_type(focal, np.float32))
+        K_np = np.zeros((*fa.shape, 3, 3), dtype=fa.dtype)
+        K_np[..., 0, 0], K_np[..., 1, 1] = fa, fa
+        K_np[..., 0, 2], K_np[..., 1, 2], K_np[..., 2, 2] = cx, cy, 1.0
+        return K_np
+    if not is_tensor(focal):  # one number: one float64 K, built at once (a tenth of the time)
         return torch.tensor([[focal, 0.0, cx], [0.0, focal, cy], [0.0, 0.0, 1.0]], dtype=torch.float64)
-    f = focal
+    f: Tensor = focal
     K = torch.zeros(*f.shape, 3, 3, dtype=f.dtype, device=f.device)
     K[..., 0, 0], K[..., 1, 1] = f, f
     K[..., 0, 2], K[..., 1, 2], K[..., 2, 2] = cx, cy, 1.0
     return K
 
 
-def horizon_line(K: Tensor, up: Tensor) -> Tensor:
+def horizon_line(K: Array, up: Array) -> Array:
     """Homogeneous horizon line ``l = K^-T up``, scaled so that ``l_x^2 + l_y^2 = 1``.
 
     With that scaling, ``l . (x, y, 1)`` is the signed distance in pixels of ``(x, y)`` from the
@@ -104,11 +135,12 @@ def horizon_line(K: Tensor, up: Tensor) -> Tensor:
     """
     check_matrix(K, 3, 3, "K")
     check_last_dim(up, 3, "up")
-    line = (torch.linalg.inv(K).transpose(-1, -2) @ up.unsqueeze(-1)).squeeze(-1)
-    return line / torch.linalg.vector_norm(line[..., :2], dim=-1, keepdim=True).clamp_min(1e-12)
+    xp = namespace(K)
+    line = (xp.linalg.inv(K).swapaxes(-1, -2) @ up[..., None])[..., 0]
+    return line / clamp_min(xp.linalg.vector_norm(line[..., :2], axis=-1, keepdims=True), 1e-12)  # type: ignore[no-any-return]
 
 
-def vertical_vanishing_point(K: Tensor, up: Tensor) -> Tensor:
+def vertical_vanishing_point(K: Array, up: Array) -> Array:
     """Homogeneous vertical vanishing point ``K up`` (third coordinate 0 when it is at infinity).
 
     Level camera: ``K up = (0, -fy, 0)``, the point at infinity straight up the image.
@@ -122,7 +154,7 @@ def vertical_vanishing_point(K: Tensor, up: Tensor) -> Tensor:
     """
     check_matrix(K, 3, 3, "K")
     check_last_dim(up, 3, "up")
-    return (K @ up.unsqueeze(-1)).squeeze(-1)
+    return (K @ up[..., None])[..., 0]  # type: ignore[no-any-return]
 
 
 def leveling_rotation(up: Tensor, remove_pitch: bool = True) -> Tensor:
@@ -173,7 +205,7 @@ def leveling_rotation(up: Tensor, remove_pitch: bool = True) -> Tensor:
     return unpitch @ unroll
 
 
-def centring_rotation(K: Tensor, width: int, height: int) -> Tensor:
+def centring_rotation(K: Array, width: int, height: int) -> Array:
     """Rotation ``R`` from the frame of a camera looking through the image centre to ``K``'s frame.
 
     A network that never sees ``K`` learns from images whose principal point is their centre, so
@@ -194,17 +226,19 @@ def centring_rotation(K: Tensor, width: int, height: int) -> Tensor:
         ``(..., 3, 3)`` rotation matrices.
     """
     check_matrix(K, 3, 3, "K")
-    centre = torch.tensor([(width - 1) / 2, (height - 1) / 2, 1.0], dtype=K.dtype, device=K.device)
-    ray = normalize(torch.linalg.solve(K, centre.expand(K.shape[:-1])))
-    z = torch.zeros_like(ray)
+    xp = namespace(K)
+    like: dict[str, Any] = {"dtype": K.dtype, "device": K.device}
+    centre = xp.asarray([(width - 1) / 2, (height - 1) / 2, 1.0], **like)
+    ray: Any = normalize(xp.linalg.solve(K, xp.broadcast_to(centre, K.shape[:-1])[..., None])[..., 0])
+    z = xp.zeros_like(ray)
     z[..., 2] = 1.0
-    axis = torch.linalg.cross(z, ray)  # sin(angle) times the unit axis
+    axis = cross(z, ray)  # sin(angle) times the unit axis
     cos = ray[..., 2]
-    a = torch.zeros(*ray.shape, 3, dtype=K.dtype, device=K.device)  # the cross-product matrix [axis]x
+    a = xp.zeros((*ray.shape, 3), **like)  # the cross-product matrix [axis]x
     a[..., 0, 1], a[..., 0, 2], a[..., 1, 2] = -axis[..., 2], axis[..., 1], -axis[..., 0]
-    a = a - a.transpose(-1, -2)
-    eye = torch.eye(3, dtype=K.dtype, device=K.device)
-    return eye + a + (a @ a) / (1 + cos).clamp_min(1e-12)[..., None, None]  # Rodrigues
+    a = a - a.swapaxes(-1, -2)
+    eye = xp.eye(3, **like)
+    return eye + a + (a @ a) / clamp_min(1 + cos, 1e-12)[..., None, None]  # type: ignore[no-any-return]  # Rodrigues
 
 
 def straighten_homography(K: Tensor, up: Tensor, remove_pitch: bool = False) -> Tensor:
@@ -230,7 +264,7 @@ def straighten_homography(K: Tensor, up: Tensor, remove_pitch: bool = False) -> 
     return torch.where(scale.abs() > 1e-12, H / scale, H)
 
 
-def quarter_turn(K: Tensor, width: int, height: int, turns: int) -> tuple[Tensor, Tensor, Tensor]:
+def quarter_turn(K: Array, width: int, height: int, turns: int) -> tuple[Array, Array, Array]:
     """The camera of an image turned by ``turns`` quarter-turns counter-clockwise (``numpy.rot90``).
 
     Turning a ``width x height`` image rotates its camera about the optical axis. Returns
@@ -244,20 +278,26 @@ def quarter_turn(K: Tensor, width: int, height: int, turns: int) -> tuple[Tensor
         ``(-1, 0, 0)`` after one turn: the sky is on the left, a roll of -90 deg.
     """
     check_matrix(K, 3, 3, "K")
-    one = torch.tensor([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], dtype=K.dtype, device=K.device)
-    R = torch.eye(3, dtype=K.dtype, device=K.device)
-    A = R.clone()
+    xp = namespace(K)
+    like: dict[str, Any] = {"dtype": K.dtype, "device": K.device}
+    R = xp.eye(3, **like)
+    A = xp.eye(3, **like)
     w, h = width, height
     for _ in range(turns % 4):
-        step = one.clone()
-        step[1, 2] = w - 1  # the pixel map of a turn of the current (w x h) image
+        one = [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+        step = xp.asarray([one[0], [-1.0, 0.0, w - 1], one[2]], **like)  # a turn of the current (w x h) image
         A = step @ A
-        R = one @ R
+        R = xp.asarray(one, **like) @ R
         w, h = h, w
-    return A @ K @ R.transpose(-1, -2), R.expand_as(K).clone(), A.expand_as(K).clone()
+    return A @ K @ R.swapaxes(-1, -2), _expanded(xp, R, K), _expanded(xp, A, K)
 
 
-def mirror(K: Tensor, width: int) -> tuple[Tensor, Tensor, Tensor]:
+def _expanded(xp: Any, matrix: Any, like: Any) -> Any:
+    """``matrix`` ``(3, 3)`` copied to each of ``like``'s ``(..., 3, 3)``."""
+    return xp.asarray(xp.broadcast_to(matrix, like.shape), copy=True)
+
+
+def mirror(K: Array, width: int) -> tuple[Array, Array, Array]:
     """The camera of an image mirrored left to right (``image[..., ::-1]`` along its width).
 
     Returns ``(K_mirrored, M, A)``, each ``(..., 3, 3)`` in ``K``'s dtype, as :func:`quarter_turn`
@@ -270,10 +310,11 @@ def mirror(K: Tensor, width: int) -> tuple[Tensor, Tensor, Tensor]:
         by -10 deg; the pitch stays.
     """
     check_matrix(K, 3, 3, "K")
-    M = torch.diag(torch.tensor([-1.0, 1.0, 1.0], dtype=K.dtype, device=K.device))
-    A = M.clone()
-    A[0, 2] = width - 1
-    return A @ K @ M, M.expand_as(K).clone(), A.expand_as(K).clone()
+    xp = namespace(K)
+    like: dict[str, Any] = {"dtype": K.dtype, "device": K.device}
+    M = xp.asarray([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], **like)
+    A = xp.asarray([[-1.0, 0.0, width - 1], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], **like)
+    return A @ K @ M, _expanded(xp, M, K), _expanded(xp, A, K)
 
 
 def horizon_parameters(K: Tensor, up: Tensor, width: int, height: int) -> tuple[Tensor, Tensor]:

@@ -53,14 +53,19 @@ Convention:
 
 from __future__ import annotations
 
-from typing import Any, Literal, overload
+import functools
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
-import torch
-from torch import Tensor
 
 from uprightnet.geometry.arrays import Array, clamp_min, cross, namespace
 from uprightnet.geometry.checks import check_last_dim, check_matrix
+
+if TYPE_CHECKING:
+    import torch
+    from torch import Tensor
+else:  # imported where a tensor first needs it (uprightnet.geometry.arrays)
+    from uprightnet.lazy import torch_lazy as torch
 
 __all__ = [
     "DAMPING",
@@ -257,7 +262,7 @@ def solve_unit_norm_lstsq(
     H, g = torch.broadcast_tensors(H, g.unsqueeze(-1))
     g = g[..., 0]
     if torch.is_grad_enabled() and (H.requires_grad or g.requires_grad):
-        return _UnitNormLstsq.apply(H, g, method)  # type: ignore[no-any-return]
+        return _unit_norm_function().apply(H, g, method)  # type: ignore[no-any-return]
     # no gradient wanted (the line fit's many small solves): the same forward, without autograd's cost
     _, u, lam, scale, _ = _solve_parts(H, g, method)
     out_dtype = torch.promote_types(H.dtype, g.dtype)
@@ -374,32 +379,38 @@ def _solve_parts(H: Tensor, g: Tensor, method: str) -> tuple[Tensor, ...]:
     return _solve_arrays(torch, Hw, gw, method, tiny)
 
 
-class _UnitNormLstsq(torch.autograd.Function):
-    @staticmethod
-    def forward(ctx: Any, H: Tensor, g: Tensor, method: str) -> tuple[Tensor, Tensor]:
-        out_dtype = torch.promote_types(H.dtype, g.dtype)
-        Hn, u, lam, scale, empty = _solve_parts(H, g, method)
-        ctx.save_for_backward(Hn, u, lam, scale, empty)
-        ctx.out_dtype = (H.dtype, g.dtype)
-        lam_out = (lam * scale).to(out_dtype)
-        ctx.mark_non_differentiable(lam_out)
-        return u.to(out_dtype), lam_out
+@functools.cache
+def _unit_norm_function() -> Any:
+    """The solve as a ``torch.autograd.Function`` (made on first use: torch is imported then)."""
 
-    @staticmethod
-    def backward(ctx: Any, grad_u: Tensor, _grad_lam: Tensor) -> tuple[Tensor, Tensor, None]:
-        Hn, u, lam, scale, empty = ctx.saved_tensors
-        v = grad_u.to(Hn.dtype)
-        eye = torch.eye(3, dtype=Hn.dtype, device=Hn.device)
-        basis = tangent_basis(u)  # (..., 3, 2)
-        M = basis.transpose(-1, -2) @ (Hn - lam[..., None, None] * eye) @ basis  # (..., 2, 2)
-        evals, evecs = torch.linalg.eigh(M)
-        damped = evals / (evals * evals + DAMPING**2)  # pseudo-inverse, Tikhonov-damped
-        Mpinv = evecs @ (damped.unsqueeze(-1) * evecs.transpose(-1, -2))
-        a = basis @ (Mpinv @ (basis.transpose(-1, -2) @ v.unsqueeze(-1)))  # (..., 3, 1)
-        a = a.squeeze(-1) / scale.unsqueeze(-1)  # undo the scaling of H and g
-        a = torch.where(empty.unsqueeze(-1), 0, a)
-        grad_g = a
-        outer = a.unsqueeze(-1) * u.unsqueeze(-2)
-        grad_H = -0.5 * (outer + outer.transpose(-1, -2))
-        h_dtype, g_dtype = ctx.out_dtype
-        return grad_H.to(h_dtype), grad_g.to(g_dtype), None
+    class _UnitNormLstsq(torch.autograd.Function):
+        @staticmethod
+        def forward(ctx: Any, H: Tensor, g: Tensor, method: str) -> tuple[Tensor, Tensor]:
+            out_dtype = torch.promote_types(H.dtype, g.dtype)
+            Hn, u, lam, scale, empty = _solve_parts(H, g, method)
+            ctx.save_for_backward(Hn, u, lam, scale, empty)
+            ctx.out_dtype = (H.dtype, g.dtype)
+            lam_out = (lam * scale).to(out_dtype)
+            ctx.mark_non_differentiable(lam_out)
+            return u.to(out_dtype), lam_out
+
+        @staticmethod
+        def backward(ctx: Any, grad_u: Tensor, _grad_lam: Tensor) -> tuple[Tensor, Tensor, None]:
+            Hn, u, lam, scale, empty = ctx.saved_tensors
+            v = grad_u.to(Hn.dtype)
+            eye = torch.eye(3, dtype=Hn.dtype, device=Hn.device)
+            basis = tangent_basis(u)  # (..., 3, 2)
+            M = basis.transpose(-1, -2) @ (Hn - lam[..., None, None] * eye) @ basis  # (..., 2, 2)
+            evals, evecs = torch.linalg.eigh(M)
+            damped = evals / (evals * evals + DAMPING**2)  # pseudo-inverse, Tikhonov-damped
+            Mpinv = evecs @ (damped.unsqueeze(-1) * evecs.transpose(-1, -2))
+            a = basis @ (Mpinv @ (basis.transpose(-1, -2) @ v.unsqueeze(-1)))  # (..., 3, 1)
+            a = a.squeeze(-1) / scale.unsqueeze(-1)  # undo the scaling of H and g
+            a = torch.where(empty.unsqueeze(-1), 0, a)
+            grad_g = a
+            outer = a.unsqueeze(-1) * u.unsqueeze(-2)
+            grad_H = -0.5 * (outer + outer.transpose(-1, -2))
+            h_dtype, g_dtype = ctx.out_dtype
+            return grad_H.to(h_dtype), grad_g.to(g_dtype), None
+
+    return _UnitNormLstsq

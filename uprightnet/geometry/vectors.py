@@ -2,23 +2,28 @@
 
 from __future__ import annotations
 
-import torch
-from torch import Tensor
+from typing import TYPE_CHECKING
+
+from uprightnet.geometry.arrays import Array, clamp_min, namespace
+
+if TYPE_CHECKING:
+    from torch import Tensor
 
 __all__ = ["dot", "normalize"]
 
 
-def normalize(x: Tensor, dim: int = -1, eps: float | None = None) -> Tensor:
+def normalize(x: Array, dim: int = -1, eps: float | None = None) -> Array:
     """Unit vectors along ``dim``; zero vectors stay zero (no NaN, finite gradients).
 
     Args:
-        x: ``(..., D, ...)`` vectors along ``dim``.
+        x: ``(..., D, ...)`` vectors along ``dim`` (a tensor, or a numpy array: the answer in kind).
         eps: norms below it are clamped to it; defaults to the dtype's ``tiny * 1e3``-ish floor
             (``1e-12`` for float32 and float64, ``1e-6`` for half types).
     """
+    xp = namespace(x)
     if eps is None:
-        eps = 1e-6 if x.dtype in (torch.float16, torch.bfloat16) else 1e-12
-    return x / torch.linalg.vector_norm(x, dim=dim, keepdim=True).clamp_min(eps)
+        eps = 1e-6 if x.dtype.itemsize == 2 else 1e-12  # float16 or bfloat16
+    return x / clamp_min(xp.linalg.vector_norm(x, axis=dim, keepdims=True), eps)  # type: ignore[no-any-return]
 
 
 def dot(a: Tensor, b: Tensor, keepdim: bool = False) -> Tensor:

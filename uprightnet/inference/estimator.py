@@ -14,35 +14,38 @@ import time
 from collections.abc import Callable, Generator, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
-import torch
 
 from uprightnet.data.images import ImageError, LoadedImage
-from uprightnet.geometry import (
-    centring_rotation,
-    mirror,
-    pitch_roll_from_up,
-    quarter_turn,
-)
+from uprightnet.geometry.angles import pitch_roll_from_up
+from uprightnet.geometry.camera import centring_rotation, mirror, quarter_turn
+from uprightnet.geometry.looks import softmax, turned_looks, turns_from_logits
 from uprightnet.inference.config import EstimatorConfig
+from uprightnet.inference.graphs import ProcessThread
 from uprightnet.inference.images import (
     ImageLike,
     as_rgb8,
     given_intrinsics,
     input_intrinsics,
+    network_input_size,
     prepare_image,
 )
 from uprightnet.inference.networks import Networks
 from uprightnet.inference.result import Estimate
-from uprightnet.inference.runtime import ProcessThread
 from uprightnet.inference.turns import glance_decision, square_views, turn_decision
+from uprightnet.lazy import is_tensor, torch_loaded
 from uprightnet.lines.detect import detect_segments, working_scale
 from uprightnet.lines.fit import LineConfig, fit_up
 from uprightnet.lines.focal import focal_from_fov, intrinsics, search_focal
 from uprightnet.methods import Method
 from uprightnet.precision import autocast_dtype
+
+if TYPE_CHECKING:
+    import torch
+else:  # imported where a network runs in torch (not where every network is a graph)
+    from uprightnet.lazy import torch_lazy as torch
 
 __all__ = ["Estimator", "estimate"]
 
@@ -114,10 +117,15 @@ class Estimator:
         other.networks = self.networks
         return other
 
-    def _input(self, small: np.ndarray) -> torch.Tensor:
-        """``(h, w, 3)`` uint8 -> ``(1, 3, h, w)`` float in [0, 1], channels-last, on the device."""
-        x = torch.from_numpy(small.copy()).permute(2, 0, 1)[None].float().div(255)
-        return x.to(self.config.device).contiguous(memory_format=torch.channels_last)
+    @staticmethod
+    def _input(small: np.ndarray) -> np.ndarray:
+        """``(h, w, 3)`` uint8 -> ``(1, 3, h, w)`` float32 in [0, 1]."""
+        return np.ascontiguousarray(small.transpose(2, 0, 1)[None], dtype=np.float32) / np.float32(255)
+
+    def _tensor(self, x: np.ndarray) -> torch.Tensor:
+        """A network input ``(B, 3, h, w)`` (:meth:`_input`) as a channels-last tensor on the device."""
+        t = torch.from_numpy(np.ascontiguousarray(x)).to(self.config.device)
+        return t.contiguous(memory_format=torch.channels_last)
 
     @contextlib.contextmanager
     def _inference(self) -> Iterator[None]:
@@ -171,31 +179,38 @@ class Estimator:
         the answer already given for the centre square alone (``views=1``), taken as it is rather
         than asked again when an odd number of views includes that square. ``side``: the squares'
         side in pixels (default :attr:`EstimatorConfig.orientation_side`)."""
-        from uprightnet.models.orientation import turn_probabilities
-
-        model = self.orientation_model
-        if model is None:
+        if self.config.orientation_model is None:
             raise ValueError("no quarter-turn classifier: set orientation_model")
         t = time.perf_counter()
         side = side or self.config.orientation_side
         chosen = square_views(rgb, views or self.config.orientation_views)
-        known = []
+        answers = []
         if centre is not None and len(chosen) % 2 == 1:
             del chosen[len(chosen) // 2]
-            known = [torch.as_tensor(centre, dtype=torch.float64)]
+            answers = [np.asarray(centre, dtype=np.float64)]
         squares = [
             self._input(prepare_image(np.ascontiguousarray(square), side * side, multiple=1))
             for square in chosen
         ]
-        answers = list(known)
         if squares:
-            with self._inference():
-                answers.append(turn_probabilities(model, torch.cat(squares), looks).double().cpu())
-        probs = torch.cat([a.reshape(-1, 4) for a in answers])
-        combined = torch.softmax(torch.log(probs.clamp_min(1e-12)).mean(0), 0)
+            batch = np.concatenate(squares)
+            graph = self.networks.graph("orientation_model", (side, side))
+            if graph is not None:
+                answers.append(turns_from_logits(graph(turned_looks(batch, looks))["logits"], looks))
+            else:
+                from uprightnet.models.orientation import turn_probabilities
+
+                model = self.orientation_model
+                assert model is not None
+                with self._inference():
+                    answers.append(
+                        turn_probabilities(model, self._tensor(batch), looks).double().cpu().numpy()
+                    )
+        probs = np.concatenate([a.reshape(-1, 4) for a in answers])
+        combined = softmax(np.log(np.maximum(probs, 1e-12)).mean(0))
         if times is not None:
             times["orientation"] = times.get("orientation", 0.0) + time.perf_counter() - t
-        return combined.numpy()  # type: ignore[no-any-return]
+        return combined  # type: ignore[no-any-return]
 
     def _network(
         self,
@@ -204,7 +219,7 @@ class Estimator:
         times: dict[str, float],
         K: np.ndarray | None = None,
         looks: tuple[bool, ...] = (False,),
-        network: torch.nn.Module | None = None,
+        role: str = "model",
     ) -> tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None]:
         """The network's up vector, its maps (on request: the network's own, an UprightNet's, else
         those of :attr:`maps_model` for the first network) and its quarter-turn probabilities
@@ -214,43 +229,51 @@ class Estimator:
         (:attr:`EstimatorConfig.recentre`).
         ``looks``: one batch of the photo as it is (``False``) or mirrored (``True``); the up
         vector is the mean of their answers, each mirrored back; maps and turns come from the first.
-        ``network``: which network (default :attr:`model`)."""
+        ``role``: which network (:data:`~uprightnet.inference.networks.ROLES`: ``model``, the
+        default, or ``second_model``), as a graph where it has one."""
         t = time.perf_counter()
         small = prepare_image(rgb, self.config.network_area, aspect=self.config.network_aspect)
         times["resize"] = times.get("resize", 0.0) + time.perf_counter() - t
-        model = network if network is not None else self.model  # loaded on first use, outside the timings
+        size = (small.shape[1], small.shape[0])
+        graph = self.networks.graph(role, size)  # loaded on first use, outside the timings
+        model = None if graph is not None else getattr(self, role)
         t = time.perf_counter()
         x0 = self._input(small)
-        _, M, _ = mirror(torch.eye(3, dtype=torch.float64), small.shape[1])
-        x = torch.cat([x0.flip(3) if m else x0 for m in looks]).contiguous(memory_format=torch.channels_last)
-        kwargs = self._intrinsics_input(model, rgb.shape[:2], K, looks, small.shape[1])
-        with self._inference():
-            pred = model(x, **kwargs)
-        ups = torch.nn.functional.normalize(pred.up.double().cpu(), dim=-1)
-        up = _mean_direction(np.stack([(M @ u if m else u).numpy() for u, m in zip(ups, looks, strict=True)]))
+        _, M, _ = mirror(np.eye(3), small.shape[1])
+        x = np.concatenate([x0[..., ::-1] if m else x0 for m in looks])
+        pred = None
+        if graph is not None:
+            ups = graph(x)["up"]
+        else:
+            assert model is not None
+            kwargs = self._intrinsics_input(model, rgb.shape[:2], K, looks, small.shape[1])
+            with self._inference():
+                pred = model(self._tensor(x), **kwargs)
+            ups = torch.nn.functional.normalize(pred.up.double().cpu(), dim=-1).numpy()
+        up = _mean_direction(np.stack([M @ u if m else u for u, m in zip(ups, looks, strict=True)]))
         if K is not None and self.config.recentre and not getattr(model, "takes_intrinsics", False):
             K_in = self._input_intrinsics(rgb.shape[:2], K)
-            R = centring_rotation(torch.from_numpy(K_in), small.shape[1], small.shape[0])
-            up = R.numpy() @ up
+            assert K_in is not None  # K is known
+            up = centring_rotation(K_in, small.shape[1], small.shape[0]) @ up
         out = None
         if maps and hasattr(pred, "frames"):
             out = {k: getattr(pred, k)[0].float().cpu().numpy() for k in ("frames", "layout", "weights")}
-        elif maps and network is None and self.maps_model is not None:
+        elif maps and role == "model" and self.maps_model is not None:
             out = self._maps_of(self.maps_model, x0, rgb.shape[:2], K)
         turns = None
-        if pred.orientation is not None:
+        if pred is not None and pred.orientation is not None:
             turns = torch.softmax(pred.orientation[0].double(), 0).cpu().numpy()
         times["network"] = times.get("network", 0.0) + time.perf_counter() - t
         return up, out, turns
 
     def _maps_of(
-        self, model: torch.nn.Module, x: torch.Tensor, size: tuple[int, int], K: np.ndarray | None
+        self, model: torch.nn.Module, x: np.ndarray, size: tuple[int, int], K: np.ndarray | None
     ) -> dict[str, np.ndarray]:
         """An UprightNet's ``frames`` ``(9, h, w)``, ``layout`` and ``weights`` ``(3, h, w)`` for
         the network input ``x`` ``(1, 3, h, w)`` of an ``size = (H, W)`` photo."""
         kwargs = self._intrinsics_input(model, size, K, (False,), x.shape[-1])
         with self._inference():
-            frames, layout, weights = model.maps(x, **kwargs)  # type: ignore[operator]
+            frames, layout, weights = model.maps(self._tensor(x), **kwargs)  # type: ignore[operator]
         return {
             k: v[0].float().cpu().numpy()
             for k, v in (("frames", frames), ("layout", layout), ("weights", weights))
@@ -288,10 +311,9 @@ class Estimator:
     ) -> np.ndarray:
         """``up`` (the first network's answer) and the second network's for the photo and its
         mirror image, weighted alike (:attr:`EstimatorConfig.second_model`); ``up`` without one."""
-        second = self.second_model
-        if second is None:
+        if self.config.second_model is None:
             return up
-        other = self._network(rgb, False, times, K, (False, True), second)[0]
+        other = self._network(rgb, False, times, K, (False, True), "second_model")[0]
         return _mean_direction(np.stack([up, other]))
 
     def _with_second(
@@ -313,6 +335,17 @@ class Estimator:
         mode = self.config.mirror
         both = mode == "always" or (mode == "weak" and self.config.method == "network")
         return (False, True) if both else (False,)
+
+    def _camera_aware(self, rgb: np.ndarray) -> bool:
+        """Whether the up-vector network takes ``K`` of its input (and finds no field of view of
+        its own): never a graph (:mod:`~uprightnet.inference.graphs` exports none of those)."""
+        config = self.config
+        h, w = rgb.shape[:2]
+        size = network_input_size(h, w, config.network_area, aspect=config.network_aspect)
+        if self.networks.graph("model", size) is not None:
+            return False
+        model = self.model
+        return bool(getattr(model, "takes_intrinsics", False) and not getattr(model, "predicts_fov", False))
 
     def default_focal(self, width: int, height: int) -> float:
         """The focal length (pixels) assumed where nothing gives it (``default_fov_deg``)."""
@@ -396,7 +429,7 @@ class Estimator:
 
         if workers < 1:
             raise ValueError(f"workers must be at least 1, got {workers!r}")
-        if workers > 1 and can_fork() and torch.device(self.config.device).type == "cpu":
+        if workers > 1 and can_fork() and str(self.config.device).split(":")[0] == "cpu":
             kwargs = {"K": K, "focal_px": focal_px, "fov_deg": fov_deg, "return_maps": return_maps}
             yield from estimate_in_processes(self, images, workers, **kwargs)
             return
@@ -465,6 +498,9 @@ class Estimator:
         """torch on :attr:`EstimatorConfig.threads` intra-op threads while an estimate runs (set
         back afterwards): its small operations gain nothing from more on a CPU, and stall on a
         busy one."""
+        if torch_loaded() is None:  # no torch network has run in this process: nothing to set
+            yield
+            return
         before = torch.get_num_threads()
         if before == self.config.threads:
             yield
@@ -490,13 +526,7 @@ class Estimator:
         Kp, source = given_intrinsics((w, h), K, focal_px, fov_deg, loaded.focal_35mm if loaded else None)
         net: tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None] | None = None
         if Kp is None and config.method == "hybrid" and config.estimate_focal:
-            model = self.model
-            camera_aware = getattr(model, "takes_intrinsics", False)
-            if (
-                camera_aware
-                and not getattr(model, "predicts_fov", False)
-                and prepared.ready().segments is not None
-            ):
+            if self._camera_aware(rgb) and prepared.ready().segments is not None:
                 # a camera-aware network sees K: estimate the focal first, from the segments alone
                 Kp = self._estimated_intrinsics(prepared, None, config.level_prior_sigma_deg)
                 source = "estimated" if Kp is not None else source
@@ -559,10 +589,7 @@ class Estimator:
         """The estimate of a photo found turned by ``turned`` quarter-turns: made on the photo
         turned upright, then every quantity turned back into the photo's frame."""
         h, w = prepared.rgb.shape[:2]
-        eye = torch.eye(3, dtype=torch.float64)
-        K_up, R, A = (
-            m.numpy() for m in quarter_turn(torch.from_numpy(Kp) if Kp is not None else eye, w, h, -turned)
-        )
+        K_up, R, A = quarter_turn(Kp if Kp is not None else np.eye(3), w, h, -turned)
         segments = None if prepared.segments is None else _map_segments(prepared.segments, A)
         upright = _Prepared(
             np.ascontiguousarray(np.rot90(prepared.rgb, -turned)),
@@ -577,7 +604,7 @@ class Estimator:
         est = self._solve(upright, K_upright, source, net, times)
         A_inv = np.linalg.inv(A)
         est.up = R.T @ est.up
-        est.pitch, est.roll = (float(a) for a in pitch_roll_from_up(torch.from_numpy(est.up)))
+        est.pitch, est.roll = (float(a) for a in pitch_roll_from_up(est.up))
         if est.network_up is not None:
             est.network_up = R.T @ est.network_up
         est.K = Kp if Kp is not None else A_inv @ est.K @ R
@@ -643,7 +670,7 @@ class Estimator:
             vertical = fit.vertical
         looked = times.get("resize", 0.0) + times.get("network", 0.0) - looked
         times["solver"] = time.perf_counter() - t - looked
-        pitch, roll = (float(a) for a in pitch_roll_from_up(torch.from_numpy(up)))
+        pitch, roll = (float(a) for a in pitch_roll_from_up(up))
         return Estimate(
             up=up,
             pitch=pitch,
@@ -670,7 +697,8 @@ class Estimator:
 
     def estimate_many(self, images: Sequence[ImageLike] | torch.Tensor, **kwargs: Any) -> list[Estimate]:
         """:meth:`estimate` for each image (a ``(B, 3, H, W)`` tensor counts as ``B`` images)."""
-        if isinstance(images, torch.Tensor):
+        if is_tensor(images):
+            assert not isinstance(images, Sequence)
             if images.ndim != 4:
                 raise ValueError(f"a batch must be (B, 3, H, W), got {tuple(images.shape)}")
             images = list(images)
@@ -690,7 +718,7 @@ def _doubt_orientation(est: Estimate, probs: np.ndarray) -> None:
 def _covering(up: np.ndarray, rival: np.ndarray, sigma: tuple[float, float]) -> tuple[float, float]:
     """The standard deviations ``sigma`` of pitch and roll (radians) of the ``(3,)`` answer ``up``,
     grown to at least its pitch and roll differences from the ``(3,)`` ``rival`` answer."""
-    (p, r), (p2, r2) = (pitch_roll_from_up(torch.as_tensor(v, dtype=torch.float64)) for v in (up, rival))
+    (p, r), (p2, r2) = (pitch_roll_from_up(np.asarray(v, dtype=np.float64)) for v in (up, rival))
     droll = math.remainder(float(r - r2), 2 * math.pi)
     return max(sigma[0], abs(float(p - p2))), max(sigma[1], abs(droll))
 
@@ -729,7 +757,7 @@ def estimate(
     ``(method, model, device)``; use :class:`Estimator` for control over every setting.
     """
     estimator = _default_estimator(method, model, device)
-    if isinstance(image, torch.Tensor) and image.ndim == 4:
+    if is_tensor(image) and image.ndim == 4:  # type: ignore[union-attr]
         return estimator.estimate_many(
             image, K=K, focal_px=focal_px, fov_deg=fov_deg, return_maps=return_maps
         )

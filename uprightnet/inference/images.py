@@ -8,14 +8,18 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Union
 
 import numpy as np
-import torch
 from PIL import Image
 
 from uprightnet.data.images import DEFAULT_MAX_PIXELS, LoadedImage, load_image, to_rgb8
 from uprightnet.geometry import FOV_LIMITS_DEG, focal_for_fov
+from uprightnet.lazy import is_tensor
 from uprightnet.lines.focal import intrinsics
+
+if TYPE_CHECKING:
+    import torch
 
 __all__ = [
     "ImageLike",
@@ -24,10 +28,11 @@ __all__ = [
     "focal_from_35mm",
     "given_intrinsics",
     "input_intrinsics",
+    "network_input_size",
     "prepare_image",
 ]
 
-ImageLike = str | Path | Image.Image | np.ndarray | torch.Tensor | LoadedImage
+ImageLike = Union[str, Path, Image.Image, np.ndarray, "torch.Tensor", LoadedImage]
 """What :meth:`~uprightnet.inference.Estimator.estimate` accepts as an image."""
 
 
@@ -52,6 +57,14 @@ def _input_geometry(
     cover = max(cw / vw, ch / vh)
     nw, nh = max(cw, round(w * cover)), max(ch, round(h * cover))
     return nw, nh, (nw - cw) // 2, (nh - ch) // 2, cw, ch
+
+
+def network_input_size(
+    h: int, w: int, area: int = 256 * 192, multiple: int = 32, aspect: float | None = None
+) -> tuple[int, int]:
+    """``(W, H)`` of :func:`prepare_image`'s output for an ``h x w`` photo (no pixel touched)."""
+    _, _, _, _, cw, ch = _input_geometry(h, w, area, multiple, aspect)
+    return cw, ch
 
 
 def prepare_image(
@@ -129,7 +142,8 @@ def _as_rgb8(image: ImageLike, max_pixels: int | None) -> tuple[np.ndarray, Load
         return image.rgb, image
     if isinstance(image, Image.Image):
         return to_rgb8(image), None
-    if isinstance(image, torch.Tensor):
+    if is_tensor(image):
+        assert not isinstance(image, str | Path | Image.Image | LoadedImage | np.ndarray)
         if image.ndim != 3 or image.shape[0] not in (1, 3):
             batch = " (a batch: Estimator.estimate_many or uprightnet.estimate)" if image.ndim == 4 else ""
             shape = tuple(image.shape)
@@ -179,7 +193,7 @@ def given_intrinsics(
     if given > 1:
         raise ValueError("give at most one of K, focal_px and fov_deg")
     if K is not None:
-        Km = np.asarray(K.detach().cpu() if isinstance(K, torch.Tensor) else K, dtype=np.float64)
+        Km = np.asarray(K.detach().cpu() if is_tensor(K) else K, dtype=np.float64)  # type: ignore[union-attr]
         if Km.shape != (3, 3):
             raise ValueError(f"K must be a 3x3 matrix, got shape {Km.shape}")
         if not np.isfinite(Km).all():
@@ -194,7 +208,7 @@ def given_intrinsics(
         lo, hi = FOV_LIMITS_DEG
         if not lo <= fov <= hi:
             raise ValueError(f"fov_deg must be {lo:g}-{hi:g} degrees, got {fov_deg!r}")
-        return intrinsics(float(focal_for_fov(math.radians(fov), w)), w, h), "given"
+        return intrinsics(float(focal_for_fov(np.float64(math.radians(fov)), w)), w, h), "given"
     if focal_35mm is not None:
         return intrinsics(focal_from_35mm(focal_35mm, w, h), w, h), "exif"
     return None, "unknown"

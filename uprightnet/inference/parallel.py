@@ -11,7 +11,7 @@ write) and start at once. Where ``fork`` is not available (macOS and Windows sta
 :meth:`Estimator.estimate_iter` runs in one process instead. Every estimate is still
 :meth:`Estimator.estimate`: the same path as one photo at a time. A worker sets torch to one
 thread before its first operation (and ONNX Runtime's batches to one thread,
-:func:`uprightnet.inference.runtime.split_batches`), and leaves OpenCV's threads alone
+:func:`uprightnet.inference.graphs.split_batches`), and leaves OpenCV's threads alone
 (``cv2.setNumThreads`` in a forked worker hangs).
 
 Ctrl-C belongs to the calling process: the workers are forked with SIGINT held and then ignore
@@ -89,13 +89,14 @@ def _sigint_held() -> Iterator[None]:
 
 def _worker_start() -> None:
     """A worker's first step: Ctrl-C is left to the parent, torch and ONNX Runtime on one thread."""
-    import torch
-
-    from uprightnet.inference.runtime import split_batches
+    from uprightnet.inference.graphs import split_batches
+    from uprightnet.lazy import torch_loaded
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # held since the fork; now ignored
-    torch.set_num_threads(1)  # before any torch operation: the parent's threads are not here
+    torch = torch_loaded()  # where every network is a graph, torch is not loaded: nothing to set
+    if torch is not None:
+        torch.set_num_threads(1)  # before any torch operation: the parent's threads are not here
     split_batches(False)  # a core each: half a batch in a second thread would only take turns
 
 

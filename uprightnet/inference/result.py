@@ -8,7 +8,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import torch
 
 from uprightnet.geometry import horizon_line, vertical_vanishing_point
 from uprightnet.inference.turns import TURN_WORDS
@@ -88,12 +87,12 @@ class Estimate:
     @property
     def horizon(self) -> np.ndarray:
         """``(3,)`` homogeneous horizon line ``l = K^-T up`` scaled to ``l_x^2 + l_y^2 = 1``."""
-        return horizon_line(torch.from_numpy(self.K), torch.from_numpy(self.up)).numpy()
+        return horizon_line(self.K, self.up)
 
     @property
     def vertical_vanishing_point(self) -> np.ndarray:
         """``(3,)`` homogeneous ``K up`` (last entry 0: at infinity)."""
-        return vertical_vanishing_point(torch.from_numpy(self.K), torch.from_numpy(self.up)).numpy()
+        return vertical_vanishing_point(self.K, self.up)
 
     @property
     def orientation_note(self) -> str:

@@ -1,5 +1,8 @@
-"""The networks' encoders on ONNX Runtime: the same numbers as torch in float32, two to three times
-faster on a CPU.
+"""Torch's side of ONNX Runtime: the networks' encoders, and the export of whole networks.
+
+Where a network has a whole graph (:mod:`uprightnet.inference.graphs`: the default up-vector
+network and the quarter-turn classifier), :func:`export_graph` makes it once; the estimate then
+runs without torch. Every other network running in float32 on the CPU has its encoder here.
 
 The estimator's networks spend nearly all their time in the encoder (EfficientNet-Lite or ResNet).
 :func:`onnx_encoder` exports a network's encoder to ONNX once (cached on disk, keyed by a digest of
@@ -14,9 +17,7 @@ CPU that runs bfloat16 natively keeps torch's bfloat16 autocast, which ONNX Runt
 do not have. An encoder that takes the camera's rays beside the image stays in torch.
 
 Sessions run ``threads`` intra-op threads (default 1) and never spin while they wait, so that a
-machine busy with other work does not stall them. :class:`ProcessThread` is the one helper thread
-that work beside the networks runs on (half a batch here, the estimator's line segments), made
-again in a forked worker process.
+machine busy with other work does not stall them (:class:`uprightnet.inference.graphs.Batched`).
 """
 
 from __future__ import annotations
@@ -24,50 +25,24 @@ from __future__ import annotations
 import hashlib
 import io
 import logging
-import os
 import warnings
-from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
-from typing import Any, TypeVar
 
 import numpy as np
 import torch
 from torch import Tensor, nn
 
-__all__ = ["OnnxEncoder", "ProcessThread", "cache_dir", "onnx_available", "onnx_encoder", "split_batches"]
+from uprightnet.inference.graphs import TOLERANCE, Batched, Role, cache_dir, session
+
+__all__ = ["OnnxEncoder", "export_graph", "onnx_encoder"]
 
 log = logging.getLogger(__name__)
-T = TypeVar("T")
 
 OPSET = 17
 STAGES = 5
 """An encoder's feature maps, strides 2 to 32 (:class:`uprightnet.models.uprightnet.LiteEncoder`)."""
 MULTIPLE = 32
 """Input sides that the exported graph runs as torch does (the estimator's inputs always are)."""
-
-
-def onnx_available() -> bool:
-    """Whether ONNX Runtime and the ``onnx`` package (which torch's exporter needs) are installed.
-
-    ``onnx`` is only looked for, not imported (importing it takes 0.7 s, and an encoder already in
-    the cache never needs it): the exporter imports it when it runs."""
-    import importlib.util
-
-    try:
-        import onnxruntime  # noqa: F401
-    except ImportError:
-        return False
-    return importlib.util.find_spec("onnx") is not None
-
-
-def cache_dir() -> Path:
-    """Where exported encoders are kept: ``$UPRIGHTNET_CACHE``, else ``$XDG_CACHE_HOME/uprightnet``,
-    else ``~/.cache/uprightnet``."""
-    if os.environ.get("UPRIGHTNET_CACHE"):
-        return Path(os.environ["UPRIGHTNET_CACHE"])
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "uprightnet"
 
 
 def _digest(module: nn.Module) -> str:
@@ -130,30 +105,6 @@ def _onnx_bytes(encoder: nn.Module, example: Tensor) -> bytes:
     return data
 
 
-class ProcessThread:
-    """One helper thread of this process's own, made on first use, and made again in a process
-    forked from this one (a pool inherited across a fork has no thread behind it)."""
-
-    def __init__(self, name: str) -> None:
-        self.name = name
-        self._pool: tuple[int, ThreadPoolExecutor] | None = None  # (its process, the pool)
-
-    def submit(self, fn: Callable[..., T], *args: Any) -> Future[T]:
-        """``fn(*args)`` on the thread."""
-        if self._pool is None or self._pool[0] != os.getpid():
-            self._pool = (os.getpid(), ThreadPoolExecutor(1, thread_name_prefix=self.name))
-        return self._pool[1].submit(fn, *args)
-
-
-_SPLIT = {"on": True}
-
-
-def split_batches(on: bool) -> None:
-    """Whether this process's :class:`OnnxEncoder` runs a batch as two halves in two threads
-    (on by default; off in a worker process that has one core to itself)."""
-    _SPLIT["on"] = on
-
-
 class OnnxEncoder(nn.Module):
     """An encoder run by ONNX Runtime: ``(B, 3, H, W)`` float -> the list of its feature maps, as
     the torch encoder it was exported from gives them (float32, on the CPU, no gradients).
@@ -169,33 +120,15 @@ class OnnxEncoder(nn.Module):
     def __init__(self, data: bytes, threads: int = 1, fallback: nn.Module | None = None) -> None:
         super().__init__()
         self.fallback = fallback
-        self._helper = ProcessThread("uprightnet-onnx")
-        import onnxruntime as ort
-
-        options = ort.SessionOptions()
-        options.intra_op_num_threads = threads
-        options.inter_op_num_threads = 1
-        options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
-        options.add_session_config_entry("session.intra_op.allow_spinning", "0")
-        options.log_severity_level = 3
-        self.session = ort.InferenceSession(data, options, providers=["CPUExecutionProvider"])
-        self.outputs = [o.name for o in self.session.get_outputs()]
+        self.batched = Batched(data, threads)
+        self.session = self.batched.session
 
     def forward(self, x: Tensor, rays: Tensor | None = None) -> list[Tensor]:
         if rays is not None:
             raise ValueError("an ONNX encoder takes the image alone")
         if self.fallback is not None and (x.shape[-1] % MULTIPLE or x.shape[-2] % MULTIPLE):
             return list(self.fallback(x))
-        array = np.ascontiguousarray(x.detach().float().cpu().numpy())
-        if len(array) < 2 or not _SPLIT["on"]:
-            return [torch.from_numpy(a) for a in self._run(array)]
-        half = (len(array) + 1) // 2
-        other = self._helper.submit(self._run, array[half:])
-        first = self._run(array[:half])
-        return [torch.from_numpy(np.concatenate(p)) for p in zip(first, other.result(), strict=True)]
-
-    def _run(self, array: np.ndarray) -> list[np.ndarray]:
-        return self.session.run(self.outputs, {"x": array})  # type: ignore[no-any-return]
+        return [torch.from_numpy(a) for a in self.batched.run(x.detach().float().cpu().numpy())]
 
 
 def onnx_encoder(
@@ -209,3 +142,66 @@ def onnx_encoder(
     example = torch.rand(1, 3, example_size[1], example_size[0])
     encoder = encoder.eval().float()
     return OnnxEncoder(_onnx_bytes(encoder, example), threads, fallback=encoder)
+
+
+class _WholeNetwork(nn.Module):
+    """What a graph computes (:mod:`uprightnet.inference.graphs`): an up-vector network's up
+    vectors, or a quarter-turn classifier's logits."""
+
+    def __init__(self, model: nn.Module, role: Role) -> None:
+        super().__init__()
+        self.model = model
+        self.role = role
+
+    def forward(self, x: Tensor) -> Tensor:
+        if self.role == "turns":
+            return self.model.turn_logits(x).float()  # type: ignore[operator,no-any-return]
+        pred = self.model(x)
+        if getattr(pred, "orientation", None) is not None:
+            raise ValueError("an up-vector network with an orientation head has no graph")
+        return pred.up.float()  # type: ignore[no-any-return]
+
+
+def export_graph(checkpoint: Path, role: Role, size: tuple[int, int]) -> bytes | None:
+    """The graph of ``checkpoint``'s network in ``role`` for inputs ``(B, 3, H, W)`` of ``size =
+    (W, H)`` as ONNX bytes, checked against torch on two random batches; ``None`` where the
+    network has none: one that takes ``K``, an up-vector network with an orientation head (or a
+    solver the exporter cannot trace), a graph whose numbers differ from torch's by more than
+    :data:`~uprightnet.inference.graphs.TOLERANCE`."""
+    from uprightnet.registry import load_model
+
+    model = load_model(str(checkpoint)).float().eval()
+    if getattr(model, "takes_intrinsics", False) or (role == "turns" and not hasattr(model, "turn_logits")):
+        return None
+    whole = _WholeNetwork(model, role).eval()
+    name = "logits" if role == "turns" else "up"
+    w, h = size
+    generator = torch.Generator().manual_seed(0)
+    checks = [torch.rand(n, 3, h, w, generator=generator) for n in (2, 1)]
+    buffer = io.BytesIO()
+    try:
+        with warnings.catch_warnings(), torch.no_grad():
+            warnings.simplefilter("ignore")  # the tracer's warnings are not the user's business
+            torch.onnx.export(
+                whole,
+                (checks[0],),
+                buffer,  # type: ignore[arg-type]  # a file object is taken as well as a path
+                input_names=["x"],
+                output_names=[name],
+                dynamic_axes={"x": {0: "batch"}, name: {0: "batch"}},
+                opset_version=OPSET,
+                dynamo=False,
+            )
+            data = buffer.getvalue()
+            run = session(data, 1)
+            for x in checks:
+                gap = np.abs(run.run([name], {"x": x.numpy()})[0] - whole(x).numpy()).max()
+                if not gap <= TOLERANCE:
+                    log.warning(
+                        "the %s graph of %s differs from torch by %.2g: torch runs it", role, checkpoint, gap
+                    )
+                    return None
+    except Exception as error:  # a network the exporter cannot take: torch runs it
+        log.debug("no %s graph for %s: %s", role, checkpoint, error)
+        return None
+    return data

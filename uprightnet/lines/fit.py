@@ -46,17 +46,18 @@ horizontal vanishing point; or the prior was kept against lines that disagree wi
 
 The fit runs on numpy arrays in float64 (it needs no gradient; on a few hundred segments a
 tensor's overhead per operation was its cost), through the geometry functions written once for
-tensors and arrays (:mod:`uprightnet.geometry.arrays`); RANSAC draws its pairs with torch's
-generator, as it always has, so that a seed gives the same pairs.
+tensors and arrays (:mod:`uprightnet.geometry.arrays`), without torch; RANSAC draws its pairs
+exactly as ``torch.multinomial`` with a generator seeded so did (:func:`length_weighted_draws`),
+so that a seed gives the same pairs it always has.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
 
 from uprightnet.geometry.angles import angular_error
 from uprightnet.geometry.arrays import cross
@@ -68,6 +69,10 @@ from uprightnet.geometry.lines import (
 )
 from uprightnet.geometry.solver import FALLBACK_UP, orthogonality_equations, solve_unit_norm_lstsq_numpy
 from uprightnet.geometry.uncertainty import pitch_roll_std, up_covariance
+from uprightnet.lazy import is_tensor
+
+if TYPE_CHECKING:
+    import torch
 
 __all__ = ["LineConfig", "LineFit", "fit_up", "manhattan_cost"]
 
@@ -277,6 +282,26 @@ def _covariance(fit: _Irls, config: LineConfig) -> np.ndarray:
     return cov * max(1.0, factor)
 
 
+def length_weighted_draws(p: np.ndarray, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Two ``(count,)`` index draws with replacement from the probabilities ``p`` ``(N,)``: the
+    numbers ``torch.multinomial(torch.from_numpy(p).float(), count, replacement=True,
+    generator=g)``, twice, gives for ``g = torch.Generator().manual_seed(seed)`` (what RANSAC
+    drew before the fit left torch), without torch: torch's CPU kernel sums the float32
+    probabilities in order, divides by their sum, sets the last to 1, and finds by bisection the
+    first whose cumulative sum reaches a uniform double made of 53 bits of two 32-bit words of its
+    Mersenne Twister (the first word high), which ``numpy.random.RandomState(seed)`` gives as
+    well (both seed it as MT19937's reference ``init_genrand`` does). ``count`` at least 2 (torch
+    draws a single sample another way). Tested against torch."""
+    cum = np.cumsum(p.astype(np.float32), dtype=np.float32)
+    cum = (cum / cum[-1]).astype(np.float32)
+    cum[-1] = 1.0
+    words = np.random.RandomState(seed & 0xFFFFFFFF).randint(0, 2**32, size=4 * count, dtype=np.uint32)
+    high, low = words[0::2].astype(np.uint64), words[1::2].astype(np.uint64)
+    uniform = (((high & np.uint64(0x1FFFFF)) << np.uint64(32)) | low).astype(np.float64) * 2.0**-53
+    idx = np.searchsorted(cum.astype(np.float64), uniform, side="left")
+    return idx[:count], idx[count:]
+
+
 def _hypotheses(
     normals: np.ndarray,
     lengths: np.ndarray,
@@ -291,10 +316,7 @@ def _hypotheses(
     n = len(normals)
     out = [prior[None]]
     if n >= 2:
-        gen = torch.Generator().manual_seed(seed)
-        p = torch.from_numpy(lengths / lengths.sum()).float()
-        i = torch.multinomial(p, count, replacement=True, generator=gen).numpy()
-        j = torch.multinomial(p, count, replacement=True, generator=gen).numpy()
+        i, j = length_weighted_draws(lengths / lengths.sum(), count, seed)
         keep = i != j
         h = cross(normals[i[keep]], normals[j[keep]])
         norm = np.linalg.norm(h, axis=-1, keepdims=True)
@@ -435,8 +457,8 @@ def _horizontal_vps(
 
 
 def _as_array(x: np.ndarray | torch.Tensor | tuple[float, ...]) -> np.ndarray:
-    if isinstance(x, torch.Tensor):
-        x = x.detach().cpu().numpy()
+    if is_tensor(x):
+        x = x.detach().cpu().numpy()  # type: ignore[union-attr]
     return np.asarray(x, dtype=np.float64)
 
 

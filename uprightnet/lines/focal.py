@@ -73,12 +73,12 @@ class FocalSearch:
 
 def focal_from_fov(fov_deg: float, width: int, height: int) -> float:
     """The focal length (pixels) whose field of view across the image's long side is ``fov_deg``."""
-    return float(focal_for_fov(math.radians(fov_deg), max(width, height)))
+    return float(focal_for_fov(np.float64(math.radians(fov_deg)), max(width, height)))
 
 
 def intrinsics(focal_px: float, width: int, height: int) -> np.ndarray:
     """``K`` with square pixels and the principal point at the image centre (pixel-centre convention)."""
-    return centred_intrinsics(float(focal_px), width, height).numpy()
+    return centred_intrinsics(np.float64(focal_px), width, height)
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor, nn
 
+from uprightnet.geometry.looks import combine_turns, turned_looks, turns_from_logits
 from uprightnet.models.uprightnet import (
     ENCODER_CHANNELS,
     ORIENTATION_GRID,
@@ -73,24 +74,8 @@ class OrientationNet(nn.Module):
 def turn_probabilities(model: nn.Module, square: Tensor, looks: int = 4) -> Tensor:
     """``(B, 3, S, S)`` squares -> ``(B, 4)`` probabilities of 0-3 quarter-turns, from the
     classifier's answers for ``looks`` turns of each square (4: all four; 2: 0 and 2; 1: the
-    square as it is, the classifier's own answer): turning a square that is turned by ``t`` by
-    ``j`` more makes it turned by ``t + j``, so ``log p(t) = mean_j log p_j(t + j mod 4)``
-    (normalised; the mean, a geometric mean of the answers, not their product, which would be as
-    sure as independent looks). With four looks the same answer, turned, for every turned copy of
-    a square, and a classifier's preference for one turn whatever it sees cancels out."""
-    if looks not in (1, 2, 4):
-        raise ValueError(f"looks must be 1, 2 or 4, got {looks!r}")
-    b = square.shape[0]
-    turns = range(0, 4, 4 // looks)
-    turned = torch.cat([torch.rot90(square, j, dims=(2, 3)) for j in turns])
+    square as it is, the classifier's own answer), combined as
+    :mod:`uprightnet.geometry.looks` says (a geometric mean of the looks' answers, turned)."""
+    turned = turned_looks(square, looks)
     logits: Tensor = model.turn_logits(turned)  # type: ignore[operator]
-    logp = torch.log_softmax(logits.double(), 1).view(looks, b, 4)
-    return torch.softmax(combine_turns(logp, tuple(turns)), 1)
-
-
-def combine_turns(logp: Tensor, turns: tuple[int, ...] = (0, 1, 2, 3)) -> Tensor:
-    """``(L, B, 4)`` log-probabilities of the quarter-turn for looks at each square turned
-    ``j = turns[l]`` more -> ``(B, 4)`` their combination, ``mean_j logp_j(t + j mod 4)`` for each
-    turn ``t`` (not normalised; :func:`turn_probabilities` describes it)."""
-    t = torch.arange(4, device=logp.device)
-    return sum(logp[k][:, (t + j) % 4] for k, j in enumerate(turns)) / len(turns)  # type: ignore[return-value]
+    return turns_from_logits(logits, looks)
