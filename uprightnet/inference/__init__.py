@@ -37,8 +37,10 @@ the defaults), :mod:`~uprightnet.inference.result` (:class:`Estimate`),
 :mod:`~uprightnet.inference.images` (any accepted image to RGB, the network's view of it, the
 intrinsics given by the caller or EXIF), :mod:`~uprightnet.inference.turns` (the quarter-turn
 decision, apart from any network), :mod:`~uprightnet.inference.networks` (the networks, loaded on
-first use), :mod:`~uprightnet.inference.runtime` (ONNX Runtime for the encoders, the helper
-threads), :mod:`~uprightnet.inference.estimator` (:class:`Estimator`, :func:`estimate`) and
+first use), :mod:`~uprightnet.inference.graphs` (whole networks on ONNX Runtime, without torch;
+the helper threads), :mod:`~uprightnet.inference.runtime` (torch's side of ONNX Runtime: the
+encoders of the other networks, and the export of graphs),
+:mod:`~uprightnet.inference.estimator` (:class:`Estimator`, :func:`estimate`) and
 :mod:`~uprightnet.inference.parallel` (many photos in worker processes, each running
 :meth:`Estimator.estimate`).
 """
