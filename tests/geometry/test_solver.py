@@ -418,3 +418,28 @@ def test_the_numpy_solve_and_equations_are_the_tensor_ones():
     np.testing.assert_allclose(u_np[3], FALLBACK_UP)
     with pytest.raises(ValueError, match="H must have shape"):
         solve_unit_norm_lstsq_numpy(np.zeros((3, 2)), np.zeros(3))
+
+
+def test_the_single_problem_path_gives_the_batched_numbers_bit_for_bit():
+    """The line fit's one-problem solve (Python floats) is the vectorised solve, to the last bit,
+    on random, rank-one, hard-case (``g`` orthogonal to the smallest eigenvector) and empty
+    problems."""
+    from uprightnet.geometry import solver as S
+
+    rng = np.random.default_rng(0)
+    for i in range(3000):
+        A = rng.normal(size=(int(rng.integers(1, 8)), 3)) * rng.choice([1e-3, 1.0, 1e3])
+        H = A.T @ A
+        if i % 5 == 0:
+            v = rng.normal(size=3)
+            H = np.outer(v, v)
+        g = rng.normal(size=3) * rng.choice([0.0, 1e-6, 1.0, 10.0])
+        if i % 11 == 0:
+            g = np.linalg.eigh(H)[1][:, 1] * rng.normal()
+        if i % 17 == 0:
+            H, g = np.zeros((3, 3)), np.zeros(3) if i % 2 else g
+        with np.errstate(all="ignore"):
+            one = S._solve_arrays(np, H, g, "secular", S.TINY)
+            batched = S._solve_arrays(np, H[None], g[None], "secular", S.TINY)
+        for a, b in zip(one, batched, strict=True):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b)[0])

@@ -54,6 +54,7 @@ Convention:
 from __future__ import annotations
 
 import functools
+import math
 from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
@@ -295,6 +296,8 @@ def _solve_arrays(xp: Any, H: Any, g: Any, method: str, tiny: float) -> tuple[An
     ``(Hn, u, lam, scale, empty)``, the problem scaled so that ``tr H + |g| = 1`` (``scale``, ``0``
     exactly where it has no data: ``empty``, given :data:`FALLBACK_UP`), its solution and
     multiplier (of the scaled problem)."""
+    if xp is np and H.shape == (3, 3) and g.shape == (3,) and np.isfinite(H).all() and np.isfinite(g).all():
+        return _solve_one(H, g, tiny)  # the line fit's one problem at a time
     H = 0.5 * (H + H.swapaxes(-1, -2))
     scale = abs(H[..., 0, 0] + H[..., 1, 1] + H[..., 2, 2]) + xp.sqrt((g * g).sum(-1))
     empty = scale <= tiny
@@ -340,6 +343,63 @@ def _secular_steps(xp: Any, H: Any, g: Any) -> tuple[Any, Any]:
     coef = xp.concatenate(((sign * first)[..., None], coef[..., 1:]), -1)
     u = (Q @ coef[..., None])[..., 0]
     return u, sigma[..., 0] - mu
+
+
+def _solve_one(H: np.ndarray, g: np.ndarray, tiny: float) -> tuple[Any, ...]:
+    """:func:`_solve_arrays` (``secular``) for one finite problem, ``H`` ``(3, 3)`` and ``g``
+    ``(3,)`` in float64, its scalar steps on Python floats: the same operations in the same order,
+    each rounded as numpy rounds it (the eigenbasis and the products with ``Q`` are numpy's own
+    calls), so the same numbers, bit for bit (``tests/geometry/test_solver.py``), in about a
+    third of the time: the line fit solves dozens of these a photo, where numpy's overhead on
+    3-vectors was the cost."""
+    H = 0.5 * (H + H.swapaxes(-1, -2))
+    gg = g.tolist()
+    scale = abs(float(H[0, 0]) + float(H[1, 1]) + float(H[2, 2])) + math.sqrt(
+        gg[0] * gg[0] + gg[1] * gg[1] + gg[2] * gg[2]
+    )
+    empty = scale <= tiny
+    scale = 1.0 if empty else scale
+    Hn = H / scale
+    gn = g / scale
+    if empty:
+        u = np.asarray(FALLBACK_UP, dtype=np.float64)
+        lam = 0.0
+    else:
+        u, lam = _secular_steps_one(Hn, gn)
+    uu = u.tolist()
+    u = u / math.sqrt(uu[0] * uu[0] + uu[1] * uu[1] + uu[2] * uu[2])
+    return Hn, u, np.float64(lam), np.float64(scale), np.bool_(empty)
+
+
+def _secular_steps_one(H: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, float]:
+    """:func:`_secular_steps` for one problem (see :func:`_solve_one`)."""
+    sigma, Q = np.linalg.eigh(H)
+    gp = (Q.swapaxes(-1, -2) @ g[..., None])[..., 0]
+    s = sigma.tolist()
+    p = gp.tolist()
+    p2 = [x * x for x in p]
+    delta = [max(x - s[0], 0.0) for x in s]
+    lo = max(max(abs(p[k]) - delta[k] for k in range(3)), 0.0)
+    gg = g.tolist()
+    hi = max(math.sqrt(gg[0] * gg[0] + gg[1] * gg[1] + gg[2] * gg[2]), lo)
+    mu = lo
+    for _ in range(NEWTON_STEPS):
+        inv = [1 / d if d > 0 else 0.0 for d in (delta[0] + mu, delta[1] + mu, delta[2] + mu)]
+        terms = [p2[k] * inv[k] * inv[k] for k in range(3)]
+        phi = terms[0] + terms[1] + terms[2]
+        dphi = -2 * (terms[0] * inv[0] + terms[1] * inv[1] + terms[2] * inv[2])
+        step = 2 * phi * (1 - math.sqrt(phi)) / dphi if dphi != 0 else math.nan
+        new = min(max(mu + step if math.isfinite(step) else mu, mu), hi)
+        moved = new - mu
+        mu = new
+        if not moved > 1e-15 * mu:
+            break
+    coef = [p[k] / (delta[k] + mu) if delta[k] + mu > 0 else p[k] / math.inf for k in range(3)]
+    rest = coef[1] * coef[1] + coef[2] * coef[2]
+    first = math.sqrt(max(coef[0] * coef[0], max(1 - rest, 0.0)))
+    sign = math.copysign(1.0, coef[0]) if coef[0] != 0 else (-1.0 if Q[1, 0] > 0 else 1.0)
+    u = (Q @ np.array([sign * first, coef[1], coef[2]])[..., None])[..., 0]
+    return u, s[0] - mu
 
 
 def _gander_solve(H: Tensor, g: Tensor) -> tuple[Tensor, Tensor]:
