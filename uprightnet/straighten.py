@@ -26,7 +26,6 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-import torch
 
 from uprightnet.data.images import LoadedImage
 from uprightnet.geometry import pitch_roll_from_up, quarter_turn, straighten_homography
@@ -120,17 +119,17 @@ def _straighten(
     """:func:`straighten` with ``crop="max"`` (``crop``) or ``"none"``, no fallback."""
     import cv2
 
-    K_t = torch.as_tensor(np.asarray(K, dtype=np.float64))
-    up_t = torch.as_tensor(np.asarray(up, dtype=np.float64))
+    K_a = np.asarray(K, dtype=np.float64)
+    up_a = np.asarray(up, dtype=np.float64)
     h, w = image.shape[:2]
-    turn = round(-math.degrees(float(pitch_roll_from_up(up_t)[1])) / 90) % 4
+    turn = round(-math.degrees(float(pitch_roll_from_up(up_a)[1])) / 90) % 4
     A = np.eye(3)
     if turn:  # the photo shows the scene turned by `turn` quarter-turns: turn it back first
-        K_t, R, A_t = quarter_turn(K_t, w, h, -turn)
-        up_t, A = R @ up_t, A_t.numpy()
+        K_a, R, A = quarter_turn(K_a, w, h, -turn)
+        up_a = R @ up_a
         image = np.rot90(image, -turn)
         h, w = image.shape[:2]
-    H = straighten_homography(K_t, up_t, remove_pitch=not roll_only).numpy()
+    H = straighten_homography(K_a, up_a, remove_pitch=not roll_only)
     warped = cv2.warpPerspective(
         np.ascontiguousarray(image), H, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT
     )

@@ -15,9 +15,12 @@ from uprightnet.geometry import (
     centring_rotation,
     focal_for_fov,
     horizon_line,
+    leveling_rotation,
     mirror,
     pitch_roll_from_up,
     quarter_turn,
+    straighten_homography,
+    up_from_pitch_roll,
     vertical_vanishing_point,
 )
 from uprightnet.geometry.looks import turned_looks, turns_from_logits
@@ -54,6 +57,13 @@ def test_camera_functions_answer_numpy_in_kind():
     for got, want in zip(pitch_roll_from_up(up), pitch_roll_from_up(upt), strict=True):
         same(got, want)
     same(normalize(up * 3.0), normalize(upt * 3.0))
+    for remove_pitch in (False, True):
+        same(leveling_rotation(up, remove_pitch), leveling_rotation(upt, remove_pitch))
+        H, Ht = straighten_homography(K, up, remove_pitch), straighten_homography(Kt, upt, remove_pitch)
+        assert isinstance(H, np.ndarray)
+        np.testing.assert_allclose(H, Ht.numpy(), rtol=1e-12, atol=1e-9)  # two LAPACKs' inverses of K
+    pitch, roll = pitch_roll_from_up(up)
+    same(up_from_pitch_roll(pitch, roll), up_from_pitch_roll(torch.from_numpy(pitch), torch.from_numpy(roll)))
     same(centred_intrinsics(np.float64(500.0), 640, 480), centred_intrinsics(500.0, 640, 480))
     f = focal_for_fov(np.float64(math.radians(60)), 640)
     assert isinstance(f, np.floating) and f == pytest.approx(float(focal_for_fov(math.radians(60), 640)))

@@ -13,7 +13,9 @@ Worked example:
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, overload
+
+import numpy as np
 
 from uprightnet.lazy import is_tensor
 
@@ -23,7 +25,7 @@ if TYPE_CHECKING:
 else:  # imported where a tensor first needs it (uprightnet.geometry.arrays)
     from uprightnet.lazy import torch_lazy as torch
 
-from uprightnet.geometry.arrays import Array, cross, namespace
+from uprightnet.geometry.arrays import Array, cross, is_array, namespace
 from uprightnet.geometry.checks import check_last_dim
 
 __all__ = [
@@ -35,7 +37,11 @@ __all__ = [
 ]
 
 
-def up_from_pitch_roll(pitch: Tensor | float, roll: Tensor | float) -> Tensor:
+@overload
+def up_from_pitch_roll(pitch: np.ndarray | np.generic, roll: np.ndarray | np.generic) -> np.ndarray: ...
+@overload
+def up_from_pitch_roll(pitch: Tensor | float, roll: Tensor | float) -> Tensor: ...
+def up_from_pitch_roll(pitch: Any, roll: Any) -> Any:
     """Unit up vector in camera coordinates from pitch and roll.
 
     Convention:
@@ -47,8 +53,12 @@ def up_from_pitch_roll(pitch: Tensor | float, roll: Tensor | float) -> Tensor:
         roll: ``(...)`` radians, broadcastable with ``pitch``.
 
     Returns:
-        ``(..., 3)`` unit vectors, in the dtype and device of the inputs.
+        ``(..., 3)`` unit vectors, in the dtype and device of the inputs (numpy arrays or numbers
+        for numpy ones).
     """
+    if is_array(pitch) and is_array(roll):
+        c = np.cos(pitch)
+        return np.stack(np.broadcast_arrays(np.sin(roll) * c, -np.cos(roll) * c, np.sin(pitch)), axis=-1)
     pitch_t, roll_t = _as_tensors(pitch, roll)
     cp = torch.cos(pitch_t)
     return torch.stack((torch.sin(roll_t) * cp, -torch.cos(roll_t) * cp, torch.sin(pitch_t)), dim=-1)

@@ -11,10 +11,11 @@ Worked example:
     ``y = 239.5`` (``l`` proportional to ``(0, 1, -239.5)``); pitched up 10 degrees it moves down the
     image to ``y = 239.5 + 500 tan(10 deg) = 327.66``.
 
-Numpy arrays: the functions the estimator calls on its numpy path (:func:`focal_for_fov` and
-:func:`centred_intrinsics` given a numpy number, :func:`horizon_line`,
-:func:`vertical_vanishing_point`, :func:`centring_rotation`, :func:`quarter_turn`,
-:func:`mirror`) take numpy arrays too and answer in kind (:mod:`uprightnet.geometry.arrays`).
+Numpy arrays: the functions the estimator, ``straighten`` and ``video`` call on their numpy
+paths (:func:`focal_for_fov` and :func:`centred_intrinsics` given a numpy number,
+:func:`horizon_line`, :func:`vertical_vanishing_point`, :func:`centring_rotation`,
+:func:`quarter_turn`, :func:`mirror`, :func:`leveling_rotation`, :func:`straighten_homography`)
+take numpy arrays too and answer in kind (:mod:`uprightnet.geometry.arrays`).
 """
 
 from __future__ import annotations
@@ -157,7 +158,7 @@ def vertical_vanishing_point(K: Array, up: Array) -> Array:
     return (K @ up[..., None])[..., 0]  # type: ignore[no-any-return]
 
 
-def leveling_rotation(up: Tensor, remove_pitch: bool = True) -> Tensor:
+def leveling_rotation(up: Array, remove_pitch: bool = True) -> Array:
     """Rotation ``R`` from the camera frame to a levelled camera frame.
 
     ``R = R_x(pitch) R_z(-roll)``: first undo the roll about the optical axis, then the pitch about
@@ -173,36 +174,37 @@ def leveling_rotation(up: Tensor, remove_pitch: bool = True) -> Tensor:
         ``(..., 3, 3)`` rotation matrices.
     """
     check_last_dim(up, 3, "up")
-    u = normalize(up)
-    x, y, z = u.unbind(-1)
-    rho = torch.sqrt(x * x + y * y)
+    xp = namespace(up)
+    u: Any = normalize(up)
+    x, y, z = u[..., 0], u[..., 1], u[..., 2]
+    rho = xp.sqrt(x * x + y * y)
     safe = rho > 1e-12
-    rho_s = torch.where(safe, rho, torch.ones_like(rho))
-    cos_r = torch.where(safe, -y / rho_s, torch.ones_like(rho))
-    sin_r = torch.where(safe, x / rho_s, torch.zeros_like(rho))
-    zero, one = torch.zeros_like(x), torch.ones_like(x)
+    rho_s = xp.where(safe, rho, xp.ones_like(rho))
+    cos_r = xp.where(safe, -y / rho_s, xp.ones_like(rho))
+    sin_r = xp.where(safe, x / rho_s, xp.zeros_like(rho))
+    zero, one = xp.zeros_like(x), xp.ones_like(x)
     # R_z(-roll)
-    unroll = torch.stack(
+    unroll = xp.stack(
         (
-            torch.stack((cos_r, sin_r, zero), -1),
-            torch.stack((-sin_r, cos_r, zero), -1),
-            torch.stack((zero, zero, one), -1),
+            xp.stack((cos_r, sin_r, zero), -1),
+            xp.stack((-sin_r, cos_r, zero), -1),
+            xp.stack((zero, zero, one), -1),
         ),
         -2,
     )
     if not remove_pitch:
-        return unroll
+        return unroll  # type: ignore[no-any-return]
     cos_p, sin_p = rho, z
     # R_x(pitch): maps (0, -cos p, sin p) to (0, -1, 0)
-    unpitch = torch.stack(
+    unpitch = xp.stack(
         (
-            torch.stack((one, zero, zero), -1),
-            torch.stack((zero, cos_p, -sin_p), -1),
-            torch.stack((zero, sin_p, cos_p), -1),
+            xp.stack((one, zero, zero), -1),
+            xp.stack((zero, cos_p, -sin_p), -1),
+            xp.stack((zero, sin_p, cos_p), -1),
         ),
         -2,
     )
-    return unpitch @ unroll
+    return unpitch @ unroll  # type: ignore[no-any-return]
 
 
 def centring_rotation(K: Array, width: int, height: int) -> Array:
@@ -241,7 +243,7 @@ def centring_rotation(K: Array, width: int, height: int) -> Array:
     return eye + a + (a @ a) / clamp_min(1 + cos, 1e-12)[..., None, None]  # type: ignore[no-any-return]  # Rodrigues
 
 
-def straighten_homography(K: Tensor, up: Tensor, remove_pitch: bool = False) -> Tensor:
+def straighten_homography(K: Array, up: Array, remove_pitch: bool = False) -> Array:
     """Homography ``K R K^-1`` from original pixels to the pixels of the straightened photo.
 
     ``R`` is :func:`leveling_rotation`. By default only the roll is removed (the horizon becomes
@@ -258,10 +260,11 @@ def straighten_homography(K: Tensor, up: Tensor, remove_pitch: bool = False) -> 
         ``(..., 3, 3)`` homographies, normalised so that ``H[..., 2, 2] = 1`` where it is non-zero.
     """
     check_matrix(K, 3, 3, "K")
+    xp = namespace(K)
     R = leveling_rotation(up, remove_pitch=remove_pitch)
-    H = K @ R @ torch.linalg.inv(K)
+    H = K @ R @ xp.linalg.inv(K)
     scale = H[..., 2:3, 2:3]
-    return torch.where(scale.abs() > 1e-12, H / scale, H)
+    return xp.where(abs(scale) > 1e-12, H / scale, H)  # type: ignore[no-any-return]
 
 
 def quarter_turn(K: Array, width: int, height: int, turns: int) -> tuple[Array, Array, Array]:

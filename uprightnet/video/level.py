@@ -35,7 +35,6 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from uprightnet.geometry import quarter_turn, straighten_homography, up_from_pitch_roll
 from uprightnet.inference import Estimate, Estimator
@@ -90,8 +89,7 @@ class FrameEstimate:
     @property
     def up(self) -> np.ndarray:
         """``(3,)`` the smoothed up vector (camera frame of the frame as estimated: upright)."""
-        t = torch.tensor([self.pitch, self.roll], dtype=torch.float64)
-        return up_from_pitch_roll(t[0], t[1]).numpy()
+        return up_from_pitch_roll(np.float64(self.pitch), np.float64(self.roll))
 
     def csv_row(self) -> dict[str, object]:
         e = self.estimate
@@ -250,7 +248,7 @@ def track_video(
         raise VideoError(str(error)) from None
     workers = config.workers or _cores()
     turned, K_stored, focal_source = _camera(estimator, samples, K_given, workers)
-    K_up = quarter_turn(torch.from_numpy(K_stored), w, h, -turned)[0].numpy() if turned else K_stored
+    K_up = quarter_turn(K_stored, w, h, -turned)[0] if turned else K_stored
     frame_estimator = estimator.sharing(detect_turns=False)
     times: list[float] = []
     wanted: list[int] = []  # the indices of the frames estimated, in order
@@ -325,10 +323,10 @@ def _cores() -> int:
 
 def clip_homographies(track: VideoTrack, roll_only: bool) -> np.ndarray:
     """``(T, 3, 3)``: each frame's homography from its (upright) pixels to the level view."""
-    angles = torch.tensor([(f.pitch, f.roll) for f in track.frames], dtype=torch.float64)
+    angles = np.array([(f.pitch, f.roll) for f in track.frames], dtype=np.float64).reshape(-1, 2)
     ups = up_from_pitch_roll(angles[:, 0], angles[:, 1])  # FrameEstimate.up, all frames at once
-    K = torch.from_numpy(track.K).expand(len(ups), 3, 3)
-    return straighten_homography(K, ups, remove_pitch=not roll_only).numpy()
+    K = np.broadcast_to(track.K, (len(ups), 3, 3))
+    return straighten_homography(K, ups, remove_pitch=not roll_only)
 
 
 def clip_crop(H: np.ndarray, size: tuple[int, int], steps: int = 40) -> float:
