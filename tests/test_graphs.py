@@ -131,3 +131,27 @@ def test_an_estimate_from_cached_graphs_never_imports_torch(cache):
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=False)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == "False"
+
+
+def test_a_damaged_or_unwritable_cache_still_gives_the_graph(cache, tmp_path, monkeypatch, caplog):
+    data = graphs.graph_path(resolve(DEFAULT_MODEL), "up", (256, 192)).read_bytes()
+    calls = []
+
+    def export(checkpoint, role, size):
+        calls.append(size)
+        return data
+
+    monkeypatch.setenv("UPRIGHTNET_CACHE", str(tmp_path / "cache"))
+    path = graphs.graph_path(resolve(DEFAULT_MODEL), "up", (256, 192))
+    path.parent.mkdir(parents=True)
+    path.write_bytes(data[: len(data) // 3])  # cut short, as a full disk would leave it
+    assert graphs.load_graph(resolve(DEFAULT_MODEL), "up", (256, 192), export=export) is not None
+    assert calls == [(256, 192)] and "cannot be read" in caplog.text
+    assert path.read_bytes() == data  # made again
+    assert graphs.load_graph(resolve(DEFAULT_MODEL), "up", (256, 192), export=export) is not None
+    assert len(calls) == 1  # from the cache now
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("UPRIGHTNET_CACHE", str(blocker))
+    assert graphs.load_graph(resolve(DEFAULT_MODEL), "up", (256, 192), export=export) is not None
+    assert len(calls) == 2  # nowhere to keep it: exported, and used

@@ -201,20 +201,26 @@ def load_graph(
     if none.exists():
         return None
     try:
-        return Graph(path.read_bytes(), size, threads)
+        data: bytes | None = path.read_bytes()
     except OSError:
-        pass
+        data = None
+    if data is not None:
+        try:
+            return Graph(data, size, threads)
+        except Exception as error:  # a damaged file (a full disk, say): made again below
+            log.warning("the cached graph %s cannot be read (%s): exporting it again", path, error)
     if export is None or not onnx_available():
         return None
     from uprightnet.io import atomic_write
 
-    data = export(checkpoint, role, size)
+    exported = export(checkpoint, role, size)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        if data is None:
+        if exported is None:
             atomic_write(none, lambda tmp: tmp.write_bytes(b""))
         else:
-            atomic_write(path, lambda tmp: tmp.write_bytes(data))
+            blob = exported
+            atomic_write(path, lambda tmp: tmp.write_bytes(blob))
     except OSError as error:  # a read-only home: export again next time
         log.debug("could not cache the graph at %s: %s", path, error)
-    return None if data is None else Graph(data, size, threads)
+    return None if exported is None else Graph(exported, size, threads)
