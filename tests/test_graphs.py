@@ -134,6 +134,7 @@ def test_an_estimate_from_cached_graphs_never_imports_torch(cache):
 
 
 def test_a_damaged_or_unwritable_cache_still_gives_the_graph(cache, tmp_path, monkeypatch, caplog):
+    monkeypatch.setenv("UPRIGHTNET_CACHE", str(cache))
     data = graphs.graph_path(resolve(DEFAULT_MODEL), "up", (256, 192)).read_bytes()
     calls = []
 
