@@ -43,8 +43,9 @@ class EstimatorConfig:
     CUDA), ``fp32`` or ``bf16`` (:mod:`uprightnet.precision`). The solver always runs in float32
     or better."""
     runtime: Runtime = "auto"
-    """What runs the networks' encoders: ``onnx`` (ONNX Runtime: the same numbers in float32, two to
-    three times faster on a CPU; :mod:`uprightnet.inference.runtime`), ``torch``, or ``auto``
+    """What runs the networks: ``onnx`` (ONNX Runtime, the same numbers in float32: the default
+    networks as whole graphs, so that torch is never imported, :mod:`uprightnet.inference.graphs`;
+    any other network's encoder, :mod:`uprightnet.inference.runtime`), ``torch``, or ``auto``
     (ONNX Runtime where it is installed and the networks run in float32 on the CPU, else torch)."""
     threads: int = 1
     """Intra-op threads of torch (while an estimate runs; set back afterwards) and of each ONNX
