@@ -247,6 +247,31 @@ def test_focal_prior_is_weak_and_pulls_towards_the_typical_focal():
         FocalSearch(min_fov_deg=90.0, max_fov_deg=60.0)
 
 
+def test_a_coarse_focal_search_fits_fewer_candidates_and_finds_the_focal(monkeypatch):
+    import uprightnet.lines.focal as focal_module
+
+    Kf = intrinsics(500.0, 640, 480)
+    segs, _ = manhattan_segments(
+        up_deg(12.0, 4.0), Kf, n_vertical=40, n_horizontal=80, noise_px=0.3, seed=11, yaw=0.6
+    )
+    calls = []
+    real = focal_module.fit_up
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(focal_module, "fit_up", counted)
+    full = _focal(segs, SIZE, up_deg(10.0, 2.0), 10.0)
+    n_full = len(calls)
+    calls.clear()
+    coarse = _focal(segs, SIZE, up_deg(10.0, 2.0), 10.0, search=FocalSearch(coarse=1))
+    assert n_full == 16 and 8 < len(calls) <= 12
+    assert full is not None and coarse is not None and abs(coarse / 500 - 1) < 0.06
+    with pytest.raises(ValueError, match="coarse"):
+        FocalSearch(coarse=-1)
+
+
 def test_focal_search_spans_the_long_side_of_a_portrait_photo():
     # 1050 px on a 480 x 640 portrait photo: 34 deg across its long side (in the range), 26 deg
     # across its width (below a range taken along the width)

@@ -16,6 +16,7 @@ and ``None`` is returned.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -60,7 +61,15 @@ class FocalSearch:
     (0.69 within one, 0.83 within two: the tail is heavier than a Gaussian's;
     docs/experiments/2026-12-23-focal-uncertainty.md)."""
 
+    coarse: int = 0
+    """0: every candidate's fit. ``k`` >= 1: every other candidate first, then the neighbours of
+    the ``k`` best of those and of the best so far (about 10 fits for 1 instead of 16; the
+    flatness test and the refinement on the candidates fitted;
+    docs/experiments/2026-12-24-a-coarse-focal-search.md)."""
+
     def __post_init__(self) -> None:
+        if not isinstance(self.coarse, int) or self.coarse < 0:
+            raise ValueError(f"coarse must be an integer >= 0, got {self.coarse!r}")
         if not 0 < self.min_fov_deg < self.max_fov_deg < 180:
             raise ValueError(
                 f"need 0 < min_fov_deg < max_fov_deg < 180, got {self.min_fov_deg}, {self.max_fov_deg}"
@@ -132,20 +141,37 @@ def search_focal(
         return None
     f_lo, f_hi = (focal_from_fov(h, width, height) for h in (search.max_fov_deg, search.min_fov_deg))
     focals = np.geomspace(f_lo, f_hi, search.steps)
-    costs = []
     u0 = None if prior is None else np.asarray(prior, dtype=np.float64) / np.linalg.norm(prior)
     reach = math.cos(math.radians(search.max_from_prior_sigmas * prior_sigma_deg))
-    for f in focals:
-        K = intrinsics(float(f), width, height)
-        fit, used = fit_up(segments, K, size, prior, prior_sigma_deg, config)
-        near = u0 is None or float(fit.up @ u0) >= reach
-        usable = fit.lines_used and len(fit.vanishing) and near
-        costs.append(manhattan_cost(fit, used, K, config) if usable else 1.0)
-    c = np.array(costs)
-    if not np.isfinite(c).all() or c.max() - c.min() < search.min_contrast:
-        return None
+    penalty = np.zeros(len(focals))
     if typical_focal_px is not None:
-        c = c + search.prior_weight * np.log(focals / typical_focal_px) ** 2
+        penalty = search.prior_weight * np.log(focals / typical_focal_px) ** 2
+    cost = np.ones(len(focals))
+    fitted = np.zeros(len(focals), dtype=bool)
+
+    def fit_at(indices: Iterable[int]) -> None:
+        for k in indices:
+            if 0 <= k < len(focals) and not fitted[k]:
+                fitted[k] = True
+                K = intrinsics(float(focals[k]), width, height)
+                fit, used = fit_up(segments, K, size, prior, prior_sigma_deg, config)
+                near = u0 is None or float(fit.up @ u0) >= reach
+                usable = fit.lines_used and len(fit.vanishing) and near
+                cost[k] = manhattan_cost(fit, used, K, config) if usable else 1.0
+
+    if search.coarse:
+        even = np.arange(0, len(focals), 2)
+        fit_at(even.tolist())
+        for k in even[np.argsort((cost + penalty)[even], kind="stable")[: search.coarse]]:
+            fit_at((int(k) - 1, int(k) + 1))
+        best = int(np.argmin(np.where(fitted, cost + penalty, np.inf)))
+        fit_at((best - 1, best + 1))
+    else:
+        fit_at(range(len(focals)))
+    seen = cost[fitted]
+    if not np.isfinite(seen).all() or seen.max() - seen.min() < search.min_contrast:
+        return None
+    c = np.where(fitted, cost + penalty, np.inf)  # a candidate not fitted is never the minimum
     i = int(np.argmin(c))
     log_f = np.log(focals)
     wide = float(log_f[-1] - log_f[0]) / 2
