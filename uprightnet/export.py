@@ -10,7 +10,6 @@ torch. The pitch and roll regression (the default network) returns ``up`` ``(B, 
 from __future__ import annotations
 
 import logging
-import warnings
 from pathlib import Path
 
 import torch
@@ -69,20 +68,9 @@ def export_onnx(
     dims = {0: "batch", 2: "height", 3: "width"}
     axes = {"image": dims, **{k: ({0: "batch"} if k == "up" else dims) for k in outputs}}
 
-    def write(tmp: Path) -> None:
-        with warnings.catch_warnings(), torch.no_grad():
-            warnings.simplefilter("ignore")  # the exporter's tracer warnings are not the user's business
-            torch.onnx.export(
-                wrapper,
-                (example,),
-                str(tmp),
-                input_names=["image"],
-                output_names=outputs,
-                dynamic_axes=axes,
-                opset_version=opset,
-                dynamo=False,
-            )
+    from uprightnet.inference.runtime import to_onnx
 
+    data = to_onnx(wrapper, example, "image", outputs, axes, opset)
     path = Path(path)
-    atomic_write(path, write)
+    atomic_write(path, lambda tmp: tmp.write_bytes(data))
     return path

@@ -34,7 +34,7 @@ from torch import Tensor, nn
 
 from uprightnet.inference.graphs import TOLERANCE, Batched, Role, cache_dir, session
 
-__all__ = ["OnnxEncoder", "export_graph", "onnx_encoder"]
+__all__ = ["OnnxEncoder", "export_graph", "onnx_encoder", "to_onnx"]
 
 log = logging.getLogger(__name__)
 
@@ -65,25 +65,39 @@ class _Stages(nn.Module):
         return tuple(self.encoder(x))
 
 
+def to_onnx(
+    module: nn.Module,
+    example: Tensor,
+    input_name: str,
+    output_names: list[str],
+    dynamic_axes: dict[str, dict[int, str]],
+    opset: int = OPSET,
+) -> bytes:
+    """``module`` (eval mode) traced on ``example`` as ONNX bytes: torch's exporter (TorchScript
+    tracing), its tracer's warnings kept from the user. The one call of the exporter here and in
+    :func:`uprightnet.export.export_onnx`."""
+    buffer = io.BytesIO()
+    with warnings.catch_warnings(), torch.no_grad():
+        warnings.simplefilter("ignore")  # the tracer's warnings are not the user's business
+        torch.onnx.export(
+            module,
+            (example,),
+            buffer,  # type: ignore[arg-type]  # a file object is taken as well as a path
+            input_names=[input_name],
+            output_names=output_names,
+            dynamic_axes=dynamic_axes,
+            opset_version=opset,
+            dynamo=False,
+        )
+    return buffer.getvalue()
+
+
 def _export(encoder: nn.Module, example: Tensor) -> bytes:
     """``encoder`` (eval mode, float32) as ONNX bytes, batch, height and width dynamic."""
     names = [f"stage{i}" for i in range(STAGES)]
     dims = {0: "batch", 2: "height", 3: "width"}
-    buffer = io.BytesIO()
-    wrapper = _Stages(encoder).eval()
-    with warnings.catch_warnings(), torch.no_grad():
-        warnings.simplefilter("ignore")  # the tracer's warnings are not the user's business
-        torch.onnx.export(
-            wrapper,
-            (example.float().contiguous(),),
-            buffer,  # type: ignore[arg-type]  # a file object is taken as well as a path
-            input_names=["x"],
-            output_names=names,
-            dynamic_axes={"x": dims, **dict.fromkeys(names, dims)},
-            opset_version=OPSET,
-            dynamo=False,
-        )
-    return buffer.getvalue()
+    axes = {"x": dims, **dict.fromkeys(names, dims)}
+    return to_onnx(_Stages(encoder).eval(), example.float().contiguous(), "x", names, axes)
 
 
 def _onnx_bytes(encoder: nn.Module, example: Tensor) -> bytes:
@@ -178,21 +192,9 @@ def export_graph(checkpoint: Path, role: Role, size: tuple[int, int]) -> bytes |
     w, h = size
     generator = torch.Generator().manual_seed(0)
     checks = [torch.rand(n, 3, h, w, generator=generator) for n in (2, 1)]
-    buffer = io.BytesIO()
     try:
-        with warnings.catch_warnings(), torch.no_grad():
-            warnings.simplefilter("ignore")  # the tracer's warnings are not the user's business
-            torch.onnx.export(
-                whole,
-                (checks[0],),
-                buffer,  # type: ignore[arg-type]  # a file object is taken as well as a path
-                input_names=["x"],
-                output_names=[name],
-                dynamic_axes={"x": {0: "batch"}, name: {0: "batch"}},
-                opset_version=OPSET,
-                dynamo=False,
-            )
-            data = buffer.getvalue()
+        with torch.no_grad():
+            data = to_onnx(whole, checks[0], "x", [name], {"x": {0: "batch"}, name: {0: "batch"}})
             run = session(data, 1)
             for x in checks:
                 gap = np.abs(run.run([name], {"x": x.numpy()})[0] - whole(x).numpy()).max()
