@@ -34,11 +34,13 @@ def cpu_model() -> str:
 def cpu_line() -> str:
     """The CPU, its vector capability as torch sees it and whether it runs bfloat16 natively:
     what every timing here depends on."""
-    from uprightnet.precision import cpu_runs_bf16, onednn_isa_cap
+    from uprightnet.precision import cpu_infers_bf16, cpu_runs_bf16, onednn_isa_cap
 
     capability = torch.backends.cpu.get_cpu_capability()
     isa = onednn_isa_cap()
-    native = "native bf16" if cpu_runs_bf16() else "no native bf16"
+    native = "no native bf16"
+    if cpu_runs_bf16():
+        native = "native bf16, AMX" if cpu_infers_bf16() else "native bf16, no AMX"
     return f"{cpu_model()} | capability {capability}{f' (oneDNN {isa})' if isa else ''} | {native}"
 
 

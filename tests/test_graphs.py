@@ -117,7 +117,8 @@ def test_graphs_and_torch_give_the_same_estimate(cache, monkeypatch):
 
 
 def test_an_estimate_from_cached_graphs_never_imports_torch(cache):
-    """A new process (as a cold ``uprightnet predict``) with the graphs cached: torch stays unloaded."""
+    """A new process (as a cold ``uprightnet predict``) with the graphs cached: torch stays unloaded,
+    on a CPU whose rule is float32 (forced so here: on an AMX host the rule is torch's bfloat16)."""
     K = json.dumps(example_truth()["K"])
     code = (
         "import sys, json, numpy as np\n"
@@ -127,7 +128,7 @@ def test_an_estimate_from_cached_graphs_never_imports_torch(cache):
         f"e = Estimator().estimate({str(example_path())!r}, K=np.array(json.loads({K!r})))\n"
         "print('torch' in sys.modules)\n"
     )
-    env = {**os.environ, "UPRIGHTNET_CACHE": str(cache)}
+    env = {**os.environ, "UPRIGHTNET_CACHE": str(cache), "ONEDNN_MAX_CPU_ISA": "AVX2"}
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=False)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == "False"

@@ -251,7 +251,9 @@ def test_export_onnx_matches_torch(tmp_path, capsys, checkpoint):
             up_onnx = solve_from_maps(*(torch.from_numpy(m) for m in outs))
         with torch.no_grad():
             up_torch = model(x).up
-        angle = math.degrees(math.acos(min(1.0, float((up_onnx * up_torch).sum()))))
+        a, b = up_onnx.double().reshape(3), up_torch.double().reshape(3)
+        # atan2 in float64: acos of a float32 dot product cannot tell less than 0.02 deg (one ulp)
+        angle = math.degrees(math.atan2(float(torch.linalg.cross(a, b).norm()), float(a @ b)))
         assert angle < 0.01
 
 
