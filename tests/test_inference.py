@@ -246,7 +246,7 @@ def test_a_second_network_is_asked_where_the_mirror_image_is():
     lined = fresh.estimate(room, K=K)
     assert not lined.weak and "second_model" not in fresh.networks.loaded()  # good lines: not even loaded
     with pytest.raises(ValueError, match="quarter-turn classifier"):
-        Estimator(second_model="orientation-lite0").estimate(blank, K=K)
+        Estimator(second_model="orientation-lite1").estimate(blank, K=K)
 
 
 def test_one_photo_and_a_batch_give_the_same_estimate(estimator, tmp_path):

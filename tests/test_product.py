@@ -259,7 +259,7 @@ def test_export_onnx_matches_torch(tmp_path, capsys, checkpoint):
 
 def test_export_refuses_a_classifier_in_one_line(tmp_path, capsys):
     pytest.importorskip("onnx")
-    assert main(["export", "--onnx", str(tmp_path / "c.onnx"), "--checkpoint", "orientation-lite0"]) == 2
+    assert main(["export", "--onnx", str(tmp_path / "c.onnx"), "--checkpoint", "orientation-lite1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "ONNX export covers" in err[0]
     assert not (tmp_path / "c.onnx").exists()

@@ -310,13 +310,13 @@ def test_solver_edges():
     assert float(pitch) == 0 and float(roll) == 0
 
 
-@pytest.mark.parametrize("name", [None, "real-lite0-turns", "orientation-lite0"])
+@pytest.mark.parametrize("name", [None, "real-lite0-turns", "orientation-lite1"])
 def test_model_input_checks(name):
     """Every shipped kind (the default regression, UprightNet, the quarter-turn classifier)."""
     from uprightnet.registry import load_model
 
     model = load_model(name)
-    run = model.turn_logits if name == "orientation-lite0" else (lambda image: model(image).up)
+    run = model.turn_logits if name == "orientation-lite1" else (lambda image: model(image).up)
     x = torch.rand(1, 3, 64, 64)
     with pytest.raises(TypeError, match="float"):
         run((x * 255).to(torch.uint8))

@@ -21,7 +21,7 @@ MODELS = {
     "real-lite0-turns": "uprightnet-real-lite0-turns.pt",
     "real-lite0-reg": "uprightnet-real-lite0-reg.pt",
     "synthetic-r18": "uprightnet-synthetic-r18.pt",
-    "orientation-lite0": "uprightnet-orientation-lite0.pt",
+    "orientation-lite1": "uprightnet-orientation-lite1.pt",
 }
 """Registry names -> files in ``uprightnet/weights``; see ``docs/model-card.md`` (and its appendix,
 ``docs/model-lineage.md``)."""
@@ -35,7 +35,7 @@ photos than the UprightNet below, and faster)."""
 DEFAULT_MAPS_MODEL = "real-lite0-turns"
 """The UprightNet whose per-pixel maps (surface frames, layout, weights) the estimator returns on
 request, since the default up-vector network has none."""
-DEFAULT_ORIENTATION_MODEL = "orientation-lite0"
+DEFAULT_ORIENTATION_MODEL = "orientation-lite1"
 """The quarter-turn classifier the estimator asks whether a photo is sideways (int8 weights)."""
 
 
