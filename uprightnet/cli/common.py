@@ -103,8 +103,7 @@ def add_look_arguments(p: argparse.ArgumentParser) -> None:
         "--precision",
         choices=PRECISIONS,
         default=None,
-        help="the networks' precision (default auto: bfloat16 on a CPU that runs it natively, "
-        "AMX or AVX-512 BF16, float32 elsewhere)",
+        help="the networks' precision (default auto: bfloat16 on a CPU with AMX, float32 elsewhere)",
     )
 
 

@@ -38,10 +38,10 @@ class EstimatorConfig:
     height): 4:3, the shape every network here learnt from, so that a portrait or a 16:9 photo
     gives it its 4:3 middle (a centred crop keeps the up vector); ``None``: the whole photo."""
     precision: Precision = "auto"
-    """The networks' precision: ``auto`` (bfloat16 autocast on a CPU that runs it natively, AMX
-    or AVX-512 BF16; float32 on every other CPU, which would emulate it ten times slower, and on
-    CUDA), ``fp32`` or ``bf16`` (:mod:`uprightnet.precision`). The solver always runs in float32
-    or better."""
+    """The networks' precision: ``auto`` (bfloat16 autocast on a CPU with AMX; float32 on every
+    other CPU: one without native bfloat16 would emulate it ten times slower, and on AVX-512 BF16
+    without AMX the float32 graphs are twice as fast; float32 on CUDA), ``fp32`` or ``bf16``
+    (:mod:`uprightnet.precision`). The solver always runs in float32 or better."""
     runtime: Runtime = "auto"
     """What runs the networks: ``onnx`` (ONNX Runtime, the same numbers in float32: the default
     networks as whole graphs, so that torch is never imported, :mod:`uprightnet.inference.graphs`;

@@ -121,7 +121,7 @@ class Networks:
         if config.runtime == "onnx" and not (fits and onnx_available()):
             raise ValueError(
                 "runtime onnx needs onnxruntime installed, the CPU, float32 (precision fp32, or auto "
-                "on a CPU without native bfloat16) and a network that takes the image alone"
+                "on a CPU without AMX) and a network that takes the image alone"
             )
         if config.runtime == "torch" or not fits or not onnx_available():
             return model
