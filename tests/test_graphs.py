@@ -24,6 +24,7 @@ from uprightnet.registry import (
     resolve,
 )
 
+SIDE = EstimatorConfig().orientation_side  # the classifier's squares, as the estimator sizes them
 pytestmark = pytest.mark.skipif(not graphs.onnx_available(), reason="onnx and onnxruntime not installed")
 
 
@@ -35,7 +36,7 @@ def cache(tmp_path_factory) -> Path:
         mp.setenv("UPRIGHTNET_CACHE", str(path))
         for role, name, size in (
             ("up", DEFAULT_MODEL, (256, 192)),
-            ("turns", DEFAULT_ORIENTATION_MODEL, (192, 192)),
+            ("turns", DEFAULT_ORIENTATION_MODEL, (SIDE, SIDE)),
         ):
             assert graphs.load_graph(resolve(name), role, size, export=export_graph) is not None
     return path
@@ -56,8 +57,8 @@ def test_the_up_graph_gives_torchs_up_vectors(cache, monkeypatch):
 
 def test_the_turns_graph_gives_torchs_logits(cache, monkeypatch):
     monkeypatch.setenv("UPRIGHTNET_CACHE", str(cache))
-    graph = graphs.load_graph(resolve(DEFAULT_ORIENTATION_MODEL), "turns", (192, 192))
-    x = torch.rand(4, 3, 192, 192, generator=torch.Generator().manual_seed(4))
+    graph = graphs.load_graph(resolve(DEFAULT_ORIENTATION_MODEL), "turns", (SIDE, SIDE))
+    x = torch.rand(4, 3, SIDE, SIDE, generator=torch.Generator().manual_seed(4))
     with torch.no_grad():
         want = load_model(DEFAULT_ORIENTATION_MODEL).turn_logits(x).numpy()
     np.testing.assert_allclose(graph(x.numpy())["logits"], want, atol=1e-4)

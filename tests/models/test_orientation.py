@@ -116,3 +116,12 @@ def test_the_estimator_asks_the_classifier_about_the_photos_centre_square(tmp_pa
     np.testing.assert_allclose(reused, estimator.turn_probabilities(photo, views=3), rtol=1e-4, atol=1e-6)
     with pytest.raises(ValueError, match="quarter-turn classifier"):
         _ = Estimator(EstimatorConfig(model=str(path))).model
+
+
+@pytest.mark.parametrize("hw", [(7, 7), (6, 6), (5, 9), (1, 3)])
+def test_grid_pool_is_adaptive_average_pooling_at_any_size(hw):
+    """A 224-pixel square gives a 7 x 7 map: its cells overlap, as adaptive pooling's do."""
+    from uprightnet.models.uprightnet import grid_pool
+
+    x = torch.randn(3, 8, *hw, generator=torch.Generator().manual_seed(0))
+    torch.testing.assert_close(grid_pool(x), torch.nn.functional.adaptive_avg_pool2d(x, 2).flatten(1))

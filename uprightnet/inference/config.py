@@ -114,8 +114,9 @@ class EstimatorConfig:
     network), asked about the centre square as it is (``turn_glance``), then where that leaves
     doubt about all four turns of squares of the photo (``orientation_views``);
     ``None``: the network's own orientation head, when it has one."""
-    orientation_side: int = 192
-    """The side, in pixels, each square is resized to for the classifier."""
+    orientation_side: int = 224
+    """The side, in pixels, each square is resized to for the classifier: 224, the side
+    ``orientation-lite1`` learnt on (docs/experiments/2026-12-24-a-deeper-classifier.md)."""
     orientation_views: int = 3
     """How many squares along the photo's long side the classifier looks at (1: the centre one)."""
     turn_recheck: float = 0.8
@@ -136,7 +137,7 @@ class EstimatorConfig:
     in doubt. ``None``: always the four looks."""
     turn_glance_side: int | None = None
     """The side, in pixels, of the glance's square (``None``: ``orientation_side``, as the four looks')."""
-    turn_threshold: float = 0.9
+    turn_threshold: float = 0.95
     """The probability of one non-zero quarter-turn needed to turn the photo (with
     ``classifier_turn_weight``: the setting among weights 1-4 and thresholds 0.9-0.995 that finds
     the most turned photos of the held-out upright photos, ``upright_photos:val``, where no

@@ -393,13 +393,19 @@ def centre_square(x: Tensor) -> Tensor:
 
 
 def grid_pool(deepest: Tensor) -> Tensor:
-    """``(B, C, h, w)`` -> ``(B, C * g * g)`` averages over a ``g x g`` grid, float32 (a plain
-    average pool where the grid divides the map, the same numbers in a form ONNX can export)."""
+    """``(B, C, h, w)`` -> ``(B, C * g * g)`` averages over a ``g x g`` grid, float32: the cells of
+    ``adaptive_avg_pool2d`` (cell ``i`` spans ``floor(i h / g)`` to ``ceil((i + 1) h / g)``, so
+    they overlap where ``g`` does not divide the map, as a 224-pixel square's 7 x 7 map), in
+    forms ONNX can export at any size (a plain average pool where the grid divides the map)."""
     g = ORIENTATION_GRID
     h, w = (int(n) for n in deepest.shape[-2:])
+    x = deepest.float()
     if h % g == 0 and w % g == 0:
-        return F.avg_pool2d(deepest.float(), (h // g, w // g)).flatten(1)
-    return F.adaptive_avg_pool2d(deepest.float(), g).flatten(1)
+        return F.avg_pool2d(x, (h // g, w // g)).flatten(1)
+    rows = [(i * h // g, -(-(i + 1) * h // g)) for i in range(g)]
+    cols = [(j * w // g, -(-(j + 1) * w // g)) for j in range(g)]
+    cells = [x[:, :, r0:r1, c0:c1].mean(dim=(2, 3)) for r0, r1 in rows for c0, c1 in cols]
+    return torch.stack(cells, dim=-1).flatten(1)
 
 
 def solve_from_maps(frames: Tensor, layout: Tensor, weights: Tensor, mask: Tensor | None = None) -> Tensor:
