@@ -125,16 +125,18 @@ class EstimatorConfig:
     probability. 0.8, the lowest tried (0.99 before), asks the other squares of 0-13% of the upright
     photos of the held-out and dev sets instead of 0-24%, with the same turns found and none made
     wrongly (docs/experiments/2026-12-24-fewer-rechecks.md)."""
-    turn_glance: float | None = 0.7
+    turn_glance: float | None = 0.98
     """The classifier first looks once at the centre square as it is (a quarter of its four
     looks' cost); where that answer, weighted and times ``turn_prior`` as in the decision, gives
     upright at least this probability, the photo is upright without the four looks
     (:func:`~uprightnet.inference.turns.glance_decision`): a glance never turns a photo, it can
-    only miss a turned one. 0.7, the lowest bar within the rule's drops, settles 82-94% of the
-    upright photos of the held-out and dev sets (0.9: 73-92%) and misses 2 of the 834 turned
-    held-out photos that the four looks find (docs/experiments/2026-12-24-a-glance-first.md,
-    2026-12-24-a-lower-glance-bar.md). Above ``turn_doubt``, so a photo settled at a glance is never
-    in doubt. ``None``: always the four looks."""
+    only miss a turned one. 0.98, the lowest bar within the glance rule's drops for
+    ``orientation-lite1`` (``python -m benchmarks.turn_glance``), settles 66-98% of the upright
+    photos of the held-out and dev sets and misses 2 of the 834 turned held-out photos that the
+    four looks find (0.7 for the classifier before it, at which this one misses 10;
+    docs/experiments/2026-12-24-a-glance-first.md, 2026-12-24-a-lower-glance-bar.md,
+    2026-12-24-a-deeper-classifier.md). Above ``turn_doubt``, so a photo settled at a glance is
+    never in doubt. ``None``: always the four looks."""
     turn_glance_side: int | None = None
     """The side, in pixels, of the glance's square (``None``: ``orientation_side``, as the four looks')."""
     turn_threshold: float = 0.95
