@@ -3,7 +3,8 @@ lines, solver; idle, and with other CPU-bound processes beside it.
 
 Run: ``python -m benchmarks.hybrid [--image PHOTO] [--method hybrid] [--repeats 20] [--no-k]
 [--mirror always|weak|never] [--checkpoint NAME] [--second-model NAME] [--lsd-strips N]
-[--upscale F] [--lines-max-pixels N] [--exif-turned] [--precision auto|fp32|bf16]
+[--upscale F] [--lines-max-pixels N] [--exif-turned] [--orientation-model NAME]
+[--orientation-side PX] [--turn-glance BAR] [--precision auto|fp32|bf16]
 [--runtime auto|torch|onnx] [--threads N] [--busy N]``.
 Without ``--image`` it uses the first photo of ``../shared/realdata/yud_train`` (640x480, with its
 ``K``) when that folder exists, else a synthetic room rendered on the spot. The header names the
@@ -21,6 +22,8 @@ photo overlap the network) and in one worker process a core (``workers``), which
 ``--lines-max-pixels 0`` searches it at full resolution. ``--exif-turned`` stores the photo turned
 by a quarter-turn with the EXIF orientation tag (6) that turns it back, as a phone held upright
 writes it: the estimator takes the tag's word and does not ask the quarter-turn classifier.
+``--orientation-model`` and ``--orientation-side`` time another quarter-turn classifier (its
+glance is the orientation stage; ``--turn-glance 0`` times its four looks instead).
 To see an AVX2-only CPU on one with AVX-512 or AMX: ``ATEN_CPU_CAPABILITY=avx2
 ONEDNN_MAX_CPU_ISA=AVX2 python -m benchmarks.hybrid`` (torch then counts the CPU as one without
 native bfloat16, so ``auto`` runs float32 on ONNX Runtime, whose kernels the variables do not cap).
@@ -130,6 +133,17 @@ def main() -> None:
         default=EstimatorConfig.turn_glance,
         help="EstimatorConfig.turn_glance (0: none, the classifier's four looks always)",
     )
+    parser.add_argument(
+        "--orientation-model",
+        default=EstimatorConfig.orientation_model,
+        help="the quarter-turn classifier (registry name or checkpoint)",
+    )
+    parser.add_argument(
+        "--orientation-side",
+        type=int,
+        default=EstimatorConfig.orientation_side,
+        help="EstimatorConfig.orientation_side: its squares' side, px",
+    )
     parser.add_argument("--precision", choices=PRECISIONS, default=EstimatorConfig.precision)
     parser.add_argument("--runtime", choices=RUNTIMES, default=EstimatorConfig.runtime)
     parser.add_argument(
@@ -168,13 +182,18 @@ def main() -> None:
             runtime=args.runtime,
             threads=args.threads,
             turn_glance=args.turn_glance or None,
+            orientation_model=args.orientation_model,
+            orientation_side=args.orientation_side,
         )
         estimator = Estimator(config)
         given = None if args.no_k or K is None else np.asarray(K)
         for _ in range(3):  # warm-up (model load, first-call allocations)
             est = estimator.estimate(image, K=given)
         print(network_line(estimator))
-        print(f"# quarter-turn classifier: glance {config.turn_glance or 'none'}")
+        print(
+            f"# quarter-turn classifier: {config.orientation_model}, {config.orientation_side} px squares, "
+            f"glance {config.turn_glance or 'none'}"
+        )
         print(
             f"# image {image.name} {est.width}x{est.height}, focal {est.focal_px:.1f} px ({est.focal_source})"
         )
