@@ -8,8 +8,11 @@ fields make one candidate: ``lsd_scale=0.6,lines_max_pixels=none``).
 Every candidate and the default are run by :func:`uprightnet.evaluation.run.predict_set` (the
 predictions kept under ``OUT/NAME/SET-INTRINSICS``, so a run resumes) and scored; prints, per set and
 ``K`` given or hidden, the mean and median angular error (degrees), with ``K`` hidden the median
-error of the focal length used (``|log f / f_true|``), and the seconds per photo (the evaluation's
-own timing, one process, one thread).
+error of the focal length used (``|log f / f_true|``), the share of photos more than 5 deg off,
+the calibration (pitch / roll errors within one and two predicted sigmas), and the seconds per photo
+(the evaluation's own timing, one process, one thread). Where ``method=network`` is one of the
+candidates, the last column counts the photos on which each setting is more than 3 deg further
+from the truth than the network alone (issue 39's measure).
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ import torch
 
 from benchmarks.common import header, seconds_per_photo
 from uprightnet.data.manifest import read_manifest
-from uprightnet.evaluation.run import predict_set, score_predictions
+from uprightnet.evaluation.run import calibration, matched_errors, predict_set, score_errors
 from uprightnet.inference import Estimator, EstimatorConfig
 
 
@@ -80,8 +83,12 @@ def main() -> None:
     torch.set_num_threads(1)
     candidates = {"default": EstimatorConfig()} | {t: parse_candidate(t) for t in args.tries}
     print(header("the default beside other settings"))
-    print("| setting | set | K | mean | median | focal error (median abs log) | s / photo |")
-    print("|---|---|---|---|---|---|---|")
+    print(
+        "| setting | set | K | mean | median | > 5 deg | within 1 sigma | within 2 sigma "
+        "| focal error (median abs log) | s / photo | > network + 3 deg |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    outputs: dict[tuple[str, str, str], Path] = {}
     for name, config in candidates.items():
         estimator = Estimator(config)
         for folder in map(Path, args.sets):
@@ -89,12 +96,36 @@ def main() -> None:
                 out = args.out / name.replace("/", "_") / f"{folder.name}-{intrinsics}" / "predictions.csv"
                 if not out.exists():
                     predict_set(estimator, folder, out, intrinsics=intrinsics)  # type: ignore[arg-type]
-                scored = score_predictions(out, folder)["all"]
+                outputs[name, folder.name, intrinsics] = out
+    for folder in map(Path, args.sets):
+        for intrinsics in args.intrinsics:
+            reference = outputs.get(("method=network", folder.name, intrinsics))
+            ref = None
+            if reference is not None:
+                scored_ref, _, err_ref = matched_errors(reference, folder)
+                ref = dict(zip((e.id for e in scored_ref), err_ref["angle"], strict=True))
+            for name in candidates:
+                out = outputs[name, folder.name, intrinsics]
+                scored, total, errors = matched_errors(out, folder)
+                m = score_errors(folder.name, scored, total, errors)["all"]
+                cal = calibration(out, scored, errors) or {}
+                nan = float("nan")
+                within = [
+                    " / ".join(f"{cal.get(f'{a}_within_{n}sigma', nan):.2f}" for a in ("pitch", "roll"))
+                    for n in (1, 2)
+                ]
+                over = float(np.mean(errors["angle"] > 5.0)) if len(scored) else nan
+                worse = "-"
+                if ref is not None:
+                    pairs = zip(scored, errors["angle"], strict=True)
+                    worse = str(sum(int(a > ref[e.id] + 3.0) for e, a in pairs))
                 k = "given" if intrinsics == "manifest" else "hidden"
                 focal = "-" if intrinsics == "manifest" else f"{median_focal_error(out, folder):.4f}"
+                seconds = seconds_per_photo(out.parent)
                 print(
-                    f"| {name} | {folder.name} | {k} | {scored['angle_mean_deg']:.3f} "
-                    f"| {scored['angle_median_deg']:.3f} | {focal} | {seconds_per_photo(out.parent):.3f} |",
+                    f"| {name} | {folder.name} | {k} | {m['angle_mean_deg']:.3f} "
+                    f"| {m['angle_median_deg']:.3f} | {over:.3f} | {within[0]} | {within[1]} | {focal} "
+                    f"| {seconds:.3f} | {worse} |",
                     flush=True,
                 )
 

@@ -1,7 +1,11 @@
-"""Stage one of a spatial head (``model.spatial_head``): the heads fitted on a frozen encoder.
+"""New heads of a regression network fitted on its frozen encoder: stage one of a spatial head
+(``model.spatial_head``), or the uncertainty head (``model.uncertainty``) alone.
 
 Run: ``python scripts/fit_spatial_head.py configs/cpu-real-reg-spatial.yaml --source real-lite0-reg``
-(writes the config's ``init``, where ``uprightnet train`` then starts the whole network from).
+(writes the config's ``init``, where ``uprightnet train`` then starts the whole network from), or
+``python scripts/fit_spatial_head.py configs/cpu-real-reg-uncertainty.yaml --source real-lite0-reg
+--only log_scale`` (only the layers whose names contain ``log_scale`` learn: the angles stay the
+source's to the last bit, and the head learns the Laplace scale of their errors).
 
 The source network's weights go into the config's model (the spatial head starting at zero, see
 ``Trainer.init_from``); its encoder stays as it is. The deepest features of ``--data-epochs``
@@ -62,12 +66,15 @@ def main() -> None:
     parser.add_argument("--lr", type=float, default=1e-3)
     parser.add_argument("--weight-decay", type=float, default=1e-4)
     parser.add_argument("--batch-size", type=int, default=64)
+    parser.add_argument("--only", default=None, help="fit only the parameters whose names contain this")
     parser.add_argument("overrides", nargs="*", help="key.sub=value, as for uprightnet train")
     args = parser.parse_intermixed_args()
     config = load_train_config(args.config, args.overrides)
     out = args.out or config.init
-    if not config.model.spatial_head or out is None:
-        parser.error("the config needs model.spatial_head > 0, and an init (or --out) to write")
+    if not (config.model.spatial_head or config.model.uncertainty) or out is None:
+        parser.error(
+            "the config needs model.spatial_head > 0 or model.uncertainty, and an init (or --out) to write"
+        )
     torch.manual_seed(config.seed)
     trainer = Trainer(config)
     trainer.init_from(args.source)
@@ -76,29 +83,37 @@ def main() -> None:
     print("validation before:", trainer.evaluate())
     feats, ups, Ks = cached_features(trainer, args.data_epochs)
     size = (config.data.width, config.data.height)
-    heads = [p for n, p in model.named_parameters() if not n.startswith("encoder.")]
+    heads = [
+        p
+        for n, p in model.named_parameters()
+        if not n.startswith("encoder.") and (args.only is None or args.only in n)
+    ]
+    if not heads:
+        parser.error(f"no parameter of the network's heads has {args.only!r} in its name")
+    for p in model.parameters():
+        p.requires_grad_(any(p is h for h in heads))
     optimizer = torch.optim.AdamW(heads, lr=args.lr, weight_decay=args.weight_decay)
     per_epoch = len(feats) // args.batch_size
     schedule = torch.optim.lr_scheduler.OneCycleLR(
         optimizer, args.lr, total_steps=args.epochs * per_epoch, pct_start=0.1
     )
     for epoch in range(args.epochs):
-        model.train()
+        model.train(args.only is None)  # fitting part of a head: the rest answers as it does deployed
         model.encoder.eval()  # its batch norm statistics stay the source's
         order, total = torch.randperm(len(feats)), 0.0
         for i in range(per_epoch):
             idx = order[i * args.batch_size : (i + 1) * args.batch_size]
             pred = model.from_features(feats[idx].to(trainer.device), size)
-            loss = baseline_losses(pred, ups[idx].to(trainer.device), Ks[idx].to(trainer.device), size)[
-                "loss"
-            ]
+            terms = baseline_losses(pred, ups[idx].to(trainer.device), Ks[idx].to(trainer.device), size)
+            loss = terms["nll"] if args.only == "log_scale" else terms["loss"]
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
             schedule.step()
             total += loss.item()
         mean = total / per_epoch
-        print(f"heads: epoch {epoch}, loss {mean:.4f} ({math.degrees(mean):.2f} deg L1)")
+        l1 = "" if args.only else f" ({math.degrees(mean):.2f} deg L1)"
+        print(f"heads: epoch {epoch}, loss {mean:.4f}{l1}")
     print("validation after:", trainer.evaluate())
     save_checkpoint(
         out,

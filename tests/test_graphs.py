@@ -47,10 +47,15 @@ def test_the_up_graph_gives_torchs_up_vectors(cache, monkeypatch):
     graph = graphs.load_graph(resolve(DEFAULT_MODEL), "up", (256, 192))
     x = torch.rand(3, 3, 192, 256, generator=torch.Generator().manual_seed(3))
     with torch.no_grad():
-        want = torch.nn.functional.normalize(load_model(DEFAULT_MODEL)(x).up.double(), dim=-1).numpy()
-    got = graph(x.numpy())["up"]
+        pred = load_model(DEFAULT_MODEL)(x)
+        want = torch.nn.functional.normalize(pred.up.double(), dim=-1).numpy()
+    out = graph(x.numpy())
+    got = out["up"]
     assert got.dtype == np.float64 and got.shape == (3, 3)
     np.testing.assert_allclose(got, want, atol=1e-5)
+    # the default network says how sure it is, and its graph says the same
+    assert out["sigma"].shape == (3, 2) and (out["sigma"] > 0).all()
+    np.testing.assert_allclose(out["sigma"], pred.sigma.double().numpy(), rtol=1e-4)
     with pytest.raises(ValueError, match="takes"):
         graph(x[..., :224].numpy())  # another size: another graph
 

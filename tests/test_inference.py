@@ -770,3 +770,42 @@ def test_the_field_of_view_comes_with_its_uncertainty():
     j = found.to_json()
     assert j["fov_deg"] == pytest.approx(found.fov_deg, abs=1e-3)
     assert j["sigma_fov_deg"] == pytest.approx(found.sigma_fov_deg, abs=1e-3)
+
+
+def test_the_network_says_how_sure_it_is_and_the_network_method_reports_it():
+    from uprightnet.examples import example_path
+
+    photo = example_path()
+    network = Estimator(EstimatorConfig(method="network")).estimate(photo)
+    assert network.network_sigma is not None and all(0 < s < math.radians(60) for s in network.network_sigma)
+    assert (network.sigma_pitch, network.sigma_roll) == network.network_sigma  # its own, not the prior's
+    said = network.to_json()["network_sigma_deg"]
+    assert said == [round(math.degrees(s), 4) for s in network.network_sigma]
+    hybrid = Estimator(EstimatorConfig()).estimate(photo)
+    assert hybrid.network_sigma is not None and not hybrid.weak
+    assert hybrid.sigma_pitch < network.sigma_pitch  # the lines' answer, not the network's width
+    # a network that gives no sigma (the UprightNet) leaves it None, and its prior's width stands
+    other = Estimator(EstimatorConfig(method="network", model="real-lite0-turns")).estimate(photo)
+    assert other.network_sigma is None and other.sigma_pitch == pytest.approx(math.radians(10.0))
+
+
+def test_the_prior_width_follows_the_network_only_where_asked():
+    from uprightnet.inference.estimator import _NetworkAnswer, _prior_sigma_deg
+
+    sure = _NetworkAnswer(np.array([0.0, -1.0, 0.0]), sigma=np.radians([1.0, 1.0]))
+    unsure = replace(sure, sigma=np.radians([30.0, 40.0]))
+    config = EstimatorConfig()
+    assert _prior_sigma_deg(sure, config) == config.prior_sigma_deg  # the default: one width
+    scaled = replace(config, network_prior_scale=3.0)
+    assert _prior_sigma_deg(sure, scaled) == pytest.approx(3.0)
+    assert _prior_sigma_deg(unsure, scaled) == config.network_prior_range_deg[1]
+    assert _prior_sigma_deg(replace(sure, sigma=None), scaled) == config.prior_sigma_deg
+    assert _prior_sigma_deg(replace(sure, sigma=np.radians([0.1, 0.1])), scaled) == 2.0
+    with pytest.raises(ValueError, match="network_prior_scale"):
+        EstimatorConfig(network_prior_scale=0.0)
+    with pytest.raises(ValueError, match="network_prior_range_deg"):
+        EstimatorConfig(network_prior_range_deg=(5.0, 1.0))
+    # the two looks' answers are averaged, and so are their sigmas
+    both = sure.averaged(replace(unsure, up=np.array([0.0, -1.0, 0.1]) / math.hypot(1, 0.1)))
+    np.testing.assert_allclose(both.sigma, np.radians([15.5, 20.5]))
+    assert abs(float(np.linalg.norm(both.up)) - 1) < 1e-12

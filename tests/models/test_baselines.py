@@ -6,11 +6,11 @@ import pytest
 import torch
 
 from tests.helpers import tiny_train_config
-from uprightnet.geometry import horizon_parameters
+from uprightnet.geometry import horizon_parameters, pitch_roll_from_up
 from uprightnet.inference import Estimator, EstimatorConfig, input_intrinsics, prepare_image
 from uprightnet.lines.focal import intrinsics
 from uprightnet.models import ModelConfig, build_model
-from uprightnet.models.baselines import BINS, RANGES, BaselineNet, bin_centres, bin_index
+from uprightnet.models.baselines import BINS, RANGES, BaselineNet, baseline_losses, bin_centres, bin_index
 from uprightnet.training.loop import Trainer
 
 HEADS = ["regression", "deephorizon", "holdgeoffroy"]
@@ -173,3 +173,46 @@ def test_the_spatial_head_is_for_the_baseline_heads():
     with pytest.raises(ValueError, match="spatial_head"):
         ModelConfig(head="regression", spatial_head=-1)
     assert ModelConfig(head="deephorizon", spatial_head=8).spatial_head == 8
+
+
+def test_the_uncertainty_head_says_how_sure_and_leaves_the_angles_to_l1():
+    torch.manual_seed(0)
+    config = ModelConfig(head="regression", norm="group", spatial_head=4, uncertainty=True)
+    model = build_model(config).eval()
+    image = torch.rand(3, 3, 96, 128)
+    with torch.no_grad():
+        pred = model(image)
+    # a new head: the same scale for every photo, sqrt(2) b with b = 2 deg
+    assert pred.sigma is not None and pred.sigma.shape == (3, 2)
+    torch.testing.assert_close(pred.sigma, torch.full((3, 2), math.sqrt(2) * math.radians(2.0)))
+    up = torch.nn.functional.normalize(torch.randn(3, 3), dim=-1)
+    K = torch.eye(3).expand(3, 3, 3)
+    model.train()
+    pred = model(image)
+    losses = baseline_losses(pred, up, K, (128, 96))
+    assert set(losses) == {"loss", "l1", "nll"}
+    # the likelihood's gradient reaches the scale, never the angles: theirs is L1's alone
+    grad_total = torch.autograd.grad(losses["loss"], pred.outputs["angles"], retain_graph=True)[0]
+    grad_l1 = torch.autograd.grad(losses["l1"], pred.outputs["angles"], retain_graph=True)[0]
+    torch.testing.assert_close(grad_total, grad_l1)
+    grad_scale = torch.autograd.grad(losses["nll"], pred.outputs["log_scale"])[0]
+    assert float(grad_scale.abs().max()) > 0
+    # the Laplace likelihood is least where each b is the mean absolute error of its angle
+    model.eval()
+    with torch.no_grad():
+        angles = model(image).outputs["angles"]
+    err = (angles - torch.stack(pitch_roll_from_up(up), 1)).abs().mean(0)
+
+    def nll_at(factor: float) -> float:
+        with torch.no_grad():
+            model.heads["log_scale"].bias.copy_((err * factor).log())
+            return float(baseline_losses(model(image), up, K, (128, 96))["nll"])
+
+    assert nll_at(1.0) < min(nll_at(0.6), nll_at(1.6))
+
+
+def test_the_uncertainty_head_is_for_the_regression():
+    with pytest.raises(ValueError, match="uncertainty"):
+        ModelConfig(head="deephorizon", uncertainty=True)
+    plain = build_model(ModelConfig(head="regression", norm="group")).eval()
+    assert plain(torch.rand(1, 3, 64, 64)).sigma is None

@@ -86,6 +86,24 @@ class _Prepared:
         return self
 
 
+@dataclass
+class _NetworkAnswer:
+    """What the up-vector network says about a photo (:meth:`Estimator._network`)."""
+
+    up: np.ndarray  # (3,) unit up vector, the mean of its looks
+    maps: dict[str, np.ndarray] | None = None  # on request (see _network)
+    turns: np.ndarray | None = None  # (4,) its orientation head's quarter-turn probabilities
+    sigma: np.ndarray | None = None  # (2,) pitch and roll standard deviations (radians), where it gives them
+
+    def averaged(self, other: _NetworkAnswer) -> _NetworkAnswer:
+        """This answer's up vector averaged with ``other``'s (the mirror image's, a second network's),
+        and their standard deviations (the mean of those given: two looks at one photo are not
+        independent, so averaging them claims no more certainty)."""
+        sigmas = [a.sigma for a in (self, other) if a.sigma is not None]
+        sigma = np.mean(sigmas, axis=0) if sigmas else None
+        return replace(self, up=_mean_direction(np.stack([self.up, other.up])), sigma=sigma)
+
+
 _NETWORK_FIELDS = frozenset(
     ("model", "second_model", "maps_model", "orientation_model", "device", "precision", "runtime", "method")
 )
@@ -220,15 +238,17 @@ class Estimator:
         K: np.ndarray | None = None,
         looks: tuple[bool, ...] = (False,),
         role: str = "model",
-    ) -> tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None]:
+    ) -> _NetworkAnswer:
         """The network's up vector, its maps (on request: the network's own, an UprightNet's, else
-        those of :attr:`maps_model` for the first network) and its quarter-turn probabilities
-        ``(4,)`` (``None`` without an orientation head). ``K``: the photo's
+        those of :attr:`maps_model` for the first network), its quarter-turn probabilities
+        ``(4,)`` (``None`` without an orientation head) and its pitch and roll standard deviations
+        (``None`` from a network that gives none). ``K``: the photo's
         intrinsics, for a baseline that needs them (else it uses its own or the default FoV), and
         to put the answer of a network that does not take them into their frame
         (:attr:`EstimatorConfig.recentre`).
         ``looks``: one batch of the photo as it is (``False``) or mirrored (``True``); the up
-        vector is the mean of their answers, each mirrored back; maps and turns come from the first.
+        vector is the mean of their answers, each mirrored back, and the standard deviations the mean
+        of theirs; maps and turns come from the first.
         ``role``: which network (:data:`~uprightnet.inference.networks.ROLES`: ``model``, the
         default, or ``second_model``), as a graph where it has one."""
         t = time.perf_counter()
@@ -241,15 +261,18 @@ class Estimator:
         x0 = self._input(small)
         _, M, _ = mirror(np.eye(3), small.shape[1])
         x = np.concatenate([x0[..., ::-1] if m else x0 for m in looks])
-        pred = None
+        pred, sigmas = None, None
         if graph is not None:
-            ups = graph(x)["up"]
+            answer = graph(x)
+            ups, sigmas = answer["up"], answer.get("sigma")
         else:
             assert model is not None
             kwargs = self._intrinsics_input(model, rgb.shape[:2], K, looks, small.shape[1])
             with self._inference():
                 pred = model(self._tensor(x), **kwargs)
             ups = torch.nn.functional.normalize(pred.up.double().cpu(), dim=-1).numpy()
+            if getattr(pred, "sigma", None) is not None:
+                sigmas = pred.sigma.double().cpu().numpy()
         up = _mean_direction(np.stack([M @ u if m else u for u, m in zip(ups, looks, strict=True)]))
         if K is not None and self.config.recentre and not getattr(model, "takes_intrinsics", False):
             K_in = self._input_intrinsics(rgb.shape[:2], K)
@@ -264,7 +287,8 @@ class Estimator:
         if pred is not None and pred.orientation is not None:
             turns = torch.softmax(pred.orientation[0].double(), 0).cpu().numpy()
         times["network"] = times.get("network", 0.0) + time.perf_counter() - t
-        return up, out, turns
+        sigma = None if sigmas is None else np.asarray(sigmas, dtype=np.float64).mean(0)
+        return _NetworkAnswer(up, out, turns, sigma)
 
     def _maps_of(
         self, model: torch.nn.Module, x: np.ndarray, size: tuple[int, int], K: np.ndarray | None
@@ -298,37 +322,33 @@ class Estimator:
         return {"K": torch.cat([K_m if m else K_t for m in looks]).float().to(self.config.device)}
 
     def _mirrored_mean(
-        self, rgb: np.ndarray, up: np.ndarray, K: np.ndarray | None, times: dict[str, float]
-    ) -> np.ndarray:
-        """The mean direction of the network's ``up`` for the photo and its answer for the mirror
-        image, mirrored back (:attr:`EstimatorConfig.mirror` ``weak``), with the second network's
-        (:meth:`_second_opinion`)."""
-        up = _mean_direction(np.stack([up, self._network(rgb, False, times, K, (True,))[0]]))
-        return self._second_opinion(rgb, up, K, times)
+        self, rgb: np.ndarray, net: _NetworkAnswer, K: np.ndarray | None, times: dict[str, float]
+    ) -> _NetworkAnswer:
+        """The network's answer ``net`` for the photo averaged with its answer for the mirror
+        image, mirrored back (:attr:`EstimatorConfig.mirror` ``weak``), and with the second
+        network's (:meth:`_second_opinion`)."""
+        net = net.averaged(self._network(rgb, False, times, K, (True,)))
+        return self._second_opinion(rgb, net, K, times)
 
     def _second_opinion(
-        self, rgb: np.ndarray, up: np.ndarray, K: np.ndarray | None, times: dict[str, float]
-    ) -> np.ndarray:
-        """``up`` (the first network's answer) and the second network's for the photo and its
-        mirror image, weighted alike (:attr:`EstimatorConfig.second_model`); ``up`` without one."""
+        self, rgb: np.ndarray, net: _NetworkAnswer, K: np.ndarray | None, times: dict[str, float]
+    ) -> _NetworkAnswer:
+        """``net`` (the first network's answer) averaged with the second network's for the photo
+        and its mirror image, weighted alike (:attr:`EstimatorConfig.second_model`); ``net``
+        without one."""
         if self.config.second_model is None:
-            return up
-        other = self._network(rgb, False, times, K, (False, True), "second_model")[0]
-        return _mean_direction(np.stack([up, other]))
+            return net
+        return net.averaged(self._network(rgb, False, times, K, (False, True), "second_model"))
 
     def _with_second(
-        self,
-        rgb: np.ndarray,
-        net: tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None],
-        K: np.ndarray | None,
-        times: dict[str, float],
-    ) -> tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None]:
+        self, rgb: np.ndarray, net: _NetworkAnswer, K: np.ndarray | None, times: dict[str, float]
+    ) -> _NetworkAnswer:
         """``net``, the first network's answer from :meth:`_first_looks`, with the second network's
         averaged in where those looks include the mirror image (asked only once the photo's turn
         is settled: a photo found turned is looked at again upright)."""
         if len(self._first_looks()) == 1:
             return net
-        return self._second_opinion(rgb, net[0], K, times), net[1], net[2]
+        return self._second_opinion(rgb, net, K, times)
 
     def _first_looks(self) -> tuple[bool, ...]:
         """The network's looks before any line fit (``EstimatorConfig.mirror``)."""
@@ -524,7 +544,7 @@ class Estimator:
         rgb, loaded, times = prepared.rgb, prepared.loaded, dict(prepared.times)
         h, w = rgb.shape[:2]
         Kp, source = given_intrinsics((w, h), K, focal_px, fov_deg, loaded.focal_35mm if loaded else None)
-        net: tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None] | None = None
+        net: _NetworkAnswer | None = None
         if Kp is None and config.method == "hybrid" and config.estimate_focal:
             if self._camera_aware(rgb) and prepared.ready().segments is not None:
                 # a camera-aware network sees K: estimate the focal first, from the segments alone
@@ -536,7 +556,7 @@ class Estimator:
             net = self._network(rgb, return_maps, times, Kp, self._first_looks())
             exif_turned = loaded is not None and loaded.orientation != 1 and config.trust_exif_orientation
             if config.method != "lines" and config.detect_turns and not exif_turned:
-                turned, probs = self._turn_decision(rgb, net[2], times)
+                turned, probs = self._turn_decision(rgb, net.turns, times)
         prepared.ready()
         times.update(prepared.times)
         if turned:
@@ -623,19 +643,19 @@ class Estimator:
         prepared: _Prepared,
         Kp: np.ndarray | None,
         source: str,
-        net: tuple[np.ndarray, dict[str, np.ndarray] | None, np.ndarray | None] | None,
+        net: _NetworkAnswer | None,
         times: dict[str, float],
     ) -> Estimate:
         """Intrinsics (estimated when unknown), the line fit with the network's prior, the result."""
         config = self.config
         rgb, loaded, segments = prepared.rgb, prepared.loaded, prepared.segments
         h, w = rgb.shape[:2]
-        net_up, maps = (net[0], net[1]) if net is not None else (None, None)
+        net_up, maps = (net.up, net.maps) if net is not None else (None, None)
         K_network = Kp  # what the network saw
         if config.method == "lines":
             prior, prior_sigma = None, config.level_prior_sigma_deg
         else:
-            prior, prior_sigma = net_up, config.prior_sigma_deg
+            prior, prior_sigma = net_up, _prior_sigma_deg(net, config)
         t = time.perf_counter()
         looked = times.get("resize", 0.0) + times.get("network", 0.0)  # a second look is not the solver's
         rests_on_network = config.mirror == "weak" and config.method == "hybrid"
@@ -648,17 +668,22 @@ class Estimator:
                 Kp, source = intrinsics(self.default_focal(w, h), w, h), "default"
         if segments is None:
             assert net_up is not None or config.method == "network"
-            if rests_on_network and net_up is not None:
-                net_up = self._mirrored_mean(rgb, net_up, K_network, times)
+            if rests_on_network and net is not None:
+                net = self._mirrored_mean(rgb, net, K_network, times)
+                net_up, prior_sigma = net.up, _prior_sigma_deg(net, config)
             up = net_up if net_up is not None else np.array([0.0, -1.0, 0.0])
             sigma = (math.radians(prior_sigma),) * 2
+            if config.method == "network" and net is not None and net.sigma is not None:
+                sigma = (float(net.sigma[0]), float(net.sigma[1]))  # the network's own
             weak, reason = config.method != "network", "" if config.method == "network" else "image too small"
             n_vert, n_vp, used, vertical = 0, 0, None, None
         else:
             fit, used = fit_up(segments, Kp, (w, h), prior, prior_sigma, prepared.lines)
-            if fit.weak and rests_on_network and net_up is not None:
+            if fit.weak and rests_on_network and net is not None:
                 # the estimate rests on the network: ask it about the mirror image too, fit again
-                net_up = prior = self._mirrored_mean(rgb, net_up, K_network, times)
+                net = self._mirrored_mean(rgb, net, K_network, times)
+                net_up = prior = net.up
+                prior_sigma = _prior_sigma_deg(net, config)
                 fit, used = fit_up(segments, Kp, (w, h), prior, prior_sigma, prepared.lines)
             up = fit.up
             sigma = (float(fit.sigma[0]), float(fit.sigma[1]))
@@ -687,6 +712,7 @@ class Estimator:
             n_vertical=n_vert,
             n_vanishing=n_vp,
             network_up=net_up,
+            network_sigma=_pair(None if net is None else net.sigma),
             segments=used,
             vertical=vertical,
             maps=maps,
@@ -713,6 +739,23 @@ def _doubt_orientation(est: Estimate, probs: np.ndarray) -> None:
     est.sigma_roll = max(est.sigma_roll, quarters * math.pi / 2)
     est.weak = True
     est.reason = "; ".join(r for r in (est.reason, est.orientation_note) if r)
+
+
+def _pair(values: np.ndarray | None) -> tuple[float, float] | None:
+    """``(2,)`` numbers as a pair of floats (``None`` stays ``None``)."""
+    return None if values is None else (float(values[0]), float(values[1]))
+
+
+def _prior_sigma_deg(net: _NetworkAnswer | None, config: EstimatorConfig) -> float:
+    """The width (degrees) of the network's answer as the line fit's prior: where the network says
+    how sure it is and :attr:`EstimatorConfig.network_prior_scale` is set, that many times its
+    standard deviation (the RMS of its pitch and roll sigmas) within
+    :attr:`EstimatorConfig.network_prior_range_deg`; else :attr:`EstimatorConfig.prior_sigma_deg`."""
+    if config.network_prior_scale is None or net is None or net.sigma is None:
+        return config.prior_sigma_deg
+    rms = math.degrees(math.sqrt(float(np.mean(np.square(net.sigma)))))
+    lo, hi = config.network_prior_range_deg
+    return min(max(config.network_prior_scale * rms, lo), hi)
 
 
 def _covering(up: np.ndarray, rival: np.ndarray, sigma: tuple[float, float]) -> tuple[float, float]:

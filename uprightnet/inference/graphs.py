@@ -46,7 +46,7 @@ log = logging.getLogger(__name__)
 T = TypeVar("T")
 
 Role = Literal["up", "turns"]
-GRAPH_VERSION = 1
+GRAPH_VERSION = 2
 """Bumped when what a graph computes changes (its inputs, outputs or export)."""
 TOLERANCE = 1e-4
 """The largest difference from torch's outputs on the export's check for a graph to be used."""
@@ -167,7 +167,8 @@ class Batched:
 
 class Graph(Batched):
     """One network's whole forward pass for inputs of one size: ``(B, 3, H, W)`` float32 RGB in
-    ``[0, 1]`` -> ``{"up": (B, 3)}`` (an up-vector network; unit vectors, float64) or
+    ``[0, 1]`` -> ``{"up": (B, 3)}`` (an up-vector network; unit vectors, float64; with ``"sigma":
+    (B, 2)``, the pitch and roll standard deviations in radians, for one that gives them) or
     ``{"logits": (B, 4)}`` (a quarter-turn classifier), as torch computes them."""
 
     def __init__(self, data: bytes, size: tuple[int, int], threads: int = 1) -> None:
@@ -181,6 +182,8 @@ class Graph(Batched):
         if "up" in out:
             up = out["up"].astype(np.float64)
             out["up"] = up / np.linalg.norm(up, axis=-1, keepdims=True)
+        if "sigma" in out:
+            out["sigma"] = out["sigma"].astype(np.float64)
         return out
 
 

@@ -34,6 +34,9 @@ class Estimate:
     n_vertical: int = 0  # vertical segments that support the answer
     n_vanishing: int = 0  # horizontal vanishing points used
     network_up: np.ndarray | None = None  # (3,) the network's own answer
+    network_sigma: tuple[float, float] | None = None
+    """The network's own standard deviations of its pitch and roll (radians), from a network that
+    says how sure it is (``model.uncertainty``); ``None`` from one that does not."""
     segments: np.ndarray | None = None  # (N, 4) segments the line fit used
     vertical: np.ndarray | None = None  # (N,) bool, the vertical inliers among them
     maps: dict[str, np.ndarray] | None = None  # frames (9, h, w), layout (3, h, w), weights (3, h, w)
@@ -142,6 +145,9 @@ class Estimate:
             "fov_deg": round(self.fov_deg, 3),
             "sigma_fov_deg": None if self.sigma_fov_deg is None else round(self.sigma_fov_deg, 3),
             "sigma_deg": [num(sp, 4), num(sr, 4)],
+            "network_sigma_deg": None
+            if self.network_sigma is None
+            else [num(math.degrees(v), 4) for v in self.network_sigma],
             "weak": self.weak,
             "reason": self.reason,
             "method": self.method,

@@ -160,20 +160,30 @@ def onnx_encoder(
 
 class _WholeNetwork(nn.Module):
     """What a graph computes (:mod:`uprightnet.inference.graphs`): an up-vector network's up
-    vectors, or a quarter-turn classifier's logits."""
+    vectors (and their pitch and roll standard deviations, where it gives them), or a quarter-turn
+    classifier's logits."""
 
     def __init__(self, model: nn.Module, role: Role) -> None:
         super().__init__()
         self.model = model
         self.role = role
 
-    def forward(self, x: Tensor) -> Tensor:
+    def outputs(self) -> list[str]:
+        """The graph's output names: ``logits``; ``up``, and ``sigma`` for a network that says how
+        sure it is (``model.uncertainty``)."""
+        if self.role == "turns":
+            return ["logits"]
+        says_how_sure = getattr(getattr(self.model, "config", None), "uncertainty", False)
+        return ["up", "sigma"] if says_how_sure else ["up"]
+
+    def forward(self, x: Tensor) -> Tensor | tuple[Tensor, Tensor]:
         if self.role == "turns":
             return self.model.turn_logits(x).float()  # type: ignore[operator,no-any-return]
         pred = self.model(x)
         if getattr(pred, "orientation", None) is not None:
             raise ValueError("an up-vector network with an orientation head has no graph")
-        return pred.up.float()  # type: ignore[no-any-return]
+        sigma = getattr(pred, "sigma", None)
+        return pred.up.float() if sigma is None else (pred.up.float(), sigma.float())
 
 
 def export_graph(checkpoint: Path, role: Role, size: tuple[int, int]) -> bytes | None:
@@ -188,16 +198,20 @@ def export_graph(checkpoint: Path, role: Role, size: tuple[int, int]) -> bytes |
     if getattr(model, "takes_intrinsics", False) or (role == "turns" and not hasattr(model, "turn_logits")):
         return None
     whole = _WholeNetwork(model, role).eval()
-    name = "logits" if role == "turns" else "up"
+    names = whole.outputs()
     w, h = size
     generator = torch.Generator().manual_seed(0)
     checks = [torch.rand(n, 3, h, w, generator=generator) for n in (2, 1)]
     try:
         with torch.no_grad():
-            data = to_onnx(whole, checks[0], "x", [name], {"x": {0: "batch"}, name: {0: "batch"}})
+            axes = {k: {0: "batch"} for k in ["x", *names]}
+            data = to_onnx(whole, checks[0], "x", names, axes)
             run = session(data, 1)
             for x in checks:
-                gap = np.abs(run.run([name], {"x": x.numpy()})[0] - whole(x).numpy()).max()
+                ours = whole(x)
+                ours = ours if isinstance(ours, tuple) else (ours,)
+                theirs = run.run(names, {"x": x.numpy()})
+                gap = max(float(np.abs(a - b.numpy()).max()) for a, b in zip(theirs, ours, strict=True))
                 if not gap <= TOLERANCE:
                     log.warning(
                         "the %s graph of %s differs from torch by %.2g: torch runs it", role, checkpoint, gap

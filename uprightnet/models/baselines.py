@@ -4,7 +4,9 @@ The encoder's deepest feature map is averaged to one vector (and, with ``ModelCo
 also reduced and resampled onto a grid of :data:`SPATIAL_GRID` cells, so that the heads know where
 things are in the image), then linear heads predict:
 
-- ``regression``: pitch and roll (radians), trained with an L1 loss;
+- ``regression``: pitch and roll (radians), trained with an L1 loss; with ``ModelConfig.uncertainty``
+  also the log of the Laplace scale of their errors, trained by the Laplace likelihood of the
+  network's own errors (the errors detached, so that it leaves the angles' L1 training as it is);
 - ``deephorizon`` (Workman et al., BMVC 2016): the horizon's slope and offset, each classified into
   :data:`BINS` bins (cross-entropy);
 - ``holdgeoffroy`` (Hold-Geoffroy et al., CVPR 2018): slope, offset and the vertical field of view,
@@ -75,6 +77,15 @@ class BaselinePrediction:
     """``angles`` ``(B, 2)`` (pitch, roll) for regression; ``slope``, ``offset`` (and ``vfov``)
     logits ``(B, BINS)`` for the horizon baselines."""
     orientation: Tensor | None = None  # no quarter-turn head
+    sigma: Tensor | None = None
+    """``(B, 2)`` standard deviations of the pitch and roll (radians, ``sqrt(2) b`` of the Laplace
+    scale ``b``), for a regression network with ``ModelConfig.uncertainty``; else ``None``."""
+
+
+LOG_SCALE_RANGE = (math.log(math.radians(0.05)), math.log(math.radians(60.0)))
+"""The Laplace scale's logarithm is clamped to this (radians) wherever it is used."""
+LOG_SCALE_START = math.log(math.radians(2.0))
+"""A new uncertainty head starts at this scale for every photo (its weights at zero)."""
 
 
 class BaselineNet(nn.Module):
@@ -102,7 +113,14 @@ class BaselineNet(nn.Module):
         names = {"regression": {"angles": 2}, "deephorizon": {"slope": BINS, "offset": BINS}}.get(
             config.head, {"slope": BINS, "offset": BINS, "vfov": BINS}
         )
+        if config.uncertainty:
+            names = {**names, "log_scale": 2}
         self.heads = nn.ModuleDict({k: nn.Linear(channels, n) for k, n in names.items()})
+        if config.uncertainty:  # the same scale for every photo until it is trained
+            scale_head = self.heads["log_scale"]
+            assert isinstance(scale_head, nn.Linear)
+            nn.init.zeros_(scale_head.weight)
+            nn.init.constant_(scale_head.bias, LOG_SCALE_START)
         self.spatial: nn.ModuleDict | None = None
         if config.spatial_head:
             cells = config.spatial_head * SPATIAL_GRID[0] * SPATIAL_GRID[1]
@@ -143,7 +161,10 @@ class BaselineNet(nn.Module):
         with torch.autocast(deepest.device.type, enabled=False):
             if "angles" in out:
                 up = up_from_pitch_roll(out["angles"][:, 0], out["angles"][:, 1])
-                return BaselinePrediction(up, out)
+                sigma = None
+                if "log_scale" in out:
+                    sigma = math.sqrt(2.0) * out["log_scale"].clamp(*LOG_SCALE_RANGE).exp()
+                return BaselinePrediction(up, out, sigma=sigma)
             value = {k: torch.softmax(v, 1) @ bin_centres(k, v.device) for k, v in out.items()}
             if K is None:
                 vfov = value.get("vfov")
@@ -165,8 +186,13 @@ def baseline_losses(
     out = pred.outputs
     if "angles" in out:
         pitch, roll = pitch_roll_from_up(up.float())
-        loss = F.l1_loss(out["angles"], torch.stack((pitch, roll), 1))
-        return {"loss": loss, "l1": loss}
+        error = out["angles"] - torch.stack((pitch, roll), 1)
+        l1 = error.abs().mean()
+        if "log_scale" not in out:
+            return {"loss": l1, "l1": l1}
+        log_b = out["log_scale"].clamp(*LOG_SCALE_RANGE)
+        nll = (error.detach().abs() / log_b.exp() + log_b).mean()  # Laplace, up to a constant
+        return {"loss": l1 + nll, "l1": l1, "nll": nll}
     slope, offset = horizon_parameters(K.float(), up.float(), w, h)
     targets = {"slope": slope, "offset": offset, "vfov": fov_for_focal(K[:, 1, 1].float(), h)}
     terms = {k: F.cross_entropy(v, bin_index(k, targets[k])) for k, v in out.items()}

@@ -89,6 +89,12 @@ class ModelConfig:
     :data:`~uprightnet.models.baselines.SPATIAL_GRID` cells and flattened, enter each linear head
     (a second linear layer, zero at the start, added to the first), so that where things are in
     the image counts and not only what is there."""
+    uncertainty: bool = False
+    """For ``head=regression``: a second output from the same features (and the spatial head's
+    grid), the logarithm of the scale ``b`` (radians) of a Laplace distribution of the pitch and
+    roll errors, so that the network says how sure it is (its standard deviation is ``sqrt(2) b``);
+    trained by the Laplace likelihood of the network's own errors
+    (:func:`~uprightnet.models.baselines.baseline_losses`)."""
 
     @property
     def classifier(self) -> bool:
@@ -113,6 +119,8 @@ class ModelConfig:
                 f"model.spatial_head must be 0 or, for a baseline head, positive; got {self.spatial_head} "
                 f"for model.head={self.head}"
             )
+        if self.uncertainty and self.head != "regression":
+            raise ValueError(f"model.uncertainty is for model.head=regression, not {self.head}")
         if self.orientation_head and self.ray_input:
             raise ValueError("the orientation head does not take the ray input yet: use one of them")
         if self.norm not in ("batch", "group"):

@@ -321,8 +321,8 @@ class Trainer:
             )
 
     def init_from(self, name: str) -> None:
-        """Weights from a checkpoint or registry model; keys it lacks must be new heads (an orientation
-        or a spatial head: they start as built)."""
+        """Weights from a checkpoint or registry model; keys it lacks must be new heads (an orientation,
+        a spatial or an uncertainty head: they start as built)."""
         from uprightnet.checkpoints import dequantize
         from uprightnet.registry import resolve
 
@@ -334,7 +334,8 @@ class Trainer:
             first = str(error).strip().splitlines()[-1].strip()
             raise ValueError(f"{path}: its weights do not fit this model ({first})") from None
         new_heads = ("orientation.", "reduce.", "spatial.")  # the orientation and spatial heads
-        if result.unexpected_keys or any(not k.startswith(new_heads) for k in result.missing_keys):
+        new_key = lambda k: k.startswith(new_heads) or ".log_scale." in k  # noqa: E731 (the uncertainty's)
+        if result.unexpected_keys or any(not new_key(k) for k in result.missing_keys):
             raise ValueError(
                 f"{path}: its weights do not fit this model (missing {result.missing_keys[:3]}, "
                 f"unexpected {result.unexpected_keys[:3]})"
