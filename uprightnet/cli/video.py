@@ -1,6 +1,6 @@
 """``uprightnet video IN -o OUT [--csv FRAMES.csv] [--focal-px F | --fov-deg F] [--roll-only] [--smooth S]``.
 
-A clip levelled: every ``--every``-th frame estimated (default 3, the rest filled in), pitch and
+A clip levelled: every ``--every``-th frame estimated (default 1: all; the rest filled in), pitch and
 roll filtered over time with each estimate's uncertainty (a robust Kalman smoother,
 :mod:`uprightnet.video.smooth`; ``--smooth S``: the RMS change of the true tilt over a second, in
 degrees: smaller is steadier), each frame warped to a level camera and all of them cut by one crop

@@ -14,10 +14,10 @@ __all__ = ["SmoothConfig", "VideoConfig"]
 class SmoothConfig:
     """The smoother's settings (the single source of its defaults, and of ``--smooth``)."""
 
-    rate_deg: float = 3.0
+    rate_deg: float = 2.0
     """RMS change of the true pitch and roll over one second (degrees): smaller is steadier, larger
-    follows faster motion (chosen on clips of the training panoramas' held-out groups, never a dev
-    set: docs/experiments/2026-12-23-video.md)."""
+    follows faster motion (chosen with every frame estimated, on clips of the training panoramas'
+    held-out groups, never a dev set: docs/experiments/2026-12-24-every-frame.md)."""
     floor_deg: float = 0.3
     """Added in quadrature to every estimate's standard deviation (degrees): frames of one clip
     share their scene, so their errors are not independent and no single one is trusted beyond
@@ -40,9 +40,10 @@ class VideoConfig:
     """How a clip is estimated and levelled (the single source of the defaults of the API and
     ``uprightnet video``)."""
 
-    every: int = 3
-    """Estimate every n-th frame (the others are filled in by the smoother): 3 keeps 640x480 at
-    about 15 frames a second end to end on two cores (results.md, "Video")."""
+    every: int = 1
+    """Estimate every n-th frame (the others are filled in by the smoother): every frame keeps
+    640x480 at about 50 frames a second end to end on two cores of the AVX-512 host (results.md,
+    "Video"); a larger n trades the shake the track can follow for speed on a slower CPU."""
     sample_frames: int = 8
     """Frames spread over the clip that settle its orientation and, without ``K``, its focal length."""
     roll_only: bool = False
