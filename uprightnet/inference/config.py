@@ -80,6 +80,13 @@ class EstimatorConfig:
     ``network_prior_range_deg``, photo by photo; ``None``: ``prior_sigma_deg`` for every photo."""
     network_prior_range_deg: tuple[float, float] = (2.0, 20.0)
     """The range of the prior's standard deviation set from the network's (degrees)."""
+    network_range_scale: float | None = None
+    """Where the network says how sure it is: the line fit's reach around its answer (the RANSAC
+    hypotheses' ``max_from_prior_deg`` and the wide gate ``gate_deg``) is this many times the RMS of
+    the network's pitch and roll sigmas, within ``network_range_deg``, photo by photo; ``None``:
+    the line fit's own (15 deg)."""
+    network_range_deg: tuple[float, float] = (8.0, 30.0)
+    """The range of that reach (degrees)."""
     level_prior_sigma_deg: float = 45.0
     """``lines``: the weak level-camera prior that keeps an image without lines finite."""
     default_fov_deg: float = DEFAULT_FOV_DEG
@@ -192,15 +199,15 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
-        scale = self.network_prior_scale
-        if scale is not None and not (math.isfinite(scale) and scale > 0):
-            raise ValueError(f"network_prior_scale must be a positive number or None, got {scale!r}")
-        lo, hi = (float(x) for x in self.network_prior_range_deg)
-        if not (0 < lo <= hi and math.isfinite(hi)):
-            raise ValueError(
-                "network_prior_range_deg must be (low, high) with 0 < low <= high, "
-                f"got {self.network_prior_range_deg!r}"
-            )
+        for name in ("network_prior_scale", "network_range_scale"):
+            scale = getattr(self, name)
+            if scale is not None and not (math.isfinite(scale) and scale > 0):
+                raise ValueError(f"{name} must be a positive number or None, got {scale!r}")
+        for name in ("network_prior_range_deg", "network_range_deg"):
+            bounds = getattr(self, name)
+            lo, hi = (float(x) for x in bounds)
+            if not (0 < lo <= hi and math.isfinite(hi)):
+                raise ValueError(f"{name} must be (low, high) with 0 < low <= high, got {bounds!r}")
         if self.lines_max_pixels is not None and self.lines_max_pixels < 64 * 64:
             raise ValueError(f"lines_max_pixels must be at least 4096 or None, got {self.lines_max_pixels!r}")
         if self.orientation_side < 32:

@@ -678,13 +678,15 @@ class Estimator:
             weak, reason = config.method != "network", "" if config.method == "network" else "image too small"
             n_vert, n_vp, used, vertical = 0, 0, None, None
         else:
-            fit, used = fit_up(segments, Kp, (w, h), prior, prior_sigma, prepared.lines)
+            lines = _line_config(prepared.lines, net, config)
+            fit, used = fit_up(segments, Kp, (w, h), prior, prior_sigma, lines)
             if fit.weak and rests_on_network and net is not None:
                 # the estimate rests on the network: ask it about the mirror image too, fit again
                 net = self._mirrored_mean(rgb, net, K_network, times)
                 net_up = prior = net.up
                 prior_sigma = _prior_sigma_deg(net, config)
-                fit, used = fit_up(segments, Kp, (w, h), prior, prior_sigma, prepared.lines)
+                lines = _line_config(prepared.lines, net, config)
+                fit, used = fit_up(segments, Kp, (w, h), prior, prior_sigma, lines)
             up = fit.up
             sigma = (float(fit.sigma[0]), float(fit.sigma[1]))
             weak, reason = fit.weak, fit.reason
@@ -756,6 +758,20 @@ def _prior_sigma_deg(net: _NetworkAnswer | None, config: EstimatorConfig) -> flo
     rms = math.degrees(math.sqrt(float(np.mean(np.square(net.sigma)))))
     lo, hi = config.network_prior_range_deg
     return min(max(config.network_prior_scale * rms, lo), hi)
+
+
+def _line_config(lines: LineConfig, net: _NetworkAnswer | None, config: EstimatorConfig) -> LineConfig:
+    """The line fit's settings for one photo: where the network says how sure it is and
+    :attr:`EstimatorConfig.network_range_scale` is set, the reach of its hypotheses around the
+    prior and its wide gate (``max_from_prior_deg``, ``gate_deg``) are that many times the network's
+    standard deviation (the RMS of its pitch and roll sigmas) within
+    :attr:`EstimatorConfig.network_range_deg`; else ``lines`` as they are."""
+    if config.network_range_scale is None or net is None or net.sigma is None:
+        return lines
+    rms = math.degrees(math.sqrt(float(np.mean(np.square(net.sigma)))))
+    lo, hi = config.network_range_deg
+    reach = min(max(config.network_range_scale * rms, lo), hi)
+    return replace(lines, max_from_prior_deg=reach, gate_deg=reach)
 
 
 def _covering(up: np.ndarray, rival: np.ndarray, sigma: tuple[float, float]) -> tuple[float, float]:
