@@ -19,6 +19,7 @@ from uprightnet.inference import (
     turn_decision,
 )
 from uprightnet.inference.parallel import can_fork
+from uprightnet.lines.fit import LineConfig
 from uprightnet.lines.focal import FocalSearch, intrinsics
 
 # the turn decision from a (monkeypatched) classifier's answer as it is: weight 1, no network head,
@@ -805,6 +806,18 @@ def test_the_prior_width_follows_the_network_only_where_asked():
         EstimatorConfig(network_prior_scale=0.0)
     with pytest.raises(ValueError, match="network_prior_range_deg"):
         EstimatorConfig(network_prior_range_deg=(5.0, 1.0))
+    # the line fit's reach likewise, only where asked
+    from uprightnet.inference.estimator import _line_config
+
+    lines = LineConfig()
+    assert _line_config(lines, sure, config) is lines
+    reach = replace(config, network_range_scale=7.5)
+    assert _line_config(lines, sure, reach).max_from_prior_deg == 8.0  # 7.5 deg, at least 8
+    wide = _line_config(lines, replace(sure, sigma=np.radians([2.0, 2.0])), reach)
+    assert wide.max_from_prior_deg == wide.gate_deg == pytest.approx(15.0)
+    assert _line_config(lines, unsure, reach).gate_deg == config.network_range_deg[1]
+    with pytest.raises(ValueError, match="network_range_scale"):
+        EstimatorConfig(network_range_scale=-1.0)
     # the two looks' answers are averaged, and so are their sigmas
     both = sure.averaged(replace(unsure, up=np.array([0.0, -1.0, 0.1]) / math.hypot(1, 0.1)))
     np.testing.assert_allclose(both.sigma, np.radians([15.5, 20.5]))
