@@ -156,6 +156,7 @@ def schema() -> Any:
             ("fov_deg", pa.float64()),
             ("sigma_fov_deg", pa.float64()),
             ("sigma_deg", floats),
+            ("network_sigma_deg", floats),
             ("weak", pa.bool_()),
             ("reason", pa.string()),
             ("method", pa.string()),
