@@ -11,8 +11,8 @@ answer for the photo turned by ``t`` the upright photo's answer rolled by ``t`` 
 resampling), so the answers for every turn come from one pass; the estimator's own decision
 (:func:`uprightnet.inference.turn_decision`) is then made for every setting of the grid: the
 classifier's weight (``--weights``), a second classifier's answer (over all its views) in the
-place of the network's orientation head (``--second-weights``, with two ``--models``) and the
-threshold. Prints, per
+place of the network's orientation head (``--second-weights``, with two ``--models``), the
+threshold and the prior over the turns (``--priors``). Prints, per
 setting and set, how many upright photos are turned (of the strict count: an upright-photos set's
 ambiguous photos left out; and of all), the share of turned photos found (1, 2, 3 counter-clockwise
 quarter-turns, strict) and of turned photos turned the wrong way: swept over the thresholds, the
@@ -198,6 +198,12 @@ def main() -> None:
         "--second-weights", type=float, nargs="+", default=[0.0], help="the second classifier's weight"
     )
     parser.add_argument("--thresholds", type=float, nargs="+", default=[EstimatorConfig.turn_threshold])
+    parser.add_argument(
+        "--priors",
+        nargs="+",
+        default=[",".join(f"{p:g}" for p in EstimatorConfig.turn_prior)],
+        help="turn priors to try, each four comma-separated numbers (0-3 quarter-turns)",
+    )
     parser.add_argument("--cache", type=Path, default=None, help="a folder for the saved answers")
     parser.add_argument(
         "--line-rule",
@@ -214,6 +220,12 @@ def main() -> None:
     args = parser.parse_args()
     if len(args.models) > 2:
         parser.error("--models takes one or two classifiers")
+    try:
+        priors = [tuple(float(x) for x in p.split(",")) for p in args.priors]
+        for prior in priors:
+            replace(EstimatorConfig(), turn_prior=prior)  # type: ignore[arg-type]  # checks it
+    except ValueError as error:
+        parser.error(f"--priors: {error}")
     print(header("the quarter-turn decision over its settings"))
     print(f"# models {' + '.join(args.models)}, squares of {args.side} px")
     sets = {spec: photo_set(spec) for spec in args.sets}  # each manifest read once
@@ -223,6 +235,7 @@ def main() -> None:
     lines = {s: cached_lines(sets[s], args.cache) for s in args.sets} if args.line_rule else {}
     rules = [None, tuple(args.line_rule)] if args.line_rule else [None]
     columns = [
+        "prior",
         "weight",
         "second",
         "threshold",
@@ -232,17 +245,19 @@ def main() -> None:
         "upright turned, strict / all",
     ]
     print("| " + " | ".join([*columns, "found 1 / 2 / 3", "turned wrongly"]) + " |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     second_weights = args.second_weights if len(args.models) == 2 else [0.0]
-    grid = itertools.product(args.weights, second_weights, args.thresholds, rules)
+    grid = itertools.product(priors, args.weights, second_weights, args.thresholds, rules)
     clean: list[tuple[float, float, bool, str]] = []  # found on the first set, threshold, no rule, setting
-    for weight, second_weight, threshold, rule in grid:
+    for prior, weight, second_weight, threshold, rule in grid:
         config = replace(
             EstimatorConfig(),
             classifier_turn_weight=weight,
             head_turn_weight=second_weight,
             turn_threshold=threshold,
+            turn_prior=prior,  # type: ignore[arg-type]
         )
+        prior_name = ", ".join(f"{p:g}" for p in prior)
         rule_name = "-" if rule is None else f"{rule[0]:g} / {rule[1]:g}"
         no_false, first_found = True, 0.0
         for spec in args.sets:
@@ -254,7 +269,8 @@ def main() -> None:
             found = (turns[keep] == np.arange(4)).mean(0)
             wrong = ((turns[keep, 1:] != 0) & (turns[keep, 1:] != np.arange(1, 4))).mean()
             print(
-                f"| {weight:g} | {second_weight:g} | {threshold:g} | {rule_name} | {sets[spec].name} "
+                f"| {prior_name} | {weight:g} | {second_weight:g} | {threshold:g} | {rule_name} "
+                f"| {sets[spec].name} "
                 f"| {int(keep.sum())} / {len(keep)} | {false_strict} / {false_all} "
                 f"| {found[1]:.3f} / {found[2]:.3f} / {found[3]:.3f} | {wrong:.3f} |"
             )
@@ -262,7 +278,8 @@ def main() -> None:
             first_found = first_found if spec != args.sets[0] else float(found[1:].mean())
         if no_false:
             setting = (
-                f"weight {weight:g}, second {second_weight:g}, threshold {threshold:g}, line rule {rule_name}"
+                f"prior {prior_name}, weight {weight:g}, second {second_weight:g}, threshold {threshold:g}, "
+                f"line rule {rule_name}"
             )
             clean.append((first_found, threshold, rule is None, setting))
     if clean:  # the rule of docs/experiments/2026-12-23-classifier-on-upright-photos.md
