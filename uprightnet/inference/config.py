@@ -153,17 +153,17 @@ class EstimatorConfig:
     never in doubt. ``None``: always the four looks."""
     turn_glance_side: int | None = None
     """The side, in pixels, of the glance's square (``None``: ``orientation_side``, as the four looks')."""
-    turn_threshold: float = 0.99
+    turn_threshold: float = 0.95
     """The probability of one non-zero quarter-turn needed to turn the photo (with
     ``classifier_turn_weight``: the setting among weights 1-4 and thresholds 0.9-0.995 that finds
     the most turned photos of the held-out upright photos, ``upright_photos:val``, where no
     upright photo of it, of the held-out panorama crops or of a dev set is turned;
-    docs/experiments/2026-12-24-a-longer-classifier-schedule.md)."""
-    turn_sure: float = 0.995
-    """A turn found with a probability below this is marked ``Estimate.orientation_doubt``: 0.995,
-    the grid's next threshold above ``turn_threshold``, the lowest at which not even one of the
-    held-out photos too ambiguous to count is turned, so that the turns made between the two are
-    made but flagged (docs/experiments/2026-12-24-a-longer-classifier-schedule.md)."""
+    docs/experiments/2026-12-24-a-deeper-classifier.md)."""
+    turn_sure: float = 0.98
+    """A turn found with a probability below this is marked ``Estimate.orientation_doubt``: 0.98,
+    above ``turn_threshold``, so that the turns the grid's lowest threshold makes (where one of the
+    held-out photos too ambiguous to count was turned) are made but flagged (results.md, "Photos
+    stored sideways")."""
     turn_doubt: float = 0.5
     """An estimate whose orientation as reported (upright, or the turn found) has a probability
     below this is marked ``Estimate.orientation_doubt``: the photo may be turned by a quarter-turn
