@@ -673,8 +673,9 @@ class Estimator:
                 net_up, prior_sigma = net.up, _prior_sigma_deg(net, config)
             up = net_up if net_up is not None else np.array([0.0, -1.0, 0.0])
             sigma = (math.radians(prior_sigma),) * 2
-            if config.method == "network" and net is not None and net.sigma is not None:
-                sigma = (float(net.sigma[0]), float(net.sigma[1]))  # the network's own
+            own = _pair(None if net is None else net.sigma)
+            if config.method == "network" and own is not None:
+                sigma = own  # the network's own
             weak, reason = config.method != "network", "" if config.method == "network" else "image too small"
             n_vert, n_vp, used, vertical = 0, 0, None, None
         else:
@@ -748,30 +749,34 @@ def _pair(values: np.ndarray | None) -> tuple[float, float] | None:
     return None if values is None else (float(values[0]), float(values[1]))
 
 
-def _prior_sigma_deg(net: _NetworkAnswer | None, config: EstimatorConfig) -> float:
-    """The width (degrees) of the network's answer as the line fit's prior: where the network says
-    how sure it is and :attr:`EstimatorConfig.network_prior_scale` is set, that many times its
-    standard deviation (the RMS of its pitch and roll sigmas) within
-    :attr:`EstimatorConfig.network_prior_range_deg`; else :attr:`EstimatorConfig.prior_sigma_deg`."""
-    if config.network_prior_scale is None or net is None or net.sigma is None:
-        return config.prior_sigma_deg
+def _from_network_sigma(
+    net: _NetworkAnswer | None, scale: float | None, bounds: tuple[float, float]
+) -> float | None:
+    """``scale`` times the RMS of the network's pitch and roll sigmas, in degrees, within
+    ``bounds``; ``None`` where ``scale`` is unset or the network gives no sigma."""
+    if scale is None or net is None or net.sigma is None:
+        return None
     rms = math.degrees(math.sqrt(float(np.mean(np.square(net.sigma)))))
-    lo, hi = config.network_prior_range_deg
-    return min(max(config.network_prior_scale * rms, lo), hi)
+    lo, hi = bounds
+    return min(max(scale * rms, lo), hi)
+
+
+def _prior_sigma_deg(net: _NetworkAnswer | None, config: EstimatorConfig) -> float:
+    """The width (degrees) of the network's answer as the line fit's prior: from the network's
+    sigma where :attr:`EstimatorConfig.network_prior_scale` is set (:func:`_from_network_sigma`,
+    within :attr:`EstimatorConfig.network_prior_range_deg`); else
+    :attr:`EstimatorConfig.prior_sigma_deg`."""
+    width = _from_network_sigma(net, config.network_prior_scale, config.network_prior_range_deg)
+    return config.prior_sigma_deg if width is None else width
 
 
 def _line_config(lines: LineConfig, net: _NetworkAnswer | None, config: EstimatorConfig) -> LineConfig:
-    """The line fit's settings for one photo: where the network says how sure it is and
-    :attr:`EstimatorConfig.network_range_scale` is set, the reach of its hypotheses around the
-    prior and its wide gate (``max_from_prior_deg``, ``gate_deg``) are that many times the network's
-    standard deviation (the RMS of its pitch and roll sigmas) within
-    :attr:`EstimatorConfig.network_range_deg`; else ``lines`` as they are."""
-    if config.network_range_scale is None or net is None or net.sigma is None:
-        return lines
-    rms = math.degrees(math.sqrt(float(np.mean(np.square(net.sigma)))))
-    lo, hi = config.network_range_deg
-    reach = min(max(config.network_range_scale * rms, lo), hi)
-    return replace(lines, max_from_prior_deg=reach, gate_deg=reach)
+    """The line fit's settings for one photo: where :attr:`EstimatorConfig.network_range_scale` is
+    set, the reach of its hypotheses around the prior and its wide gate (``max_from_prior_deg``,
+    ``gate_deg``) from the network's sigma (:func:`_from_network_sigma`, within
+    :attr:`EstimatorConfig.network_range_deg`); else ``lines`` as they are."""
+    reach = _from_network_sigma(net, config.network_range_scale, config.network_range_deg)
+    return lines if reach is None else replace(lines, max_from_prior_deg=reach, gate_deg=reach)
 
 
 def _covering(up: np.ndarray, rival: np.ndarray, sigma: tuple[float, float]) -> tuple[float, float]:

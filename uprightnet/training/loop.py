@@ -333,9 +333,9 @@ class Trainer:
         except RuntimeError as error:  # shapes that differ
             first = str(error).strip().splitlines()[-1].strip()
             raise ValueError(f"{path}: its weights do not fit this model ({first})") from None
-        new_heads = ("orientation.", "reduce.", "spatial.")  # the orientation and spatial heads
-        new_key = lambda k: k.startswith(new_heads) or ".log_scale." in k  # noqa: E731 (the uncertainty's)
-        if result.unexpected_keys or any(not new_key(k) for k in result.missing_keys):
+        # the orientation, spatial and uncertainty heads (the spatial one's log_scale is under spatial.)
+        new_heads = ("orientation.", "reduce.", "spatial.", "heads.log_scale.")
+        if result.unexpected_keys or any(not k.startswith(new_heads) for k in result.missing_keys):
             raise ValueError(
                 f"{path}: its weights do not fit this model (missing {result.missing_keys[:3]}, "
                 f"unexpected {result.unexpected_keys[:3]})"
