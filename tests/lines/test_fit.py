@@ -255,13 +255,13 @@ def test_a_coarse_focal_search_fits_fewer_candidates_and_finds_the_focal(monkeyp
         up_deg(12.0, 4.0), Kf, n_vertical=40, n_horizontal=80, noise_px=0.3, seed=11, yaw=0.6
     )
     calls = []
-    real = focal_module.fit_up
+    real = focal_module.fit_up_each
 
-    def counted(*args, **kwargs):
-        calls.append(1)
-        return real(*args, **kwargs)
+    def counted(segments, Ks, *args, **kwargs):
+        calls.extend([1] * len(Ks))  # one candidate a K
+        return real(segments, Ks, *args, **kwargs)
 
-    monkeypatch.setattr(focal_module, "fit_up", counted)
+    monkeypatch.setattr(focal_module, "fit_up_each", counted)
     full = _focal(segs, SIZE, up_deg(10.0, 2.0), 10.0)
     n_full = len(calls)
     calls.clear()
@@ -344,3 +344,46 @@ def test_a_batch_of_robust_fits_is_each_fit_alone():
         assert angle(batch.u[k], alone.u) < 1e-4
         np.testing.assert_allclose(batch.z[k][masks[k]], alone.z, atol=1e-4)
     assert angle(batch.u[0], batch.u[1]) > 1.0  # two different answers
+
+
+@pytest.mark.parametrize("prior_deg", [(10.0, 2.0), (25.0, -8.0), None])
+def test_fits_in_one_batch_are_each_fit_alone(prior_deg):
+    """fit_up_each on a batch of intrinsics (the focal search's candidates) gives each fit_up's
+    answer, its flags and its vanishing points, the cost of each the same: the batch stops each
+    robust fit where it alone would stop, and draws each candidate's RANSAC pairs as alone."""
+    from uprightnet.lines.fit import fit_up_each, manhattan_cost, manhattan_costs
+
+    Kf = intrinsics(500.0, 640, 480)
+    segs, _ = manhattan_segments(
+        up_deg(12.0, 4.0), Kf, n_vertical=40, n_horizontal=80, noise_px=0.3, n_outliers=30, seed=11, yaw=0.6
+    )
+    prior = None if prior_deg is None else up_deg(*prior_deg)
+    focals = [250.0, 400.0, 500.0, 620.0, 900.0, 1500.0]
+    Ks = np.stack([intrinsics(f, 640, 480) for f in focals])
+    Ks[3, 0, 0] = -1.0  # one invalid K keeps the prior, as alone
+    batch, used = fit_up_each(segs, Ks, SIZE, prior, 10.0)
+    assert len(batch) == len(focals)
+    kinds = set()
+    for b, K_b in enumerate(Ks):
+        alone, used_alone = fit_up(segs, K_b, SIZE, prior, 10.0)
+        got = batch[b]
+        assert angle(got.up, alone.up) < 1e-5
+        np.testing.assert_allclose(got.sigma, alone.sigma, rtol=1e-6)
+        assert (got.weak, got.reason, got.lines_used, got.doubt) == (
+            alone.weak,
+            alone.reason,
+            alone.lines_used,
+            alone.doubt,
+        )
+        assert np.array_equal(got.vertical, alone.vertical) and len(got.vanishing) == len(alone.vanishing)
+        for d, e in zip(got.vanishing, alone.vanishing, strict=True):
+            assert abs(float(d @ e)) > 1 - 1e-9
+        if alone.lines_used:
+            assert manhattan_cost(got, used, K_b) == pytest.approx(
+                manhattan_cost(alone, used_alone, K_b), rel=1e-9
+            )
+        kinds.add((alone.lines_used, len(alone.vanishing)))
+    assert (False, 0) in kinds and any(lines and n for lines, n in kinds)  # both kinds of answer in the batch
+    usable = [b for b, f in enumerate(batch) if f.lines_used]
+    costs = manhattan_costs([batch[b] for b in usable], used, Ks[usable])
+    assert costs.shape == (len(usable),) and np.ptp(costs) > 0.01  # the focal length shows in the cost

@@ -49,10 +49,18 @@ tensor's overhead per operation was its cost), through the geometry functions wr
 tensors and arrays (:mod:`uprightnet.geometry.arrays`), without torch; RANSAC draws its pairs
 exactly as ``torch.multinomial`` with a generator seeded so did (:func:`length_weighted_draws`),
 so that a seed gives the same pairs it always has.
+
+:func:`fit_up_each` makes the fit for a batch of intrinsics at once (the focal search's 16
+candidates): every step above on all of the batch's arrays together, each fit's segments chosen by
+a mask, each robust fit stopping where it alone would; :func:`fit_up` is that batch for one ``K``
+(its arrays without the batch's axis), so the method is written once. A numpy call on a few
+hundred segments costs its overhead, not its arithmetic: 16 fits in one batch cost about a
+quarter of 16 fits one after another.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
@@ -74,7 +82,7 @@ from uprightnet.lazy import is_tensor
 if TYPE_CHECKING:
     import torch
 
-__all__ = ["LineConfig", "LineFit", "fit_up", "manhattan_cost"]
+__all__ = ["LineConfig", "LineFit", "fit_up", "fit_up_each", "manhattan_cost", "manhattan_costs"]
 
 
 @dataclass(frozen=True)
@@ -196,16 +204,19 @@ def _unit(x: np.ndarray) -> np.ndarray:
 
 
 def _vp_angle(segments: np.ndarray, dirs: np.ndarray, K: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Angle (radians) between each segment's direction and the direction to the vanishing point ``K u``."""
-    v = K @ u  # homogeneous
+    """``(..., N)`` angle (radians) between each segment's direction and the direction to the
+    vanishing point ``K u``, for ``K`` ``(..., 3, 3)`` and ``u`` ``(..., 3)``."""
+    v = (K @ u[..., None])[..., 0]  # (..., 3) homogeneous
     mid = 0.5 * (segments[:, :2] + segments[:, 2:])
-    to_vp = v[:2] - mid * v[2]
+    to_vp = v[..., None, :2] - mid * v[..., None, 2:]
     to_vp = to_vp / np.maximum(np.linalg.norm(to_vp, axis=-1, keepdims=True), 1e-12)
     cos = np.minimum(np.abs((dirs * to_vp).sum(-1)), 1.0)
     return np.arccos(cos)  # type: ignore[no-any-return]
 
 
 def _stds(segments: np.ndarray, K: np.ndarray, u: np.ndarray, config: LineConfig) -> np.ndarray:
+    """``(..., N)`` the segments' residual standard deviations at ``u`` ``(..., 3)`` (``K``
+    ``(..., 3, 3)``)."""
     s = segment_residual_std(segments, K, u, config.sigma_px)
     floor = math.sin(math.radians(config.sigma_structure_deg))
     return np.sqrt(s * s + floor * floor)  # type: ignore[no-any-return]
@@ -214,8 +225,15 @@ def _stds(segments: np.ndarray, K: np.ndarray, u: np.ndarray, config: LineConfig
 def _normalised_residuals(
     normals: np.ndarray, segments: np.ndarray, K: np.ndarray, d: np.ndarray, config: LineConfig
 ) -> np.ndarray:
-    """``(N,)`` each segment's residual ``m . d`` in units of its standard deviation at ``d``."""
+    """``(..., N)`` each segment's residual ``m . d`` in units of its standard deviation at ``d``."""
     return segment_residuals(normals, d) / _stds(segments, K, d, config)
+
+
+def _used_columns(mask: np.ndarray) -> np.ndarray | None:
+    """The indices of the segments that some row of ``mask`` ``(..., N)`` uses, where they are
+    fewer than 80% of them (a fit on those alone costs less), else ``None``."""
+    cols = np.flatnonzero(np.any(mask, axis=tuple(range(mask.ndim - 1))))
+    return cols if len(cols) < 0.8 * mask.shape[-1] else None
 
 
 @dataclass
@@ -223,7 +241,7 @@ class _Irls:
     u: np.ndarray
     H: np.ndarray
     lam: np.ndarray
-    z: np.ndarray  # normalised residuals of the segments used
+    z: np.ndarray  # normalised residuals of all segments (those a fit does not use included)
 
 
 def _irls(
@@ -236,50 +254,88 @@ def _irls(
     config: LineConfig,
     extra_H: np.ndarray | None = None,
     mask: np.ndarray | None = None,
+    active: np.ndarray | None = None,
 ) -> _Irls:
     """Robust fit of a direction ``u`` with ``m_j . u = 0`` for the given segments, and a prior.
 
-    ``normals`` ``(N, 3)`` and ``segments`` ``(N, 4)``; ``u`` ``(..., 3)`` the starting directions,
-    one fit each (a batch of fits shares the segments; ``mask`` ``(..., N)`` says which of them
-    each fit uses, all where ``None``); ``prior`` ``(3,)`` or ``(..., 3)``. The fields of the result
-    carry the batch's leading dimensions (``z``: ``(..., N)``).
+    ``u`` ``(..., 3)``: the starting directions, one fit each; ``normals`` ``(..., N, 3)`` and
+    ``K`` ``(..., 3, 3)`` broadcast over its leading dimensions (a batch of fits may share them,
+    or each have its own intrinsics), ``segments`` ``(N, 4)``; ``mask`` ``(..., N)`` says which
+    segments each fit uses (all where ``None``), ``active`` ``(...)`` which fits to make (the
+    others keep their start); ``prior`` ``(3,)`` or ``(..., 3)``; ``extra_H`` ``(..., 3, 3)``. The
+    fields of the result carry the batch's leading dimensions (``z``: ``(..., N)``).
 
     The segments' standard deviations are taken at the starting ``u`` (they vary slowly with it;
     the outer loop of :func:`fit_up` starts again from the new ``u``); the Cauchy weights are
-    re-weighted at every step.
+    re-weighted at every step. Each fit stops where it alone would have: when a step moves it by
+    less than 1e-6 rad.
     """
     lead = u.shape[:-1]
+    n = normals.shape[-2]
+    cols = None if mask is None else _used_columns(mask)
+    if mask is not None and cols is not None:  # only the segments some fit uses (one fit: its own)
+        normals, segments = normals[..., cols, :], segments[cols]
+        mask = np.broadcast_to(mask, (*lead, n))[..., cols]
+    full_n, n = n, normals.shape[-2]
+    normals = np.broadcast_to(normals, (*lead, n, 3))
     g = np.broadcast_to(kappa * prior, u.shape)
-    H = np.zeros((*lead, 3, 3)) if extra_H is None else extra_H.copy()
+    H = np.zeros((*lead, 3, 3)) if extra_H is None else np.broadcast_to(extra_H, (*lead, 3, 3)).copy()
     lam = np.zeros(lead)
-    z = np.zeros((*lead, len(normals)))
-    s = _stds(np.broadcast_to(segments, (*lead, *segments.shape)), K, u, config)
-    batch_normals = np.broadcast_to(normals, (*lead, *normals.shape))
-    for _ in range(config.irls_steps):
-        z = (u @ normals.T) / s  # segment_residuals, normalised
-        w = 1 / (1 + (z / config.cauchy_scale) ** 2)
+    z = np.zeros((*lead, n))
+    s = np.broadcast_to(_stds(segments, K, u, config), (*lead, n))
+    going = np.ones(lead, dtype=bool) if active is None else np.array(active, dtype=bool)
+    for _ in range(config.irls_steps if going.any() else 0):
+        step_z = (normals @ u[..., None])[..., 0] / s  # segment_residuals, normalised
+        w = 1 / (1 + (step_z / config.cauchy_scale) ** 2)
         if mask is not None:
             w = w * mask
-        H = orthogonality_equations(batch_normals, w / (s * s))
+        step_H = orthogonality_equations(normals, w / (s * s))
         if extra_H is not None:
-            H = H + extra_H
-        new, lam = solve_unit_norm_lstsq_numpy(H, g)
+            step_H = step_H + extra_H
+        new, step_lam = solve_unit_norm_lstsq_numpy(step_H, g)
         if kappa == 0:  # no prior: a direction's sign is free; keep the start's
             new = np.where((new * u).sum(-1, keepdims=True) < 0, -new, new)
-        moved = float(np.linalg.norm(new - u, axis=-1).max())
-        u = new
-        if moved < 1e-6:  # radians
+        moved = np.linalg.norm(new - u, axis=-1)
+        if going.all():
+            u, z, H, lam = new, step_z, step_H, step_lam
+        else:  # the fits that have stopped keep their last step
+            u = np.where(going[..., None], new, u)
+            z = np.where(going[..., None], step_z, z)
+            H = np.where(going[..., None, None], step_H, H)
+            lam = np.where(going, step_lam, lam)
+        going &= ~(moved < 1e-6)  # radians
+        if not going.any():
             break
+    if cols is not None:
+        z_all = np.zeros((*lead, full_n))
+        z_all[..., cols] = z
+        z = z_all
     return _Irls(u, H, lam, z)
 
 
-def _covariance(fit: _Irls, config: LineConfig) -> np.ndarray:
-    """``(3, 3)`` covariance of an IRLS fit on the sphere, inflated by the residuals' variance factor
-    where the inliers scatter more than their noise model says."""
+def _covariance(fit: _Irls, config: LineConfig, mask: np.ndarray | None = None) -> np.ndarray:
+    """``(..., 3, 3)`` covariance of an IRLS fit on the sphere, inflated by the residuals' variance
+    factor where the inliers (among the segments of ``mask`` ``(..., N)``) scatter more than their
+    noise model says."""
     cov = up_covariance(fit.H, fit.u, fit.lam)
-    z_in = fit.z[np.abs(fit.z) < config.inlier_sigmas]
-    factor = float((z_in * z_in).sum()) / max(len(z_in) - 2, 1) if len(z_in) > 2 else 1.0
-    return cov * max(1.0, factor)
+    inlier = np.abs(fit.z) < config.inlier_sigmas
+    if mask is not None:
+        inlier = inlier & mask
+    count = inlier.sum(-1)
+    squares = np.where(inlier, fit.z * fit.z, 0.0).sum(-1)
+    factor = np.where(count > 2, squares / np.maximum(count - 2, 1), 1.0)
+    return cov * np.maximum(1.0, factor)[..., None, None]  # type: ignore[no-any-return]
+
+
+@functools.lru_cache(maxsize=8)
+def _uniforms(count: int, seed: int) -> np.ndarray:
+    """``(2 count,)`` the uniform doubles of :func:`length_weighted_draws` (read-only; kept, as
+    every fit with one seed draws the same)."""
+    words = np.random.RandomState(seed & 0xFFFFFFFF).randint(0, 2**32, size=4 * count, dtype=np.uint32)
+    high, low = words[0::2].astype(np.uint64), words[1::2].astype(np.uint64)
+    uniform = (((high & np.uint64(0x1FFFFF)) << np.uint64(32)) | low).astype(np.float64) * 2.0**-53
+    uniform.flags.writeable = False
+    return uniform
 
 
 def length_weighted_draws(p: np.ndarray, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -291,14 +347,14 @@ def length_weighted_draws(p: np.ndarray, count: int, seed: int) -> tuple[np.ndar
     first whose cumulative sum reaches a uniform double made of 53 bits of two 32-bit words of its
     Mersenne Twister (the first word high), which ``numpy.random.RandomState(seed)`` gives as
     well (both seed it as MT19937's reference ``init_genrand`` does). ``count`` at least 2 (torch
-    draws a single sample another way). Tested against torch."""
+    draws a single sample another way). Tested against torch.
+
+    A zero probability changes none of the other indices' draws (the float32 sums add zeros
+    exactly): the draws among a subset of the segments are those with the others' ``p`` zero."""
     cum = np.cumsum(p.astype(np.float32), dtype=np.float32)
     cum = (cum / cum[-1]).astype(np.float32)
     cum[-1] = 1.0
-    words = np.random.RandomState(seed & 0xFFFFFFFF).randint(0, 2**32, size=4 * count, dtype=np.uint32)
-    high, low = words[0::2].astype(np.uint64), words[1::2].astype(np.uint64)
-    uniform = (((high & np.uint64(0x1FFFFF)) << np.uint64(32)) | low).astype(np.float64) * 2.0**-53
-    idx = np.searchsorted(cum.astype(np.float64), uniform, side="left")
+    idx = np.searchsorted(cum.astype(np.float64), _uniforms(count, seed), side="left")
     return idx[:count], idx[count:]
 
 
@@ -310,38 +366,62 @@ def _hypotheses(
     max_deg: float,
     seed: int,
     min_deg: float = 0.0,
-) -> np.ndarray:
-    """Up vectors of ``count`` random pairs of segments (length-weighted; plus the prior) between
-    ``min_deg`` and ``max_deg`` from the prior, sign towards the prior: ``(M, 3)``."""
-    n = len(normals)
-    out = [prior[None]]
+    mask: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Up vectors of ``count`` random pairs of segments (length-weighted; after the prior) and
+    which of them are hypotheses: between ``min_deg`` and ``max_deg`` from the prior, sign towards
+    the prior. ``normals`` ``(..., N, 3)``, ``mask`` ``(..., N)`` the segments to draw from (all
+    where ``None``); returns ``(..., 1 + count, 3)`` and ``(..., 1 + count)`` bool."""
+    lead = normals.shape[:-2]
+    n = normals.shape[-2]
+    use = np.ones((*lead, n), dtype=bool) if mask is None else np.broadcast_to(mask, (*lead, n))
+    weights = np.where(use, lengths, 0.0)
+    total = weights.sum(-1)
+    drawn = use.sum(-1) >= 2
+    i = np.zeros((*lead, count), dtype=np.int64)
+    j = np.zeros((*lead, count), dtype=np.int64)
+    for row in np.ndindex(lead):
+        if drawn[row]:
+            i[row], j[row] = length_weighted_draws(weights[row] / total[row], count, seed)
     if n >= 2:
-        i, j = length_weighted_draws(lengths / lengths.sum(), count, seed)
-        keep = i != j
-        h = cross(normals[i[keep]], normals[j[keep]])
-        norm = np.linalg.norm(h, axis=-1, keepdims=True)
-        ok = norm[:, 0] > 1e-9
-        h = h[ok] / norm[ok]
-        h = np.where((h @ prior)[:, None] < 0, -h, h)
-        out.append(h)
-    hyp = np.concatenate(out)
+        h = cross(
+            np.take_along_axis(normals, i[..., None], -2), np.take_along_axis(normals, j[..., None], -2)
+        )
+    else:
+        h = np.zeros((*lead, count, 3))
+    norm = np.linalg.norm(h, axis=-1, keepdims=True)
+    ok = drawn[..., None] & (i != j) & (norm[..., 0] > 1e-9)
+    h = np.where(ok[..., None], h / np.where(ok[..., None], norm, 1.0), prior)
+    h = np.where((h @ prior)[..., None] < 0, -h, h)
+    hyp = np.concatenate((np.broadcast_to(prior, (*lead, 1, 3)), h), -2)
+    valid = np.concatenate((np.ones((*lead, 1), dtype=bool), ok), -1)
     cos = hyp @ prior
-    keep = cos >= math.cos(math.radians(max_deg))
+    valid &= cos >= math.cos(math.radians(max_deg))
     if min_deg > 0:
-        keep &= cos <= math.cos(math.radians(min_deg))
-    return hyp[keep]
+        valid &= cos <= math.cos(math.radians(min_deg))
+    return hyp, valid
 
 
 def _support(
-    normals: np.ndarray, lengths: np.ndarray, hyp: np.ndarray, stds: np.ndarray, config: LineConfig
+    normals: np.ndarray,
+    lengths: np.ndarray,
+    hyp: np.ndarray,
+    stds: np.ndarray,
+    config: LineConfig,
+    mask: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The length of the segments each hypothesis (``(M, 3)``) explains within ``inlier_sigmas``: ``(M,)``.
+    """The length of the segments (those of ``mask`` ``(..., N)``, all where ``None``) each
+    hypothesis (``(..., M, 3)``) explains within ``inlier_sigmas``: ``(..., M)``.
 
-    ``stds``: the segments' ``(N,)`` residual standard deviations, taken at one direction for all
-    hypotheses (they vary slowly with it).
+    ``normals`` ``(..., N, 3)``; ``stds``: the segments' ``(..., N)`` residual standard
+    deviations, taken at one direction for all hypotheses (they vary slowly with it).
     """
-    z = (normals @ hyp.T) / stds[:, None]  # (N, M)
-    return (lengths[:, None] * (np.abs(z) < config.inlier_sigmas)).sum(0)  # type: ignore[no-any-return]
+    cols = None if mask is None else _used_columns(mask)
+    if mask is not None and cols is not None:  # the others add nothing
+        normals, lengths, stds, mask = normals[..., cols, :], lengths[cols], stds[..., cols], mask[..., cols]
+    z = (normals @ hyp.swapaxes(-1, -2)) / stds[..., None]  # (..., N, M)
+    w = lengths if mask is None else np.where(mask, lengths, 0.0)
+    return (w[..., None] * (np.abs(z) < config.inlier_sigmas)).sum(-2)  # type: ignore[no-any-return]
 
 
 def _best_hypothesis(
@@ -352,44 +432,69 @@ def _best_hypothesis(
     prior: np.ndarray,
     max_deg: float,
     config: LineConfig,
+    mask: np.ndarray,
 ) -> np.ndarray:
-    """The hypothesis (:func:`_hypotheses`: ``config.hypotheses`` pairs within ``max_deg`` of
-    ``prior``, and the prior) that explains the longest total length of segments: ``(3,)``."""
-    hyp = _hypotheses(normals, lengths, prior, config.hypotheses, max_deg, config.seed)
-    if len(hyp) == 1:
-        return hyp[0]  # type: ignore[no-any-return]
+    """The hypothesis (:func:`_hypotheses`: ``config.hypotheses`` pairs of the segments of
+    ``mask`` ``(..., N)`` within ``max_deg`` of ``prior``, and the prior) that explains the
+    longest total length of those segments: ``(..., 3)``."""
+    cols = _used_columns(mask)
+    if cols is not None:  # the others are never drawn and explain nothing here
+        normals, segments, lengths, mask = (
+            normals[..., cols, :],
+            segments[cols],
+            lengths[cols],
+            mask[..., cols],
+        )
+    hyp, valid = _hypotheses(normals, lengths, prior, config.hypotheses, max_deg, config.seed, mask=mask)
     stds = _stds(segments, K, prior, config)
-    return hyp[int(np.argmax(_support(normals, lengths, hyp, stds, config)))]  # type: ignore[no-any-return]
+    support = np.where(valid, _support(normals, lengths, hyp, stds, config, mask), -1.0)
+    return np.take_along_axis(hyp, support.argmax(-1)[..., None, None], -2)[..., 0, :]  # type: ignore[no-any-return]
 
 
 def _horizontal_basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit vectors orthogonal to ``u`` and to each other, the first near the optical axis."""
-    axis = np.array([1.0, 0.0, 0.0]) if abs(float(u[2])) > 0.9 else np.array([0.0, 0.0, 1.0])
-    e1 = _unit(axis - (axis @ u) * u)
+    """Two ``(..., 3)`` unit vectors orthogonal to ``u`` ``(..., 3)`` and to each other, the first
+    near the optical axis."""
+    along_z = np.abs(u[..., 2:]) > 0.9
+    axis = np.concatenate((along_z, np.zeros_like(along_z), ~along_z), -1).astype(np.float64)
+    e1 = axis - (axis * u).sum(-1, keepdims=True) * u
+    e1 = e1 / np.linalg.norm(e1, axis=-1, keepdims=True)
     return e1, cross(u, e1)
 
 
-def _manhattan_azimuth(normals: np.ndarray, lengths: np.ndarray, u: np.ndarray) -> float | None:
-    """The azimuth (radians, modulo 90 degrees) of the horizontal lines' dominant Manhattan axes."""
-    if len(normals) == 0:
-        return None
-    e1, e2 = _horizontal_basis(u)
-    d = cross(normals, u)  # horizontal direction of each segment
+_BINS = 360
+_KERNEL = np.exp(-0.5 * (np.arange(-36, 37) / 12.0) ** 2)
+
+
+def _manhattan_azimuth(
+    normals: np.ndarray,
+    lengths: np.ndarray,
+    u: np.ndarray,
+    mask: np.ndarray,
+    basis: tuple[np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray]:
+    """The azimuth (radians, modulo 90 degrees, from the first of ``basis``: the
+    :func:`_horizontal_basis` of ``u``) of the dominant Manhattan axes of the horizontal lines of
+    ``mask`` ``(..., N)``, ``(...)``, and where there is one (any such line): ``(...)``."""
+    e1, e2 = basis
+    d = cross(normals, u[..., None, :])  # horizontal direction of each segment
     strength = np.linalg.norm(d, axis=-1)
-    theta = np.arctan2(d @ e2, d @ e1)
-    a = lengths * strength**2
-    if float(a.sum()) <= 0:
-        return None
+    theta = np.arctan2((d * e2[..., None, :]).sum(-1), (d * e1[..., None, :]).sum(-1))
+    a = np.where(mask, lengths * strength**2, 0.0)
+    found = a.sum(-1) > 0
     # a length-weighted histogram of 4 theta (Manhattan axes repeat every 90 degrees), smoothed by
-    # a circular Gaussian of 12 degrees in 4 theta (3 degrees in theta)
-    bins = 360
+    # a circular Gaussian of 12 degrees in 4 theta (3 degrees in theta), one row a fit
+    lead = u.shape[:-1]
+    rows = math.prod(lead)
     phi = np.remainder(4 * theta, 2 * math.pi)
-    index = np.clip((phi / (2 * math.pi) * bins).astype(np.int64), 0, bins - 1)
-    h = np.bincount(index, weights=a, minlength=bins)
-    kernel = np.exp(-0.5 * (np.arange(-36, 37) / 12.0) ** 2)
-    density = np.convolve(np.concatenate((h[-36:], h, h[:36])), kernel, "valid")
-    centre = (int(np.argmax(density)) + 0.5) / bins * 2 * math.pi
-    return centre / 4
+    index = np.clip((phi / (2 * math.pi) * _BINS).astype(np.int64), 0, _BINS - 1)
+    index = index + (np.arange(rows) * _BINS).reshape(*lead, 1)
+    h = np.bincount(index.ravel(), weights=a.ravel(), minlength=rows * _BINS).reshape(rows, _BINS)
+    peak = np.zeros(rows, dtype=np.int64)
+    for r in range(rows):
+        density = np.convolve(np.concatenate((h[r, -36:], h[r], h[r, :36])), _KERNEL, "valid")
+        peak[r] = int(np.argmax(density))
+    centre = (peak.reshape(lead) + 0.5) / _BINS * 2 * math.pi
+    return centre / 4, found
 
 
 def _horizontal_vps(
@@ -401,59 +506,55 @@ def _horizontal_vps(
     free: np.ndarray,
     config: LineConfig,
     vertical_fit: tuple[np.ndarray, np.ndarray] | None = None,
-) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Horizontal vanishing directions among the ``free`` segments and their term in the up problem.
 
-    ``vertical_fit``: ``(u_v, cov_v)``, the up vector ``(3,)`` of the vertical segments and the
-    prior alone and its ``(3, 3)`` covariance; a direction farther from its horizon plane than
-    ``vanishing_check_sigmas`` combined standard deviations is left out (not level, so not one of
-    the scene's horizontal directions: a sloping ceiling's, a staircase's).
+    A batch of fits: ``normals`` ``(..., N, 3)``, ``K`` ``(..., 3, 3)``, ``u`` ``(..., 3)`` the
+    current up vectors, ``free`` ``(..., N)`` each fit's segments not taken as vertical.
+    ``vertical_fit``: ``(u_v, cov_v)``, the up vectors ``(..., 3)`` of the vertical segments and
+    the prior alone and their ``(..., 3, 3)`` covariances; a direction farther from its horizon
+    plane than ``vanishing_check_sigmas`` combined standard deviations is left out (not level, so
+    not one of the scene's horizontal directions: a sloping ceiling's, a staircase's).
 
-    Returns ``(k, 3)`` directions, their ``(N,)`` inlier masks and ``H`` ``(3, 3)`` of
-    ``sum_k (d_k . u)^2 / var(d_k . u)``.
+    Returns ``(..., 2, 3)`` the two candidate directions, ``(..., 2)`` which of them are used,
+    their ``(..., 2, N)`` inlier masks and ``H`` ``(..., 3, 3)`` of ``sum_k (d_k . u)^2 /
+    var(d_k . u)`` over those used.
     """
-    idx = np.flatnonzero(free)
-    H = np.zeros((3, 3))
-    found: list[np.ndarray] = []
-    masks: list[np.ndarray] = []
-    theta0 = _manhattan_azimuth(normals[idx], lengths[idx], u)
-    if theta0 is None:
-        return np.zeros((0, 3)), masks, H
+    lead = u.shape[:-1]
+    n = normals.shape[-2]
+    cols = np.flatnonzero(np.any(free, axis=tuple(range(free.ndim - 1))))  # the segments some fit may use
+    normals, segments, lengths, free = normals[..., cols, :], segments[cols], lengths[cols], free[..., cols]
     e1, e2 = _horizontal_basis(u)
-    theta = np.array([theta0, theta0 + math.pi / 2])
-    d0 = np.cos(theta)[:, None] * e1 + np.sin(theta)[:, None] * e2  # (2, 3)
-    free_normals, free_segments = normals[idx], segments[idx]
-    stds = _stds(np.broadcast_to(free_segments, (2, *free_segments.shape)), K, d0, config)
-    near = np.abs(segment_residuals(free_normals, d0) / stds) < 2 * config.inlier_sigmas  # (2, N_free)
-    tried = near.sum(-1) >= config.min_horizontal
-    if not bool(tried.any()):
-        return np.zeros((0, 3)), masks, H
-    # both directions in one batched fit, each on the segments near it
-    fit = _irls(
-        free_normals, free_segments, K, d0[tried], d0[tried], 0.0, config, mask=near[tried].astype(float)
+    theta0, found = _manhattan_azimuth(normals, lengths, u, free, (e1, e2))
+    theta = np.stack((theta0, theta0 + math.pi / 2), -1)  # (..., 2)
+    d0 = np.cos(theta)[..., None] * e1[..., None, :] + np.sin(theta)[..., None] * e2[..., None, :]
+    pair_normals, pair_K = normals[..., None, :, :], K[..., None, :, :]
+    stds = _stds(segments, pair_K, d0, config)  # (..., 2, N)
+    near = free[..., None, :] & (
+        np.abs(segment_residuals(pair_normals, d0) / stds) < 2 * config.inlier_sigmas
     )
+    tried = found[..., None] & (near.sum(-1) >= config.min_horizontal)
+    H = np.zeros((*lead, 3, 3))
+    if not bool(tried.any()):
+        return d0, np.zeros((*lead, 2), dtype=bool), np.zeros((*lead, 2, n), dtype=bool), H
+    # both directions of every fit in one batched fit, each on the segments near it
+    fit = _irls(pair_normals, segments, pair_K, d0, d0, 0.0, config, mask=near, active=tried)
     covs = up_covariance(fit.H, fit.u, fit.lam)
     floor = math.sin(math.radians(config.sigma_vanishing_deg)) ** 2
-    for k in range(len(fit.u)):
-        inl = (np.abs(fit.z[k]) < config.inlier_sigmas) & near[tried][k]
-        if int(inl.sum()) < config.min_horizontal:
-            continue
-        var = float(u @ covs[k] @ u)
-        if not math.isfinite(var) or var <= 0:
-            continue
-        d = fit.u[k]
-        if vertical_fit is not None and config.vanishing_check_sigmas is not None:
-            u_v, cov_v = vertical_fit
-            spread = math.sqrt(var + floor + float(d @ cov_v @ d))
-            if abs(float(d @ u_v)) > config.vanishing_check_sigmas * spread:
-                continue
-        H = H + np.outer(d, d) / (var + floor)
-        found.append(d)
-        mask = np.zeros(len(normals), dtype=bool)
-        mask[idx[inl]] = True
-        masks.append(mask)
-    vps = np.stack(found) if found else np.zeros((0, 3))
-    return vps, masks, H
+    inlier = (np.abs(fit.z) < config.inlier_sigmas) & near
+    d = fit.u
+    var = np.einsum("...i,...kij,...j->...k", u, covs, u)
+    used = tried & (inlier.sum(-1) >= config.min_horizontal) & np.isfinite(var) & (var > 0)
+    if vertical_fit is not None and config.vanishing_check_sigmas is not None:
+        u_v, cov_v = vertical_fit
+        spread = np.sqrt(var + floor + np.einsum("...ki,...ij,...kj->...k", d, cov_v, d))
+        used &= ~(np.abs((d * u_v[..., None, :]).sum(-1)) > config.vanishing_check_sigmas * spread)
+    term = d[..., :, None] * d[..., None, :] / np.where(used, var + floor, 1.0)[..., None, None]
+    for k in range(2):
+        H = H + np.where(used[..., k, None, None], term[..., k, :, :], 0.0)
+    masks = np.zeros((*lead, 2, n), dtype=bool)
+    masks[..., cols] = inlier & used[..., None]
+    return d, used, masks, H
 
 
 def _as_array(x: np.ndarray | torch.Tensor | tuple[float, ...]) -> np.ndarray:
@@ -495,8 +596,31 @@ def fit_up(
         The :class:`LineFit` and the ``(N', 4)`` segments it used (the longest ones kept, in the
         order of the fit's masks), float64 numpy arrays.
     """
+    Kt = _as_array(K).reshape(1, 3, 3)
+    fits, seg = fit_up_each(segments, Kt, size, prior, prior_sigma_deg, config)
+    return fits[0], seg if _valid_intrinsics(Kt[0]) else seg[:0]
+
+
+def _valid_intrinsics(K: np.ndarray) -> bool:
+    return bool(np.isfinite(K).all()) and bool(K[0, 0] > 0 and K[1, 1] > 0)
+
+
+def fit_up_each(
+    segments: np.ndarray | torch.Tensor,
+    Ks: np.ndarray | torch.Tensor,
+    size: tuple[int, int],
+    prior: np.ndarray | torch.Tensor | None = None,
+    prior_sigma_deg: float = 10.0,
+    config: LineConfig | None = None,
+) -> tuple[list[LineFit], np.ndarray]:
+    """:func:`fit_up` for each of a batch of intrinsics ``Ks`` ``(B, 3, 3)``, the same segments
+    and prior (the focal search's candidates): the same fits, made in one batch (on a few
+    hundred segments a numpy call's overhead, not its arithmetic, is the cost).
+
+    Returns ``B`` :class:`LineFit` and the ``(N', 4)`` segments they used.
+    """
     config = config or LineConfig()
-    Kt = _as_array(K).reshape(3, 3)
+    Kt = _as_array(Ks).reshape(-1, 3, 3)
     u0 = _as_array(FALLBACK_UP if prior is None else prior).reshape(3)
     with np.errstate(invalid="ignore", divide="ignore"):
         u0 = u0 / np.linalg.norm(u0)
@@ -515,81 +639,109 @@ def fit_up(
             kept.doubt, kept.rival = reason, lines
         return kept
 
-    if not bool(np.isfinite(Kt).all()) or not (Kt[0, 0] > 0 and Kt[1, 1] > 0):
-        return prior_only("invalid intrinsics (focal length not positive and finite)"), seg[:0]
-    normals = segment_normals(seg, Kt)
+    fits: list[LineFit | None] = [None] * len(Kt)
+    valid = [b for b in range(len(Kt)) if _valid_intrinsics(Kt[b])]
+    for b in set(range(len(Kt))) - set(valid):
+        fits[b] = prior_only("invalid intrinsics (focal length not positive and finite)")
+    if not valid:
+        return [f for f in fits if f is not None], seg
+    with np.errstate(invalid="ignore", divide="ignore"):
+        normals = segment_normals(seg, Kt[valid])  # (B', N, 3)
     lengths = np.linalg.norm(seg[:, 2:] - seg[:, :2], axis=-1)
     dirs = segment_directions(seg)
-
     hypothesis_deg = config.max_from_level_deg if prior is None else config.max_from_prior_deg
+    floor = np.radians(np.array(config.sigma_floor_deg, dtype=np.float64))
 
-    def attempt(gate_deg: float) -> LineFit:
+    def attempt(gate_deg: float, rows: list[int]) -> list[LineFit]:
+        """Steps 1-5 with the vertical gate ``gate_deg``, for the fits ``rows`` (of ``valid``)."""
+        # one fit: its arrays without the batch's axis (numpy's calls on them are the cheaper)
+        single = len(rows) == 1
+        K, m = (Kt[valid[rows[0]]], normals[rows[0]]) if single else (Kt[valid][rows], normals[rows])
         gate = math.radians(gate_deg)
-        cand = _vp_angle(seg, dirs, Kt, u0) < gate
-        if int(cand.sum()) < 2:
-            if not config.horizontal:
-                return prior_only("no vertical lines")
-        u = _best_hypothesis(normals[cand], seg[cand], lengths[cand], Kt, u0, hypothesis_deg, config)
+        cand = _vp_angle(seg, dirs, K, u0) < gate  # (R, N)
+        too_few = cand.sum(-1) < 2
+        u = _best_hypothesis(m, seg, lengths, K, u0, hypothesis_deg, config, cand)
         extra: np.ndarray | None = None
-        vps = np.zeros((0, 3))
-        hmasks: list[np.ndarray] = []
-        fit = None
-        vertical = np.zeros(len(seg), dtype=bool)
+        lead = () if single else (len(rows),)
+        used = np.zeros((*lead, 2), dtype=bool)
+        vps = np.zeros((*lead, 2, 3))
+        hmasks = np.zeros((*lead, 2, len(seg)), dtype=bool)
         vertical_fit: tuple[np.ndarray, np.ndarray] | None = None
         for step in range(config.outer_steps + 1):
-            cand = _vp_angle(seg, dirs, Kt, u) < gate
-            fit = _irls(normals[cand], seg[cand], Kt, u, u0, kappa, config, extra)
+            cand = _vp_angle(seg, dirs, K, u) < gate
+            fit = _irls(m, seg, K, u, u0, kappa, config, extra, mask=cand)
             u = fit.u
-            vertical = np.zeros(len(seg), dtype=bool)
-            vertical[np.flatnonzero(cand)[np.abs(fit.z) < config.inlier_sigmas]] = True
+            vertical = cand & (np.abs(fit.z) < config.inlier_sigmas)
             if not config.horizontal or step == config.outer_steps:
                 break
             if step == 0 and config.vanishing_check_sigmas is not None:
-                vertical_fit = (u, _covariance(fit, config))  # the verticals and the prior alone
-            free = ~cand
-            vps, hmasks, extra = _horizontal_vps(normals, seg, lengths, Kt, u, free, config, vertical_fit)
-        assert fit is not None
-        n_vertical = int(vertical.sum())
-        if n_vertical < config.min_vertical and len(vps) == 0:
-            return prior_only(f"{n_vertical} vertical lines")
+                vertical_fit = (u, _covariance(fit, config, cand))  # the verticals and the prior alone
+            vps, used, hmasks, extra = _horizontal_vps(m, seg, lengths, K, u, ~cand, config, vertical_fit)
         # covariance of the whole estimate (lines, vanishing points and prior), inflated by the
         # residuals' variance factor; it also sets the tolerance of the disagreement test below
-        cov = _covariance(fit, config)
-        floor = np.radians(np.array(config.sigma_floor_deg, dtype=np.float64))
+        cov = _covariance(fit, config, cand)
         sigma = np.sqrt(pitch_roll_std(u, cov) ** 2 + floor**2)
-        lines_var = max(float(np.trace(cov)), 0.0) / 2
-        angle = math.acos(max(-1.0, min(1.0, float(u @ u0))))
-        weak, reason = False, ""
-        if angle > config.disagree_sigmas * math.sqrt(sigma0**2 + lines_var):
-            return prior_only(f"lines and prior disagree by {math.degrees(angle):.1f} deg", u)
-        if n_vertical < config.min_vertical:
-            weak, reason = True, f"only {n_vertical} vertical lines"
-        if not bool(np.isfinite(u).all()):
-            return prior_only("non-finite fit")
-        return LineFit(u, cov, sigma, vertical, vps, hmasks, weak, reason, True)
+        lines_var = np.maximum(np.trace(cov, axis1=-2, axis2=-1), 0.0) / 2
+        angle = np.arccos(np.clip(u @ u0, -1.0, 1.0))
+        if single:
+            too_few, vertical, used, vps, hmasks, u, cov, sigma, lines_var, angle = (
+                np.asarray(a)[None]
+                for a in (too_few, vertical, used, vps, hmasks, u, cov, sigma, lines_var, angle)
+            )
+        out = []
+        for r in range(len(rows)):
+            n_vertical = int(vertical[r].sum())
+            if too_few[r] and not config.horizontal:
+                out.append(prior_only("no vertical lines"))
+            elif n_vertical < config.min_vertical and not used[r].any():
+                out.append(prior_only(f"{n_vertical} vertical lines"))
+            elif angle[r] > config.disagree_sigmas * math.sqrt(sigma0**2 + lines_var[r]):
+                out.append(prior_only(f"lines and prior disagree by {math.degrees(angle[r]):.1f} deg", u[r]))
+            elif not bool(np.isfinite(u[r]).all()):
+                out.append(prior_only("non-finite fit"))
+            else:
+                weak = n_vertical < config.min_vertical
+                reason = f"only {n_vertical} vertical lines" if weak else ""
+                horizontal = [hmasks[r, k] for k in np.flatnonzero(used[r])]
+                out.append(
+                    LineFit(
+                        u[r], cov[r], sigma[r], vertical[r], vps[r][used[r]], horizontal, weak, reason, True
+                    )
+                )
+        return out
 
     def spread(f: LineFit) -> float:  # the larger of the pitch and roll sigmas, without the floor
         return float(pitch_roll_std(f.up, f.cov).max())
 
-    def gated() -> LineFit:
+    every = list(range(len(valid)))
+    with np.errstate(invalid="ignore", divide="ignore"):
         if config.fine_gate_deg is None or prior is None:  # a level-camera guess is not trusted that far
-            return attempt(config.gate_deg)
-        fit = attempt(config.fine_gate_deg)
-        if fit.strong and spread(fit) <= math.radians(config.fine_sigma_deg):
-            return fit
-        # a prior far off? the wide gate's fit where it is strong and the fine one is not, or is
-        # far less precise, or kept the prior
-        wide = attempt(config.gate_deg)
-        if wide.strong and (not fit.strong or spread(wide) * config.wide_precision_ratio < spread(fit)):
-            return wide
-        return wide if not fit.lines_used else fit
-
-    fit = gated()
-    if config.far_from_prior_deg is not None and prior is not None and len(seg) >= 2:
-        fit = _far_search(fit, seg, normals, lengths, Kt, size, u0, prior_sigma_deg, config)
-    if prior is not None:
-        _doubt(fit, u0, sigma0, config)
-    return fit, seg
+            gated = attempt(config.gate_deg, every)
+        else:
+            gated = attempt(config.fine_gate_deg, every)
+            # a prior far off? the wide gate's fit where it is strong and the fine one is not, or
+            # is far less precise, or kept the prior
+            redo = [
+                r
+                for r in every
+                if not (gated[r].strong and spread(gated[r]) <= math.radians(config.fine_sigma_deg))
+            ]
+            for r, wide in zip(redo, attempt(config.gate_deg, redo) if redo else [], strict=True):
+                fine = gated[r]
+                if wide.strong and (
+                    not fine.strong or spread(wide) * config.wide_precision_ratio < spread(fine)
+                ):
+                    gated[r] = wide
+                elif not fine.lines_used:
+                    gated[r] = wide
+    for r, b in enumerate(valid):
+        fit = gated[r]
+        if config.far_from_prior_deg is not None and prior is not None and len(seg) >= 2:
+            fit = _far_search(fit, seg, normals[r], lengths, Kt[b], size, u0, prior_sigma_deg, config)
+        if prior is not None:
+            _doubt(fit, u0, sigma0, config)
+        fits[b] = fit
+    return [f for f in fits if f is not None], seg
 
 
 def _doubt(fit: LineFit, u0: np.ndarray, sigma0: float, config: LineConfig) -> None:
@@ -630,9 +782,10 @@ def _far_search(
     def explained(u: np.ndarray) -> float:
         return float(_support(normals, lengths, u[None], stds, config)[0])
 
-    hyp = _hypotheses(
+    hyp, valid = _hypotheses(
         normals, lengths, u0, config.far_hypotheses, config.far_from_prior_deg, config.seed, config.gate_deg
     )
+    hyp = hyp[valid]
     if len(hyp) == 0:  # no pair between the two bounds
         return fit
     far = hyp[int(np.argmax(_support(normals, lengths, hyp, stds, config)))]
@@ -676,23 +829,31 @@ def manhattan_cost(
     cross product (without a horizontal vanishing point, only ``up``). Each segment is scored by
     its best axis: ``log(1 + (z / c)^2)`` of its normalised residual, capped at ``z = inlier_sigmas``.
     """
+    return float(manhattan_costs([fit], segments, _as_array(K).reshape(1, 3, 3), config)[0])
+
+
+def manhattan_costs(
+    fits: list[LineFit], segments: np.ndarray, Ks: np.ndarray, config: LineConfig | None = None
+) -> np.ndarray:
+    """:func:`manhattan_cost` of each fit with its intrinsics ``Ks`` ``(B, 3, 3)``, the same
+    ``(N, 4)`` segments: ``(B,)``."""
     config = config or LineConfig()
-    K = _as_array(K).reshape(3, 3)
     segments = _as_array(segments).reshape(-1, 4)
-    u = fit.up
-    axes = [u]
-    if len(fit.vanishing):
-        d = fit.vanishing[0] - (fit.vanishing[0] @ u) * u
-        d = d / max(float(np.linalg.norm(d)), 1e-12)
-        axes += [d, cross(u, d)]
-    if not len(segments):
-        return 1.0
-    normals = segment_normals(segments, K)
-    costs = []
-    for a in axes:
-        z = _normalised_residuals(normals, segments, K, a, config)
-        costs.append(
-            np.log1p((np.clip(z, -config.inlier_sigmas, config.inlier_sigmas) / config.cauchy_scale) ** 2)
-        )
+    if not len(segments) or not fits:
+        return np.ones(len(fits))
+    axes = []
+    for fit in fits:
+        u = fit.up
+        if len(fit.vanishing):
+            d = fit.vanishing[0] - (fit.vanishing[0] @ u) * u
+            d = d / max(float(np.linalg.norm(d)), 1e-12)
+            axes.append(np.stack((u, d, cross(u, d))))
+        else:
+            axes.append(np.stack((u, u, u)))  # the same axis thrice: its cost alone
+    frame = np.stack(axes)  # (B, 3, 3): one axis a row
+    Ks = _as_array(Ks).reshape(-1, 3, 3)
+    normals = segment_normals(segments, Ks)[:, None]  # (B, 1, N, 3)
+    z = _normalised_residuals(normals, segments, Ks[:, None], frame, config)  # (B, 3, N)
+    costs = np.log1p((np.clip(z, -config.inlier_sigmas, config.inlier_sigmas) / config.cauchy_scale) ** 2)
     cap = math.log1p((config.inlier_sigmas / config.cauchy_scale) ** 2)
-    return float(np.stack(costs).min(0).mean()) / cap
+    return costs.min(-2).mean(-1) / cap  # type: ignore[no-any-return]

@@ -3,7 +3,8 @@
 For each candidate focal length (fields of view across the photo's long side from ``min_fov_deg``
 to ``max_fov_deg``, evenly spaced in log focal: a camera held upright has the same candidates as
 held level) the line fit of :mod:`uprightnet.lines.fit` runs with the principal point at the image
-centre, and :func:`~uprightnet.lines.fit.manhattan_cost` scores how well the up vector and the
+centre (all candidates in one batch, :func:`~uprightnet.lines.fit.fit_up_each`), and
+:func:`~uprightnet.lines.fit.manhattan_cost` scores how well the up vector and the
 orthogonal horizontal axes explain all segments; only the right focal length makes the three
 vanishing directions orthogonal. Where the caller gives a typical focal length (the estimator's
 default), ``prior_weight * log(f / f_typical)^2`` is added to the cost: the cost is often flat and
@@ -22,7 +23,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from uprightnet.geometry.camera import centred_intrinsics, focal_for_fov
-from uprightnet.lines.fit import LineConfig, fit_up, manhattan_cost
+from uprightnet.lines.fit import LineConfig, fit_up_each, manhattan_costs
 
 __all__ = ["FocalEstimate", "FocalSearch", "focal_from_fov", "intrinsics", "search_focal"]
 
@@ -150,14 +151,22 @@ def search_focal(
     fitted = np.zeros(len(focals), dtype=bool)
 
     def fit_at(indices: Iterable[int]) -> None:
-        for k in indices:
-            if 0 <= k < len(focals) and not fitted[k]:
-                fitted[k] = True
-                K = intrinsics(float(focals[k]), width, height)
-                fit, used = fit_up(segments, K, size, prior, prior_sigma_deg, config)
-                near = u0 is None or float(fit.up @ u0) >= reach
-                usable = fit.lines_used and len(fit.vanishing) and near
-                cost[k] = manhattan_cost(fit, used, K, config) if usable else 1.0
+        todo = sorted({k for k in indices if 0 <= k < len(focals) and not fitted[k]})
+        if not todo:
+            return
+        fitted[todo] = True
+        Ks = centred_intrinsics(focals[todo], width, height)  # (B, 3, 3)
+        fits, used = fit_up_each(segments, Ks, size, prior, prior_sigma_deg, config)  # in one batch
+        usable = [
+            b
+            for b, fit in enumerate(fits)
+            if fit.lines_used and len(fit.vanishing) and (u0 is None or float(fit.up @ u0) >= reach)
+        ]
+        cost[todo] = 1.0
+        if usable:
+            cost[[todo[b] for b in usable]] = manhattan_costs(
+                [fits[b] for b in usable], used, Ks[usable], config
+            )
 
     if search.coarse:
         even = np.arange(0, len(focals), 2)
