@@ -41,10 +41,13 @@ from uprightnet.lines.detect import detect_segments
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, resolve
 
 
-def answers(model: str, photos: PhotoSet, side: int) -> tuple[np.ndarray, np.ndarray]:
+def answers(model: str, photos: PhotoSet, side: int, mirror: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """``(N, 4)`` the classifier's answers for each upright photo's centre square and ``(N, 4)``
-    for all its views, as the estimator asks, its squares resized to ``side`` pixels."""
-    config = EstimatorConfig(method="network", orientation_model=model, orientation_side=side)
+    for all its views, as the estimator asks, its squares resized to ``side`` pixels (``mirror``:
+    :attr:`~uprightnet.inference.EstimatorConfig.orientation_mirror`)."""
+    config = EstimatorConfig(
+        method="network", orientation_model=model, orientation_side=side, orientation_mirror=mirror
+    )
     estimator = Estimator(config)
     centres, views = [], []
     for path in photos.paths:
@@ -124,18 +127,18 @@ def classifier_identity(model: str, photos: PhotoSet, side: int) -> str:
 
 
 def cached_answers(
-    model: str, photos: PhotoSet, side: int, cache: Path | None
+    model: str, photos: PhotoSet, side: int, cache: Path | None, mirror: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`answers`, :func:`cached` under the model's file name (or registry name), the set's
-    name and the side, by the model file's path, size and time and the photos' paths: another
-    file or set of the same name is asked anew."""
-    identity = classifier_identity(model, photos, side)
+    name and the side (and ``mirror``), by the model file's path, size and time and the photos'
+    paths: another file or set of the same name is asked anew."""
+    identity = classifier_identity(model, photos, side) + ("|mirror" if mirror else "")
 
     def compute() -> dict[str, np.ndarray]:
-        centres, views = answers(model, photos, side)
+        centres, views = answers(model, photos, side, mirror)
         return {"centres": centres, "views": views}
 
-    stem = f"{Path(model).stem}--{photos.name.replace(':', '-')}--{side}"
+    stem = f"{Path(model).stem}--{photos.name.replace(':', '-')}--{side}" + ("--mirror" if mirror else "")
     saved = cached(cache, stem, identity, compute)
     return saved["centres"], saved["views"]
 
@@ -217,6 +220,11 @@ def main() -> None:
     parser.add_argument(
         "--side", type=int, default=EstimatorConfig.orientation_side, help="the classifier's squares, pixels"
     )
+    parser.add_argument(
+        "--mirror",
+        action="store_true",
+        help="the four looks at the mirrored squares too (orientation_mirror)",
+    )
     args = parser.parse_args()
     if len(args.models) > 2:
         parser.error("--models takes one or two classifiers")
@@ -227,10 +235,12 @@ def main() -> None:
     except ValueError as error:
         parser.error(f"--priors: {error}")
     print(header("the quarter-turn decision over its settings"))
-    print(f"# models {' + '.join(args.models)}, squares of {args.side} px")
+    print(f"# models {' + '.join(args.models)}, squares of {args.side} px, mirrored looks {args.mirror}")
     sets = {spec: photo_set(spec) for spec in args.sets}  # each manifest read once
     saved = {
-        (m, s): cached_answers(m, sets[s], args.side, args.cache) for m in args.models for s in args.sets
+        (m, s): cached_answers(m, sets[s], args.side, args.cache, args.mirror)
+        for m in args.models
+        for s in args.sets
     }
     lines = {s: cached_lines(sets[s], args.cache) for s in args.sets} if args.line_rule else {}
     rules = [None, tuple(args.line_rule)] if args.line_rule else [None]

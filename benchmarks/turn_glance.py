@@ -63,17 +63,31 @@ def main() -> None:
         help="lower turn_recheck values, at the shipped glance",
     )
     parser.add_argument("--cache", type=Path, default=None, help="a folder for the saved answers")
+    parser.add_argument(
+        "--mirror",
+        action="store_true",
+        help="the four looks at the mirrored squares too (orientation_mirror)",
+    )
+    parser.add_argument(
+        "--weight", type=float, default=None, help="classifier_turn_weight (default: the shipped)"
+    )
+    parser.add_argument("--threshold", type=float, default=None, help="turn_threshold (default: the shipped)")
     args = parser.parse_args()
     base = EstimatorConfig()
+    if args.weight is not None:
+        base = replace(base, classifier_turn_weight=args.weight)
+    if args.threshold is not None:
+        base = replace(base, turn_threshold=args.threshold)
     side = base.orientation_side
     print(header("the quarter-turn classifier's glance"))
     print(
-        f"# model {args.model}, squares of {side} px, weight {base.classifier_turn_weight:g}, "
+        f"# model {args.model}, squares of {side} px, mirrored looks {args.mirror}, "
+        f"weight {base.classifier_turn_weight:g}, "
         f"threshold {base.turn_threshold:g}, rule: found drops <= {MAX_TURN_DROP} a turn, "
         f"<= {MAX_MEAN_DROP} their mean, on every set"
     )
     sets = {spec: photo_set(spec) for spec in args.sets}
-    saved = {s: cached_answers(args.model, sets[s], side, args.cache) for s in args.sets}
+    saved = {s: cached_answers(args.model, sets[s], side, args.cache, args.mirror) for s in args.sets}
     sides = [side, *sorted(set(args.glance_sides) - {side}, reverse=True)]
     glanced = {(g, s): cached_glances(args.model, sets[s], g, args.cache) for g in sides for s in args.sets}
     print(

@@ -9,7 +9,7 @@ from PIL import Image
 
 import uprightnet
 from tests.helpers import manhattan_segments
-from uprightnet.data.images import ImageError
+from uprightnet.data.images import ImageError, load_image
 from uprightnet.inference import (
     Estimator,
     EstimatorConfig,
@@ -822,3 +822,20 @@ def test_the_prior_width_follows_the_network_only_where_asked():
     both = sure.averaged(replace(unsure, up=np.array([0.0, -1.0, 0.1]) / math.hypot(1, 0.1)))
     np.testing.assert_allclose(both.sigma, np.radians([15.5, 20.5]))
     assert abs(float(np.linalg.norm(both.up)) - 1) < 1e-12
+
+
+def test_mirrored_looks_answer_each_turn_of_the_photo_as_the_four_looks_do():
+    """orientation_mirror: the mirror images' answers, their 90 and 270 deg swapped back, agree
+    with the four looks' on the example turned every way (a swap the wrong way round would turn
+    the quarter-turns' answers into each other's)."""
+    rgb = load_image(uprightnet.example_path()).rgb
+    plain = Estimator(EstimatorConfig(method="network"))
+    mirrored = Estimator(EstimatorConfig(method="network", orientation_mirror=True))
+    for t in range(4):
+        turned = np.ascontiguousarray(np.rot90(rgb, t))
+        p, q = plain.turn_probabilities(turned), mirrored.turn_probabilities(turned)
+        assert int(np.argmax(p)) == int(np.argmax(q)) == t and q[t] > 0.9
+        assert not np.allclose(p, q)  # the mirror images were asked
+        assert mirrored.turn_probabilities(turned, looks=1) == pytest.approx(
+            plain.turn_probabilities(turned, looks=1)
+        )

@@ -133,6 +133,11 @@ class EstimatorConfig:
     ``orientation-lite1`` learnt on (docs/experiments/2026-12-24-a-deeper-classifier.md)."""
     orientation_views: int = 3
     """How many squares along the photo's long side the classifier looks at (1: the centre one)."""
+    orientation_mirror: bool = False
+    """The four looks at each square also at it mirrored left to right (its 90 and 270 deg
+    answers swapped back: the mirror image of a photo turned by ``k`` quarter-turns is turned by
+    ``-k``), all eight in one geometric mean; twice the four looks' cost, the glance's one look
+    unchanged (docs/experiments/2026-12-24-mirrored-looks.md)."""
     turn_recheck: float = 0.8
     """Where the glance leaves doubt the classifier looks at the centre square's four turns, and
     at all ``orientation_views`` only when that decision gives an upright photo less than this

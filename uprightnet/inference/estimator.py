@@ -212,18 +212,25 @@ class Estimator:
         ]
         if squares:
             batch = np.concatenate(squares)
+            mirrored = self.config.orientation_mirror and looks == 4
+            if mirrored:  # each square mirrored left to right too (NCHW: the last axis)
+                batch = np.concatenate((batch, np.ascontiguousarray(batch[..., ::-1])))
             graph = self.networks.graph("orientation_model", (side, side))
             if graph is not None:
-                answers.append(turns_from_logits(graph(turned_looks(batch, looks))["logits"], looks))
+                found = turns_from_logits(graph(turned_looks(batch, looks))["logits"], looks)
             else:
                 from uprightnet.models.orientation import turn_probabilities
 
                 model = self.orientation_model
                 assert model is not None
                 with self._inference():
-                    answers.append(
-                        turn_probabilities(model, self._tensor(batch), looks).double().cpu().numpy()
-                    )
+                    found = turn_probabilities(model, self._tensor(batch), looks).double().cpu().numpy()
+            if mirrored:  # a mirror image turned by k is turned by -k: swap 90 and 270 back, and
+                # each square's two answers into one (so that every square weighs the same)
+                half = len(found) // 2
+                logp = np.log(np.maximum(found, 1e-12))
+                found = softmax(0.5 * (logp[:half] + logp[half:][:, [0, 3, 2, 1]]))
+            answers.append(found)
         probs = np.concatenate([a.reshape(-1, 4) for a in answers])
         combined = softmax(np.log(np.maximum(probs, 1e-12)).mean(0))
         if times is not None:
