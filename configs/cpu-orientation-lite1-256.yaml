@@ -1,0 +1,30 @@
+# The quarter-turn classifier on EfficientNet-Lite1 at 256 px (issue 38;
+# docs/experiments/2026-12-24-a-larger-square.md): the recipe of cpu-orientation-lite1-224.yaml (the
+# shipped orientation-lite1: the same data, held-out photos and panorama groups, schedule) on squares
+# of 256 px (crops of 341 x 256).
+# Run: uprightnet train configs/cpu-orientation-lite1-256.yaml
+model:
+  encoder: efficientnet-lite1
+  pretrained: true
+  head: orientation
+data:
+  train: photos:../shared/realdata/upright_photos+panos:../shared/realdata/panos_train
+  val: photos-val:../shared/realdata/upright_photos+panos-val:../shared/realdata/panos_train
+  width: 341
+  height: 256
+  fov_crop: [30.0, 60.0]
+  workers: 1
+  photo_length: 1400
+  pano_length: 1000
+  turn_mix: 0.25
+  val_limit: 617
+optim:
+  lr: 5.0e-4
+  batch_size: 16
+  epochs: 16
+  lr_half_every: 5
+loss:
+  turns: 1.0
+precision: auto
+checkpoint_every: 25
+out: runs/cpu-orientation-lite1-256
