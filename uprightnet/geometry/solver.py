@@ -298,6 +298,8 @@ def _solve_arrays(xp: Any, H: Any, g: Any, method: str, tiny: float) -> tuple[An
     multiplier (of the scaled problem)."""
     if xp is np and H.size == 9 and g.size == 3 and np.isfinite(H).all() and np.isfinite(g).all():
         # the line fit's one problem at a time (or a batch of one)
+        if H.shape == (3, 3) and g.shape == (3,):
+            return _solve_one(H, g, tiny)
         Hn, u, lam, scale, empty = _solve_one(H.reshape(3, 3), g.reshape(3), tiny)
         lead = H.shape[:-2]
         return (

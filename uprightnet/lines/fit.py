@@ -296,6 +296,11 @@ def _irls(
         if kappa == 0:  # no prior: a direction's sign is free; keep the start's
             new = np.where((new * u).sum(-1, keepdims=True) < 0, -new, new)
         moved = np.linalg.norm(new - u, axis=-1)
+        if not lead:  # one fit: no bookkeeping of which are still going
+            u, z, H, lam = new, step_z, step_H, step_lam
+            if moved < 1e-6:  # radians
+                break
+            continue
         if going.all():
             u, z, H, lam = new, step_z, step_H, step_lam
         else:  # the fits that have stopped keep their last step
