@@ -635,11 +635,15 @@ def fit_up_each(
     kappa = 1 / (sigma0 * sigma0)
     seg = _prepared(segments, size, config)
 
+    kept_cov = np.eye(3) * sigma0**2 - np.outer(u0, u0) * sigma0**2
+    kept_sigma = pitch_roll_std(u0, kept_cov)
+
     def prior_only(reason: str, lines: np.ndarray | None = None) -> LineFit:
         """The prior kept; ``lines``: the lines' own answer, where they disagree with it."""
-        cov = np.eye(3) * sigma0**2 - np.outer(u0, u0) * sigma0**2
         empty = np.zeros(len(seg), dtype=bool)
-        kept = LineFit(u0, cov, pitch_roll_std(u0, cov), empty, np.zeros((0, 3)), [], True, reason, False)
+        kept = LineFit(
+            u0, kept_cov.copy(), kept_sigma.copy(), empty, np.zeros((0, 3)), [], True, reason, False
+        )
         if lines is not None:
             kept.doubt, kept.rival = reason, lines
         return kept
@@ -657,8 +661,9 @@ def fit_up_each(
     hypothesis_deg = config.max_from_level_deg if prior is None else config.max_from_prior_deg
     floor = np.radians(np.array(config.sigma_floor_deg, dtype=np.float64))
 
-    def attempt(gate_deg: float, rows: list[int]) -> list[LineFit]:
-        """Steps 1-5 with the vertical gate ``gate_deg``, for the fits ``rows`` (of ``valid``)."""
+    def attempt(gate_deg: float, rows: list[int]) -> tuple[list[LineFit], list[float]]:
+        """Steps 1-5 with the vertical gate ``gate_deg``, for the fits ``rows`` (of ``valid``),
+        and each fit's spread: the larger of its pitch and roll sigmas without the floor."""
         # one fit: its arrays without the batch's axis (numpy's calls on them are the cheaper)
         single = len(rows) == 1
         K, m = (Kt[valid[rows[0]]], normals[rows[0]]) if single else (Kt[valid][rows], normals[rows])
@@ -685,13 +690,15 @@ def fit_up_each(
         # covariance of the whole estimate (lines, vanishing points and prior), inflated by the
         # residuals' variance factor; it also sets the tolerance of the disagreement test below
         cov = _covariance(fit, config, cand)
-        sigma = np.sqrt(pitch_roll_std(u, cov) ** 2 + floor**2)
+        std = pitch_roll_std(u, cov)
+        sigma = np.sqrt(std**2 + floor**2)
+        spreads = std.max(-1)
         lines_var = np.maximum(np.trace(cov, axis1=-2, axis2=-1), 0.0) / 2
         angle = np.arccos(np.clip(u @ u0, -1.0, 1.0))
         if single:
-            too_few, vertical, used, vps, hmasks, u, cov, sigma, lines_var, angle = (
+            too_few, vertical, used, vps, hmasks, u, cov, sigma, lines_var, angle, spreads = (
                 np.asarray(a)[None]
-                for a in (too_few, vertical, used, vps, hmasks, u, cov, sigma, lines_var, angle)
+                for a in (too_few, vertical, used, vps, hmasks, u, cov, sigma, lines_var, angle, spreads)
             )
         out = []
         for r in range(len(rows)):
@@ -713,29 +720,23 @@ def fit_up_each(
                         u[r], cov[r], sigma[r], vertical[r], vps[r][used[r]], horizontal, weak, reason, True
                     )
                 )
-        return out
-
-    def spread(f: LineFit) -> float:  # the larger of the pitch and roll sigmas, without the floor
-        return float(pitch_roll_std(f.up, f.cov).max())
+        return out, [float(x) for x in spreads]  # a kept prior's spread is never asked
 
     every = list(range(len(valid)))
     with np.errstate(invalid="ignore", divide="ignore"):
         if config.fine_gate_deg is None or prior is None:  # a level-camera guess is not trusted that far
-            gated = attempt(config.gate_deg, every)
+            gated, _ = attempt(config.gate_deg, every)
         else:
-            gated = attempt(config.fine_gate_deg, every)
+            gated, spread = attempt(config.fine_gate_deg, every)
             # a prior far off? the wide gate's fit where it is strong and the fine one is not, or
             # is far less precise, or kept the prior
             redo = [
-                r
-                for r in every
-                if not (gated[r].strong and spread(gated[r]) <= math.radians(config.fine_sigma_deg))
+                r for r in every if not (gated[r].strong and spread[r] <= math.radians(config.fine_sigma_deg))
             ]
-            for r, wide in zip(redo, attempt(config.gate_deg, redo) if redo else [], strict=True):
+            wides, wide_spread = attempt(config.gate_deg, redo) if redo else ([], [])
+            for r, wide, wide_r in zip(redo, wides, wide_spread, strict=True):
                 fine = gated[r]
-                if wide.strong and (
-                    not fine.strong or spread(wide) * config.wide_precision_ratio < spread(fine)
-                ):
+                if wide.strong and (not fine.strong or wide_r * config.wide_precision_ratio < spread[r]):
                     gated[r] = wide
                 elif not fine.lines_used:
                     gated[r] = wide
