@@ -230,10 +230,10 @@ def _normalised_residuals(
 
 
 def _used_columns(mask: np.ndarray) -> np.ndarray | None:
-    """The indices of the segments that some row of ``mask`` ``(..., N)`` uses, where they are
-    fewer than 80% of them (a fit on those alone costs less), else ``None``."""
+    """The indices of the segments that some row of ``mask`` ``(..., N)`` uses, where some are
+    not (a fit on those alone costs less), else ``None``."""
     cols = np.flatnonzero(np.any(mask, axis=tuple(range(mask.ndim - 1))))
-    return cols if len(cols) < 0.8 * mask.shape[-1] else None
+    return cols if len(cols) < mask.shape[-1] else None
 
 
 @dataclass
@@ -533,7 +533,8 @@ def _horizontal_vps(
     theta0, found = _manhattan_azimuth(normals, lengths, u, free, (e1, e2))
     theta = np.stack((theta0, theta0 + math.pi / 2), -1)  # (..., 2)
     d0 = np.cos(theta)[..., None] * e1[..., None, :] + np.sin(theta)[..., None] * e2[..., None, :]
-    pair_normals, pair_K = normals[..., None, :, :], K[..., None, :, :]
+    # each fit's arrays against its two directions (one fit's broadcast as they are)
+    pair_normals, pair_K = (normals, K) if not lead else (normals[..., None, :, :], K[..., None, :, :])
     stds = _stds(segments, pair_K, d0, config)  # (..., 2, N)
     near = free[..., None, :] & (
         np.abs(segment_residuals(pair_normals, d0) / stds) < 2 * config.inlier_sigmas
