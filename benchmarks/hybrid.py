@@ -16,7 +16,8 @@ CLI; LSD runs in a thread beside the networks, so the stages add up to more than
 median), the end-to-end median, and the images per second of a sequential run, of a batch through
 :meth:`~uprightnet.inference.Estimator.estimate_iter` in one process (decode and LSD of the next
 photo overlap the network) and in one worker process a core (``workers``), which is what
-``uprightnet predict`` runs. ``--busy 1`` measures it all again with one other CPU-bound process
+``uprightnet predict`` runs (a batch of :data:`BATCH_PHOTOS`, its rate once the workers have
+started and with their start). ``--busy 1`` measures it all again with one other CPU-bound process
 (``python -c "while 1: pass"``) running: a user's machine is rarely idle.
 ``--upscale 6.3`` times a 12-megapixel copy of the photo (``K`` scaled alike), as a phone takes;
 ``--lines-max-pixels 0`` searches it at full resolution. ``--exif-turned`` stores the photo turned
@@ -202,6 +203,11 @@ def main() -> None:
                 measure(estimator, image, given, args.repeats, cores, busy)
 
 
+BATCH_PHOTOS = 60
+"""The worker processes' batch (at least ``--repeats``): with 10, as before, their start was a
+quarter of the time."""
+
+
 @contextlib.contextmanager
 def busy_processes(count: int) -> Iterator[None]:
     """``count`` other CPU-bound processes (``python -c "while 1: pass"``) running meanwhile."""
@@ -233,9 +239,15 @@ def measure(
     start = time.perf_counter()
     results = list(estimator.estimate_iter([image] * repeats, K=given))
     rate = len(results) / (time.perf_counter() - start)
+    # the worker processes' batch: long enough that their start (a fork each) is not the figure
+    batch = max(BATCH_PHOTOS, repeats)
     start = time.perf_counter()
-    results += list(estimator.estimate_iter([image] * repeats, K=given, workers=cores))
-    rate_processes = repeats / (time.perf_counter() - start)
+    stamps = []
+    for result in estimator.estimate_iter([image] * batch, K=given, workers=cores):
+        stamps.append(time.perf_counter())
+        results.append(result)
+    rate_processes = batch / (stamps[-1] - start)
+    steady = (batch - 1) / (stamps[-1] - stamps[0])  # from the first answer on
     failed = [r for r in results if isinstance(r, Exception)]
     if failed:
         raise SystemExit(f"estimate_iter failed: {failed[0]}")
@@ -248,7 +260,10 @@ def measure(
     print(f"| end to end | {1000 * statistics.median(totals):.1f} |")
     print(f"images per second, one after another: {repeats / elapsed:.1f}")
     print(f"images per second, a batch through estimate_iter (one process): {rate:.1f}")
-    print(f"images per second, a batch in {cores} worker processes (what predict runs): {rate_processes:.1f}")
+    print(
+        f"images per second, a batch of {batch} in {cores} worker processes (what predict runs): "
+        f"{steady:.1f} once started ({rate_processes:.1f} with their start)"
+    )
 
 
 if __name__ == "__main__":
