@@ -123,6 +123,11 @@ class Estimator:
         self.config = replace(base, **overrides) if overrides else base
         self.networks = Networks(self.config)
         self._lines_thread = ProcessThread("uprightnet-lines")  # the segments, beside the networks
+        self.lines_beside_networks = True
+        """:meth:`estimate` finds a photo's segments in a thread beside the networks (on two cores
+        LSD's time is hidden); a worker process of :mod:`~uprightnet.inference.parallel`, whose
+        cores the other workers keep busy, finds them in turn instead (3-5% more photos a
+        second: no two threads of one process taking turns on a core)."""
 
     def sharing(self, **overrides: Any) -> Estimator:
         """An estimator of this one's config with ``overrides`` that shares its networks (loaded
@@ -433,7 +438,8 @@ class Estimator:
         Raises:
             ImageError: the file cannot be read. ValueError: bad intrinsics or array.
         """
-        return self._finish(self._prepare(image, overlap=True), K, focal_px, fov_deg, return_maps)
+        prepared = self._prepare(image, overlap=self.lines_beside_networks)
+        return self._finish(prepared, K, focal_px, fov_deg, return_maps)
 
     def estimate_iter(
         self,

@@ -11,8 +11,9 @@ write) and start at once. Where ``fork`` is not available (macOS and Windows sta
 :meth:`Estimator.estimate_iter` runs in one process instead. Every estimate is still
 :meth:`Estimator.estimate`: the same path as one photo at a time. A worker sets torch to one
 thread before its first operation (and ONNX Runtime's batches to one thread,
-:func:`uprightnet.inference.graphs.split_batches`), and leaves OpenCV's threads alone
-(``cv2.setNumThreads`` in a forked worker hangs).
+:func:`uprightnet.inference.graphs.split_batches`), finds a photo's segments in turn rather than
+in a thread beside the networks (``Estimator.lines_beside_networks``: the other workers keep the
+cores busy), and leaves OpenCV's threads alone (``cv2.setNumThreads`` in a forked worker hangs).
 
 Ctrl-C belongs to the calling process: the workers are forked with SIGINT held and then ignore
 it, so a Ctrl-C (which a terminal sends to the whole process group) never lands in a worker in
@@ -47,6 +48,8 @@ __all__ = ["can_fork", "estimate_in_processes", "usable_cores"]
 class Estimates(Protocol):
     """What the workers need of an estimator (:class:`~uprightnet.inference.Estimator` is one;
     this module sits below it and names only this)."""
+
+    lines_beside_networks: bool
 
     def load_networks(self, return_maps: bool = False) -> None: ...
 
@@ -98,6 +101,7 @@ def _worker_start() -> None:
     if torch is not None:
         torch.set_num_threads(1)  # before any torch operation: the parent's threads are not here
     split_batches(False)  # a core each: half a batch in a second thread would only take turns
+    _FORKED["estimator"].lines_beside_networks = False  # likewise LSD in a thread of its own
 
 
 def _estimate(job: tuple[Any, dict[str, Any]]) -> Estimate | Exception | None:
