@@ -5,7 +5,7 @@ photo (by default the 640x480 photo of ``benchmarks.hybrid``: the first of
 ``../shared/realdata/yud_train`` when that folder exists, else a synthetic room rendered on the
 spot), with the network's answer as the prior exactly as the hybrid has it, prints the median
 milliseconds of one :func:`~uprightnet.lines.fit.fit_up` (the photo's ``K``, or the default focal
-length for ``--image``) and of one :func:`~uprightnet.lines.focal.search_focal` (16 line fits),
+length for ``--image``) and of one :func:`~uprightnet.lines.focal.search_focal` (16 line fits in one batch),
 how many times each calls the solver, and the time of one such call (a 3x3 problem). The first
 two are the solver stage of the hybrid without the network's second looks, apart from the network
 and LSD, whose time on this shared host varies more than the fit's.
@@ -93,7 +93,7 @@ def main() -> None:
     one = time_call(lambda: solve_unit_norm_lstsq_numpy(Hn, gn), args.repeats * 50)
     print(f"| one solver call (3x3, numpy: the fit's) | {one * 1e3:.3f} | 1 |")
     repeats = max(args.repeats // 8, 2)
-    print(f"| search_focal (16 fits) | {time_call(search, repeats) * 1e3:.1f} | {counts[1]} |")
+    print(f"| search_focal (16 fits in one batch) | {time_call(search, repeats) * 1e3:.1f} | {counts[1]} |")
 
 
 if __name__ == "__main__":
