@@ -296,19 +296,8 @@ def _solve_arrays(xp: Any, H: Any, g: Any, method: str, tiny: float) -> tuple[An
     ``(Hn, u, lam, scale, empty)``, the problem scaled so that ``tr H + |g| = 1`` (``scale``, ``0``
     exactly where it has no data: ``empty``, given :data:`FALLBACK_UP`), its solution and
     multiplier (of the scaled problem)."""
-    if xp is np and H.size == 9 and g.size == 3 and np.isfinite(H).all() and np.isfinite(g).all():
-        # the line fit's one problem at a time (or a batch of one)
-        if H.shape == (3, 3) and g.shape == (3,):
-            return _solve_one(H, g, tiny)
-        Hn, u, lam, scale, empty = _solve_one(H.reshape(3, 3), g.reshape(3), tiny)
-        lead = H.shape[:-2]
-        return (
-            Hn.reshape(H.shape),
-            u.reshape(g.shape),
-            lam.reshape(lead),
-            scale.reshape(lead),
-            empty.reshape(lead),
-        )
+    if xp is np and H.shape == (3, 3) and g.shape == (3,) and np.isfinite(H).all() and np.isfinite(g).all():
+        return _solve_one(H, g, tiny)  # the line fit's one problem at a time
     H = 0.5 * (H + H.swapaxes(-1, -2))
     scale = abs(H[..., 0, 0] + H[..., 1, 1] + H[..., 2, 2]) + xp.sqrt((g * g).sum(-1))
     empty = scale <= tiny

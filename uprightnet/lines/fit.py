@@ -236,6 +236,17 @@ def _used_columns(mask: np.ndarray) -> np.ndarray | None:
     return cols if len(cols) < mask.shape[-1] else None
 
 
+def _all_columns(values: np.ndarray, cols: np.ndarray | None, n: int) -> np.ndarray:
+    """``(..., N)`` from ``values`` ``(..., len(cols))`` of the segments ``cols``
+    (:func:`_used_columns`), zero (or false) for the others; ``values`` itself where ``cols`` is
+    ``None``."""
+    if cols is None:
+        return values
+    out = np.zeros((*values.shape[:-1], n), dtype=values.dtype)
+    out[..., cols] = values
+    return out
+
+
 @dataclass
 class _Irls:
     u: np.ndarray
@@ -311,11 +322,7 @@ def _irls(
         going &= ~(moved < 1e-6)  # radians
         if not going.any():
             break
-    if cols is not None:
-        z_all = np.zeros((*lead, full_n))
-        z_all[..., cols] = z
-        z = z_all
-    return _Irls(u, H, lam, z)
+    return _Irls(u, H, lam, _all_columns(z, cols, full_n))
 
 
 def _covariance(fit: _Irls, config: LineConfig, mask: np.ndarray | None = None) -> np.ndarray:
@@ -421,9 +428,6 @@ def _support(
     ``normals`` ``(..., N, 3)``; ``stds``: the segments' ``(..., N)`` residual standard
     deviations, taken at one direction for all hypotheses (they vary slowly with it).
     """
-    cols = None if mask is None else _used_columns(mask)
-    if mask is not None and cols is not None:  # the others add nothing
-        normals, lengths, stds, mask = normals[..., cols, :], lengths[cols], stds[..., cols], mask[..., cols]
     z = (normals @ hyp.swapaxes(-1, -2)) / stds[..., None]  # (..., N, M)
     w = lengths if mask is None else np.where(mask, lengths, 0.0)
     return (w[..., None] * (np.abs(z) < config.inlier_sigmas)).sum(-2)  # type: ignore[no-any-return]
@@ -527,8 +531,14 @@ def _horizontal_vps(
     """
     lead = u.shape[:-1]
     n = normals.shape[-2]
-    cols = np.flatnonzero(np.any(free, axis=tuple(range(free.ndim - 1))))  # the segments some fit may use
-    normals, segments, lengths, free = normals[..., cols, :], segments[cols], lengths[cols], free[..., cols]
+    cols = _used_columns(free)
+    if cols is not None:  # only the segments some fit may use
+        normals, segments, lengths, free = (
+            normals[..., cols, :],
+            segments[cols],
+            lengths[cols],
+            free[..., cols],
+        )
     e1, e2 = _horizontal_basis(u)
     theta0, found = _manhattan_azimuth(normals, lengths, u, free, (e1, e2))
     theta = np.stack((theta0, theta0 + math.pi / 2), -1)  # (..., 2)
@@ -558,9 +568,7 @@ def _horizontal_vps(
     term = d[..., :, None] * d[..., None, :] / np.where(used, var + floor, 1.0)[..., None, None]
     for k in range(2):
         H = H + np.where(used[..., k, None, None], term[..., k, :, :], 0.0)
-    masks = np.zeros((*lead, 2, n), dtype=bool)
-    masks[..., cols] = inlier & used[..., None]
-    return d, used, masks, H
+    return d, used, _all_columns(inlier & used[..., None], cols, n), H
 
 
 def _as_array(x: np.ndarray | torch.Tensor | tuple[float, ...]) -> np.ndarray:
