@@ -25,9 +25,10 @@ by a quarter-turn with the EXIF orientation tag (6) that turns it back, as a pho
 writes it: the estimator takes the tag's word and does not ask the quarter-turn classifier.
 ``--orientation-model`` and ``--orientation-side`` time another quarter-turn classifier (its
 glance is the orientation stage; ``--turn-glance 0`` times its four looks instead).
-To see an AVX2-only CPU on one with AVX-512 or AMX: ``ATEN_CPU_CAPABILITY=avx2
-ONEDNN_MAX_CPU_ISA=AVX2 python -m benchmarks.hybrid`` (torch then counts the CPU as one without
-native bfloat16, so ``auto`` runs float32 on ONNX Runtime, whose kernels the variables do not cap).
+To see an AVX2-only CPU on one with AVX-512 or AMX: ``python -m benchmarks.avx2_only python -m
+benchmarks.hybrid`` holds every library to its AVX2 kernels, ONNX Runtime's included
+(:mod:`benchmarks.avx2_only`); ``ATEN_CPU_CAPABILITY=avx2 ONEDNN_MAX_CPU_ISA=AVX2`` holds torch and
+oneDNN only.
 """
 
 from __future__ import annotations
