@@ -24,6 +24,7 @@ from uprightnet.video import (  # noqa: E402
     level_video,
     probe,
     read_frames,
+    smooth_linked,
     smooth_track,
 )
 from uprightnet.video.io import write_clip, write_frames  # noqa: E402
@@ -90,6 +91,95 @@ def test_before_the_first_estimate_the_track_holds_it_and_grows_less_sure_across
         smooth_track(t, np.full((6, 2), np.nan), sigma)
 
 
+def _turning_camera(n: int = 300, fps: float = 30.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Times, true up vectors and the rotations between frames of a camera panning, tilting and
+    rolling at once (several degrees a second, a shake on top)."""
+    from uprightnet.geometry.angles import up_from_pitch_roll
+
+    t = np.arange(n) / fps
+    pitch = np.radians(8 * np.sin(2 * np.pi * t / 4) + 0.7 * np.sin(2 * np.pi * 5 * t))
+    roll = np.radians(6 * np.cos(2 * np.pi * t / 3) + 0.5 * np.sin(2 * np.pi * 7 * t))
+    yaw = np.radians(30 * t)
+    cp, sp, cr, sr, cy, sy = (
+        np.cos(pitch),
+        np.sin(pitch),
+        np.cos(roll),
+        np.sin(roll),
+        np.cos(yaw),
+        np.sin(yaw),
+    )
+    zero, one = np.zeros(n), np.ones(n)
+    # world -> camera: yaw about the world's up, then pitch about x, then roll about z
+    Ry = np.stack([np.stack(r, -1) for r in ((cy, zero, -sy), (zero, one, zero), (sy, zero, cy))], -2)
+    Rx = np.stack([np.stack(r, -1) for r in ((one, zero, zero), (zero, cp, sp), (zero, -sp, cp))], -2)
+    Rz = np.stack([np.stack(r, -1) for r in ((cr, sr, zero), (-sr, cr, zero), (zero, zero, one))], -2)
+    W = Rz @ Rx @ Ry
+    up = W @ np.array([0.0, -1.0, 0.0])
+    rotations = np.full((n, 3, 3), np.nan)
+    rotations[1:] = W[1:] @ np.swapaxes(W[:-1], -1, -2)
+    np.testing.assert_allclose(
+        up[5], up_from_pitch_roll(np.arcsin(up[5, 2]), np.arctan2(up[5, 0], -up[5, 1]))
+    )
+    return t, up, rotations
+
+
+def _angles(up: np.ndarray) -> np.ndarray:
+    return np.stack((np.arcsin(up[:, 2]), np.arctan2(up[:, 0], -up[:, 1])), -1)
+
+
+def _off_deg(angles: np.ndarray, up: np.ndarray) -> np.ndarray:
+    from uprightnet.geometry.angles import up_from_pitch_roll
+
+    found = up_from_pitch_roll(angles[:, 0], angles[:, 1])
+    return np.degrees(np.arccos(np.clip(np.sum(found * up, -1), -1.0, 1.0)))
+
+
+def test_through_the_tracked_rotations_every_estimate_informs_every_frame():
+    t, up, rotations = _turning_camera()
+    truth = _angles(up)
+    z = truth + np.radians(1.0) * RNG.standard_normal(truth.shape)
+    sigma = np.full(truth.shape, np.radians(1.0))
+    linked = smooth_linked(t, z, sigma, rotations)
+    walk = smooth_track(t, z, sigma)
+    raw = _off_deg(z, up)
+    assert np.median(_off_deg(linked.angles, up)) < 0.25 * np.median(raw)
+    assert np.median(_off_deg(linked.angles, up)) < 0.5 * np.median(_off_deg(walk.angles, up))
+    assert (linked.sigma < np.radians(1.0)).all()
+
+
+def test_a_run_of_confidently_wrong_frames_is_outvoted_by_the_rest_of_the_clip():
+    t, up, rotations = _turning_camera()
+    truth = _angles(up)
+    z = truth + np.radians(0.5) * RNG.standard_normal(truth.shape)
+    z[100:140, 0] += np.radians(6.0)  # a false line family for 40 frames in a row
+    sigma = np.full(truth.shape, np.radians(0.8))
+    linked = smooth_linked(t, z, sigma, rotations)
+    walk = smooth_track(t, z, sigma)
+    assert _off_deg(linked.angles, up)[100:140].max() < 1.0
+    assert linked.outlier[100:140].mean() > 0.8 and linked.outlier.sum() < 60
+    assert _off_deg(walk.angles, up)[110:130].min() > 2.0  # the random walk follows them
+
+
+def test_a_link_not_measured_starts_a_new_run_and_a_run_without_estimates_falls_back():
+    t, up, rotations = _turning_camera(120)
+    up[60:] = (
+        up[60:] @ np.array([[1.0, 0, 0], [0, np.cos(0.3), -np.sin(0.3)], [0, np.sin(0.3), np.cos(0.3)]]).T
+    )
+    rotations[60] = np.nan  # a cut: the view jumps, the tracker finds no link
+    rotations[61:] = np.nan  # and nothing links after it
+    truth = _angles(up)
+    z = truth + np.radians(0.3) * RNG.standard_normal(truth.shape)
+    z[70:] = np.nan  # the second part estimated only at its first ten frames
+    sigma = np.full(truth.shape, np.radians(0.5))
+    track = smooth_linked(t, z, sigma, rotations)
+    assert _off_deg(track.angles, up)[:60].max() < 0.5  # the first run keeps to itself
+    np.testing.assert_allclose(track.angles[60:70], z[60:70], atol=1e-9)  # a run of one: its estimate
+    walk = smooth_track(t, z, sigma)
+    np.testing.assert_allclose(track.angles[70:], walk.angles[70:])  # runs without one: the walk's
+    with pytest.raises(ValueError, match="no frame"):
+        smooth_linked(t, np.full_like(z, np.nan), sigma, rotations)
+
+
 # ---------------------------------------------------------------------------------------------- clips
 
 
@@ -133,6 +223,21 @@ def test_frames_read_back_with_their_count_size_and_times(clip):
     np.testing.assert_allclose([f.time for f in frames], np.arange(18) / 12, atol=1e-3)
 
 
+def test_the_tracker_measures_the_camera_rotation_between_frames(clip):
+    from uprightnet.video.motion import RotationTracker
+
+    path, K, truth = clip
+    frames = [f.rgb for f in read_frames(path)]
+    tracker = RotationTracker(K, (320, 240))
+    links = [tracker.add(rgb) for rgb in frames]
+    assert links[0] is None and all(R is not None for R in links[1:])
+    carried = np.stack([R @ truth[k] for k, R in enumerate(links[1:])])
+    off = np.degrees(np.arccos(np.clip(np.sum(carried * truth[1:], -1), -1.0, 1.0)))
+    steps = np.degrees(np.arccos(np.clip(np.sum(truth[:-1] * truth[1:], -1), -1.0, 1.0)))
+    assert off.max() < 0.1 and steps.mean() > 3 * off.mean()  # the link knows more than "no change"
+    assert tracker.add(np.full_like(frames[0], 128)) is None  # a blank frame: nothing to track
+
+
 def test_a_levelled_clip_is_playable_keeps_its_timing_and_its_csv_follows_the_truth(clip, tmp_path):
     path, K, truth = clip
     out, table = tmp_path / "level.mp4", tmp_path / "level.csv"
@@ -141,6 +246,7 @@ def test_a_levelled_clip_is_playable_keeps_its_timing_and_its_csv_follows_the_tr
     assert [round(f.time, 3) for f in read_frames(out)] == [round(i / 12, 3) for i in range(18)]
     rows = list(csv.DictReader(open(table)))
     assert len(rows) == 18 and sum(int(r["estimated"]) for r in rows) == 9
+    assert [int(r["linked"]) for r in rows] == [0] + [1] * 17  # every frame tracked from the one before
     pitch = np.array([float(r["pitch_deg"]) for r in rows])
     roll = np.array([float(r["roll_deg"]) for r in rows])
     true_pitch = np.degrees(np.arcsin(truth[:, 2]))

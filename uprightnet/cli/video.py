@@ -1,12 +1,17 @@
-"""``uprightnet video IN -o OUT [--csv FRAMES.csv] [--focal-px F | --fov-deg F] [--roll-only] [--smooth S]``.
+"""``uprightnet video IN -o OUT [--csv FRAMES.csv] [--focal-px F | --fov-deg F] [--roll-only] [--smooth S]
+[--no-motion]``.
 
-A clip levelled: every ``--every``-th frame estimated (default 1: all; the rest filled in), pitch and
-roll filtered over time with each estimate's uncertainty (a robust Kalman smoother,
-:mod:`uprightnet.video.smooth`; ``--smooth S``: the RMS change of the true tilt over a second, in
-degrees: smaller is steadier), each frame warped to a level camera and all of them cut by one crop
+A clip levelled: every ``--every``-th frame estimated (default 1: all; the rest filled in), the
+camera's rotation from each frame to the next tracked in the images
+(:mod:`uprightnet.video.motion`), and the one world up vector all frames see smoothed through those
+rotations with each estimate's uncertainty (a robust Kalman smoother,
+:mod:`uprightnet.video.smooth`; ``--smooth S``: how far, in degrees RMS over a second, the up vector
+may wander beyond what the tracked rotations explain: smaller is steadier; ``--no-motion``: no
+tracking, pitch and roll each a random walk, ``S`` then the RMS change of the tilt itself over a
+second), each frame warped to a level camera and all of them cut by one crop
 (:mod:`uprightnet.video.level`), encoded as H.264 with the input's timing and its audio. One focal
-length for the clip: given, else estimated from frames spread over it. ``--csv``: one row per
-frame (raw and filtered pitch and roll, sigmas, weak). The output appears under its name only once
+length for the clip: given, else estimated from frames spread over it. ``--csv``: one row per frame
+(raw and filtered pitch and roll, sigmas, weak). The output appears under its name only once
 complete (a Ctrl-C leaves nothing there); a corrupt frame is skipped and reported. Needs the
 ``video`` extra (``pip install "uprightnet[video]"``, PyAV).
 
@@ -45,8 +50,14 @@ def add_parser(sub: Any) -> None:
         type=float,
         default=None,
         metavar="S",
-        help=f"RMS change of the true tilt over one second, degrees (default {SmoothConfig.rate_deg}): "
-        "smaller is steadier",
+        help="how far the up vector may wander over one second beyond the tracked camera motion, "
+        f"degrees RMS (default {SmoothConfig.drift_deg}; with --no-motion the tilt's own change, "
+        f"default {SmoothConfig.rate_deg}): smaller is steadier",
+    )
+    p.add_argument(
+        "--no-motion",
+        action="store_true",
+        help="do not track the camera's rotation between frames (each frame's tilt a random walk)",
     )
     p.add_argument(
         "--every",
@@ -76,7 +87,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         check_output(out)
         info = probe(source)
-        config = with_smoothing(VideoConfig(every=args.every, roll_only=args.roll_only), args.smooth)
+        config = VideoConfig(every=args.every, roll_only=args.roll_only, motion=not args.no_motion)
+        config = with_smoothing(config, args.smooth)
         if args.workers is not None:
             config = replace(config, workers=args.workers)
     except (VideoError, ValueError) as error:

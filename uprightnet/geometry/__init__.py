@@ -43,10 +43,13 @@ if TYPE_CHECKING:
     from uprightnet.geometry.lines import segment_normals as segment_normals
     from uprightnet.geometry.lines import segment_residual_std as segment_residual_std
     from uprightnet.geometry.lines import segment_residuals as segment_residuals
+    from uprightnet.geometry.rotation import rotation_angle as rotation_angle
+    from uprightnet.geometry.rotation import rotation_between as rotation_between
     from uprightnet.geometry.solver import normal_equations as normal_equations
     from uprightnet.geometry.solver import orthogonality_equations as orthogonality_equations
     from uprightnet.geometry.solver import solve_unit_norm_lstsq as solve_unit_norm_lstsq
     from uprightnet.geometry.solver import solve_up as solve_up
+    from uprightnet.geometry.uncertainty import pitch_roll_covariance as pitch_roll_covariance
     from uprightnet.geometry.uncertainty import pitch_roll_std as pitch_roll_std
     from uprightnet.geometry.uncertainty import up_covariance as up_covariance
 
@@ -80,10 +83,13 @@ _EXPORTS = {
     "segment_normals": "uprightnet.geometry.lines",
     "segment_residual_std": "uprightnet.geometry.lines",
     "segment_residuals": "uprightnet.geometry.lines",
+    "rotation_angle": "uprightnet.geometry.rotation",
+    "rotation_between": "uprightnet.geometry.rotation",
     "normal_equations": "uprightnet.geometry.solver",
     "orthogonality_equations": "uprightnet.geometry.solver",
     "solve_unit_norm_lstsq": "uprightnet.geometry.solver",
     "solve_up": "uprightnet.geometry.solver",
+    "pitch_roll_covariance": "uprightnet.geometry.uncertainty",
     "pitch_roll_std": "uprightnet.geometry.uncertainty",
     "up_covariance": "uprightnet.geometry.uncertainty",
 }

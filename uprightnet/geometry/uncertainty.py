@@ -13,7 +13,10 @@ Worked example:
     the covariance is ``diag(0.01, 0, 0.01)``, so pitch and roll each have a standard deviation of
     0.1 rad.
 
-Both functions take torch tensors or numpy arrays (the line fit's) and answer in kind.
+:func:`pitch_roll_covariance` goes the other way, from independent pitch and roll errors to the
+covariance of ``u`` (a per-frame estimate carried into another frame, :mod:`uprightnet.video`).
+
+Every function takes torch tensors or numpy arrays (the line fit's) and answers in kind.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from uprightnet.geometry.arrays import Array, namespace
 from uprightnet.geometry.checks import check_last_dim, check_matrix
 from uprightnet.geometry.solver import tangent_basis
 
-__all__ = ["pitch_roll_std", "up_covariance"]
+__all__ = ["pitch_roll_covariance", "pitch_roll_std", "up_covariance"]
 
 
 def up_covariance(H: Array, u: Array, lam: Array, eps: float = 1e-12) -> Array:
@@ -77,3 +80,27 @@ def pitch_roll_std(u: Array, cov: Array) -> Array:
     var = ((J @ safe) * J).sum(-1)
     std = xp.sqrt(xp.clip(var, 0, None))
     return xp.where(finite[..., None], std, xp.inf)  # type: ignore[no-any-return]
+
+
+def pitch_roll_covariance(u: Array, std: Array) -> Array:
+    """The covariance of ``u`` whose pitch and roll have independent errors of ``std``: the
+    inverse of :func:`pitch_roll_std` (``pitch_roll_std(u, pitch_roll_covariance(u, s)) == s``
+    away from the poles).
+
+    Args:
+        u: ``(..., 3)`` unit up vectors.
+        std: ``(..., 2)`` standard deviations of pitch and roll (radians).
+
+    Returns:
+        ``(..., 3, 3)`` covariances of rank 2 (tangent to the sphere at ``u``).
+    """
+    check_last_dim(u, 3, "u")
+    check_last_dim(std, 2, "std")
+    xp = namespace(u)
+    x, y, z = u[..., 0], u[..., 1], u[..., 2]
+    rho = xp.sqrt(xp.clip(x * x + y * y, 1e-24, None))  # cos(pitch)
+    d_pitch = xp.stack((-x * z / rho, -y * z / rho, rho), -1)  # d up / d pitch
+    d_roll = xp.stack((-y, x, xp.zeros_like(z)), -1)  # d up / d roll
+    J = xp.stack((d_pitch, d_roll), -1)  # (..., 3, 2)
+    var = std * std
+    return (J * var[..., None, :]) @ J.swapaxes(-1, -2)  # type: ignore[no-any-return]

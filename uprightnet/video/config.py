@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["SmoothConfig", "VideoConfig"]
+__all__ = ["MotionConfig", "SmoothConfig", "VideoConfig"]
 
 
 @dataclass(frozen=True)
@@ -27,12 +27,37 @@ class SmoothConfig:
     down-weighted (its variance inflated by the square of the excess)."""
     robust_steps: int = 3
     """Smoothing passes with re-weighting after the first."""
+    drift_deg: float = 0.1
+    """With the camera's rotation tracked (:attr:`VideoConfig.motion`): the RMS drift over one
+    second (degrees) of the tracked rotations against the truth, the only change the smoother
+    then allows the world's up vector: the largest that met every goal of the video issue on the
+    held-out clips (docs/experiments/2026-12-24-the-camera-rotation-between-frames.md)."""
 
     def __post_init__(self) -> None:
         if not (self.rate_deg > 0 and math.isfinite(self.rate_deg)):
             raise ValueError(f"the smoothing rate must be positive and finite, got {self.rate_deg}")
+        if not (self.drift_deg > 0 and math.isfinite(self.drift_deg)):
+            raise ValueError(f"the drift must be positive and finite, got {self.drift_deg}")
         if self.floor_deg < 0 or self.outlier_sigmas <= 0 or self.robust_steps < 0:
             raise ValueError("floor_deg and robust_steps must be >= 0 and outlier_sigmas > 0")
+
+
+@dataclass(frozen=True)
+class MotionConfig:
+    """How the camera's rotation between frames is tracked (:mod:`uprightnet.video.motion`)."""
+
+    max_side: int = 320
+    """Frames are tracked at most this wide (the rays keep full precision: hundreds of points)."""
+    corners: int = 300
+    """Corners looked for in each frame."""
+    min_points: int = 8
+    """Fewer agreeing points than this leave the link unmeasured."""
+    ransac_px: float = 1.5
+    """The homography's RANSAC threshold, in pixels of the tracked (reduced) frame."""
+    max_turn_deg: float = 25.0
+    """A larger turn between two frames is taken for a tracking failure (a cut, a flash)."""
+    max_residual_deg: float = 0.5
+    """The agreeing points' median ray misfit above which the rotation is not trusted."""
 
 
 @dataclass(frozen=True)
@@ -50,6 +75,11 @@ class VideoConfig:
     """Remove only the roll (the horizon level), not the pitch."""
     workers: int | None = None
     """Worker processes for the per-frame estimates (``None``: one a core)."""
+    motion: bool = True
+    """Track the camera's rotation between frames and smooth with it
+    (:func:`uprightnet.video.smooth.smooth_linked`); off: each frame's tilt a random walk
+    (:func:`uprightnet.video.smooth.smooth_track`)."""
+    tracker: MotionConfig = field(default_factory=MotionConfig)
     smooth: SmoothConfig = field(default_factory=SmoothConfig)
 
     def __post_init__(self) -> None:

@@ -12,8 +12,13 @@ Steps (:func:`track_video`, :func:`level_video`):
 2. **Per frame**: every :attr:`VideoConfig.every`-th frame is estimated with that ``K`` and the
    orientation already settled (``detect_turns`` off), through
    :meth:`~uprightnet.inference.Estimator.estimate_iter` (worker processes, as ``predict``).
-3. **Over time**: :func:`~uprightnet.video.smooth.smooth_track` filters pitch and roll with each
-   estimate's standard deviations, and fills the frames in between.
+3. **Over time**: the camera's rotation from each frame to the next is tracked in the images
+   (:mod:`uprightnet.video.motion`, every frame, estimated or not), and
+   :func:`~uprightnet.video.smooth.smooth_linked` smooths the one world up vector that all
+   frames of a run of linked frames see, each estimate weighted by its standard deviations and
+   carried through the tracked rotations, filling the frames in between (with
+   ``VideoConfig(motion=False)``: :func:`~uprightnet.video.smooth.smooth_track`, pitch and roll
+   each a random walk).
 4. **Levelled**: each frame is warped by the homography of :mod:`uprightnet.straighten`
    (``K R_t K^-1``, both pitch and roll removed, or the roll only), then cut by **one crop for the
    whole clip**, the largest box of the frame's aspect, centred, that holds only pixels of every
@@ -44,7 +49,8 @@ from uprightnet.lines.focal import intrinsics
 from uprightnet.straighten import MIN_SHARE
 from uprightnet.video.config import VideoConfig
 from uprightnet.video.io import DecodeStats, Frame, VideoError, check_output, probe, read_frames, write_clip
-from uprightnet.video.smooth import Track, smooth_track
+from uprightnet.video.motion import RotationTracker
+from uprightnet.video.smooth import Track, smooth_linked, smooth_track
 
 __all__ = [
     "FrameEstimate",
@@ -66,6 +72,7 @@ CSV_FIELDS = (
     "raw_sigma_roll_deg",
     "weak",
     "outlier",
+    "linked",
     "pitch_deg",
     "roll_deg",
     "sigma_pitch_deg",
@@ -85,6 +92,7 @@ class FrameEstimate:
     sigma_roll: float
     estimate: Estimate | None = None  # the frame's own estimate; None where it was not estimated
     outlier: bool = False  # its estimate was down-weighted by the smoother
+    linked: bool = False  # the camera's rotation from the previous frame was measured (VideoConfig.motion)
 
     @property
     def up(self) -> np.ndarray:
@@ -107,6 +115,7 @@ class FrameEstimate:
             "raw_sigma_roll_deg": deg(e.sigma_roll if e else None),
             "weak": "" if e is None else int(e.weak),
             "outlier": int(self.outlier),
+            "linked": int(self.linked),
             "pitch_deg": deg(self.pitch),
             "roll_deg": deg(self.roll),
             "sigma_pitch_deg": deg(self.sigma_pitch),
@@ -252,13 +261,19 @@ def track_video(
     frame_estimator = estimator.sharing(detect_turns=False)
     times: list[float] = []
     wanted: list[int] = []  # the indices of the frames estimated, in order
+    links: list[np.ndarray | None] = []  # the rotation from the previous frame, frame by frame
+    up_size = (h, w) if turned % 2 else (w, h)
+    tracker = RotationTracker(K_up, up_size, config.tracker) if config.motion else None
 
     def estimated_frames() -> Iterator[np.ndarray]:
         for frame in _frames_of(source, fps, stats):
             times.append(frame.time)
+            rgb = _upright(frame.rgb, turned)
+            if tracker is not None:
+                links.append(tracker.add(rgb))
             if frame.index % config.every == 0:
                 wanted.append(frame.index)
-                yield _upright(frame.rgb, turned)
+                yield rgb
             elif progress is not None:
                 progress(1)
 
@@ -280,7 +295,16 @@ def track_video(
     for index, e in results.items():
         angles[index] = (e.pitch, e.roll)
         sigma[index] = (e.sigma_pitch, e.sigma_roll)
-    track: Track = smooth_track(np.maximum.accumulate(np.asarray(times)), angles, sigma, config.smooth)
+    clock = np.maximum.accumulate(np.asarray(times))
+    linked = np.zeros(n, dtype=bool)
+    if tracker is not None:
+        rotations = np.full((n, 3, 3), np.nan)
+        for index, R in enumerate(links[:n]):
+            if R is not None:
+                rotations[index], linked[index] = R, True
+        track: Track = smooth_linked(clock, angles, sigma, rotations, config.smooth)
+    else:
+        track = smooth_track(clock, angles, sigma, config.smooth)
     frames = [
         FrameEstimate(
             i,
@@ -291,10 +315,10 @@ def track_video(
             float(track.sigma[i, 1]),
             results.get(i),
             bool(track.outlier[i]) and i in results,
+            bool(linked[i]),
         )
         for i in range(n)
     ]
-    up_size = (h, w) if turned % 2 else (w, h)
     return VideoTrack(frames, K_up, focal_source, turned, config.every, up_size, stats, errors)
 
 
@@ -439,5 +463,11 @@ def _write_csv(path: Path, track: VideoTrack) -> None:
 
 
 def with_smoothing(config: VideoConfig, rate_deg: float | None) -> VideoConfig:
-    """``config`` with the smoother's rate set (``--smooth``), unchanged for ``None``."""
-    return config if rate_deg is None else replace(config, smooth=replace(config.smooth, rate_deg=rate_deg))
+    """``config`` with the smoother's ``--smooth`` set: the drift of the up vector where the camera's
+    motion is tracked (:attr:`SmoothConfig.drift_deg`), else the tilt's own rate
+    (:attr:`SmoothConfig.rate_deg`); unchanged for ``None``."""
+    if rate_deg is None:
+        return config
+    if config.motion:
+        return replace(config, smooth=replace(config.smooth, drift_deg=rate_deg))
+    return replace(config, smooth=replace(config.smooth, rate_deg=rate_deg))

@@ -1,18 +1,30 @@
-"""Pitch and roll filtered over time: a robust Rauch-Tung-Striebel smoother of per-frame estimates.
+"""Pitch and roll filtered over time: robust Rauch-Tung-Striebel smoothers of per-frame estimates.
 
-Model: pitch and roll are two independent random walks in time, ``x(t + dt) = x(t) + w`` with
-``var(w) = q dt`` (``q = rate^2``, :attr:`SmoothConfig.rate_deg` the RMS change of the true
-tilt over one second), each observed on the frames that were estimated with that frame's own
-standard deviation (:attr:`uprightnet.inference.Estimate.sigma_pitch`, ``sigma_roll``, with
-:attr:`SmoothConfig.floor_deg` under them). The smoother is the exact posterior mean of that
-linear-Gaussian model given the whole clip (a Kalman filter forwards, then the RTS pass
-backwards), so frames that were not estimated are interpolated, a variable frame rate only
-changes ``dt``, and a weak estimate, whose sigma is large, moves the track little. It is made
-robust by re-weighting: an estimate further than :attr:`SmoothConfig.outlier_sigmas` from the
-smoothed track (in units of its innovation's standard deviation) has its variance inflated by the
-square of that excess, and the track is smoothed again (:attr:`SmoothConfig.robust_steps` times):
-a Huber-like M-estimate, so one wrong frame (a false line family, a turned guess) is not
-averaged into its neighbours.
+Two models. **With the camera's rotation between frames tracked** (:func:`smooth_linked`, the
+default of :mod:`uprightnet.video`; the rotations from :mod:`uprightnet.video.motion`): the
+world's up vector is one direction, and frame ``t`` sees it as ``u_t = C_t w`` where ``C_t`` is
+the product of the tracked rotations since the start of the run of linked frames. Every
+estimate ``z_t`` is carried back into the run's first frame (``C_t^T z_t``, its covariance
+rotated alike), where the one unknown ``w`` is smoothed as a slow random walk (the tracked
+rotations' drift, :attr:`SmoothConfig.drift_deg`) in the tangent plane of its first guess (a
+gnomonic chart, full 2x2 covariances), and carried forward again. So every estimate of a run
+informs every frame of it, the camera's own turns (a pan, a shake) are followed exactly, not
+smoothed away, and a stretch of confidently wrong frames is outvoted by the rest of the run. A
+link that could not be measured starts a new run; a run with no estimate falls back to:
+
+**Each frame's tilt a random walk** (:func:`smooth_track`). Model: pitch and roll are two
+independent random walks in time, ``x(t + dt) = x(t) + w`` with ``var(w) = q dt`` (``q = rate^2``,
+:attr:`SmoothConfig.rate_deg` the RMS change of the true tilt over one second), each observed on the
+frames that were estimated with that frame's own standard deviation
+(:attr:`uprightnet.inference.Estimate.sigma_pitch`, ``sigma_roll``, with
+:attr:`SmoothConfig.floor_deg` under them). The smoother is the exact posterior mean of that linear-
+Gaussian model given the whole clip (a Kalman filter forwards, then the RTS pass backwards), so
+frames that were not estimated are interpolated, a variable frame rate only changes ``dt``, and a
+weak estimate, whose sigma is large, moves the track little. It is made robust by re-weighting: an
+estimate further than :attr:`SmoothConfig.outlier_sigmas` from the smoothed track (in units of its
+innovation's standard deviation) has its variance inflated by the square of that excess, and the
+track is smoothed again (:attr:`SmoothConfig.robust_steps` times): a Huber-like M-estimate, so one
+wrong frame (a false line family, a turned guess) is not averaged into its neighbours.
 
 Why pitch and roll rather than the rotation itself: the up vector has two degrees of freedom and
 pitch/roll is a chart of its sphere that is singular only at a camera looking straight up or
@@ -28,9 +40,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uprightnet.geometry.angles import pitch_roll_from_up, up_from_pitch_roll
+from uprightnet.geometry.solver import tangent_basis
+from uprightnet.geometry.uncertainty import pitch_roll_covariance, pitch_roll_std
 from uprightnet.video.config import SmoothConfig
 
-__all__ = ["SmoothConfig", "Track", "smooth_track"]  # SmoothConfig lives in uprightnet.video.config
+__all__ = ["SmoothConfig", "Track", "smooth_linked", "smooth_track"]  # SmoothConfig: uprightnet.video.config
 
 
 @dataclass
@@ -112,3 +127,122 @@ def smooth_track(
         var = base * excess * excess
         x, p = _rts(t, z, var, q)
     return Track(x, np.sqrt(p), outlier)
+
+
+def _rts_plane(
+    t: np.ndarray, y: np.ndarray, R: np.ndarray, seen: np.ndarray, q: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Random-walk RTS smoother of 2-vectors ``y`` ``(T, 2)`` with full covariances ``R``
+    ``(T, 2, 2)``, observed where ``seen`` ``(T,)`` (at least once); process noise ``q dt I``.
+
+    Returns the smoothed means ``(T, 2)`` and covariances ``(T, 2, 2)``."""
+    n = len(t)
+    eye = np.eye(2)
+    x_f, p_f, p_pred = np.zeros((n, 2)), np.zeros((n, 2, 2)), np.zeros((n, 2, 2))
+    started = np.zeros(n, dtype=bool)
+    x, p = np.zeros(2), np.zeros((2, 2))
+    on = False
+    for k in range(n):
+        step = q * max(t[k] - t[k - 1], 0.0) * eye if k else 0.0 * eye
+        p_k = p + step
+        if seen[k] and not on:
+            x, p, on = y[k].copy(), R[k].copy(), True
+        elif seen[k]:
+            gain = p_k @ np.linalg.inv(p_k + R[k])
+            x = x + gain @ (y[k] - x)
+            p = (eye - gain) @ p_k
+        else:
+            p = p_k
+        x_f[k], p_f[k], p_pred[k], started[k] = x, p, p_k, on
+    x_s, p_s = x_f.copy(), p_f.copy()
+    for k in range(n - 2, -1, -1):
+        step = q * max(t[k + 1] - t[k], 0.0) * eye
+        if not started[k]:  # before the first observation: the track walks back from it
+            x_s[k], p_s[k] = x_s[k + 1], p_s[k + 1] + step
+            continue
+        gain = p_f[k] @ np.linalg.inv(p_pred[k + 1])
+        x_s[k] = x_f[k] + gain @ (x_s[k + 1] - x_f[k])
+        p_s[k] = p_f[k] + gain @ (p_s[k + 1] - p_pred[k + 1]) @ gain.T
+    return x_s, p_s
+
+
+def _runs(linked: np.ndarray) -> list[tuple[int, int]]:
+    """``[start, end)`` of the runs of frames joined by measured links (``linked[t]``: frame ``t``
+    to ``t - 1``; ``linked[0]`` ignored)."""
+    starts = [0, *[int(k) for k in np.flatnonzero(~linked[1:]) + 1]]
+    return list(zip(starts, [*starts[1:], len(linked)], strict=True))
+
+
+def smooth_linked(
+    times: np.ndarray,
+    angles: np.ndarray,
+    sigma: np.ndarray,
+    rotations: np.ndarray,
+    config: SmoothConfig | None = None,
+) -> Track:
+    """Smooth per-frame pitch and roll over a clip whose camera rotations between frames are known.
+
+    Args:
+        times: ``(T,)`` seconds, non-decreasing.
+        angles: ``(T, 2)`` estimated pitch and roll (radians); NaN where a frame was not estimated.
+        sigma: ``(T, 2)`` their standard deviations (radians; ``inf`` or NaN: not estimated).
+        rotations: ``(T, 3, 3)``: ``rotations[t]`` maps frame ``t - 1``'s camera coordinates to
+            frame ``t``'s (:mod:`uprightnet.video.motion`); NaN where it was not measured (a new
+            run starts there); ``rotations[0]`` is ignored.
+        config: :class:`SmoothConfig` (``drift_deg``, ``floor_deg``, ``outlier_sigmas``,
+            ``robust_steps``; ``rate_deg`` for a run with no estimate, see the module).
+
+    Returns:
+        :class:`Track`.
+    """
+    config = config or SmoothConfig()
+    t = np.asarray(times, dtype=np.float64).reshape(-1)
+    n = len(t)
+    z = np.asarray(angles, dtype=np.float64).reshape(n, 2)
+    s = np.asarray(sigma, dtype=np.float64).reshape(n, 2)
+    rot = np.asarray(rotations, dtype=np.float64).reshape(n, 3, 3)
+    fallback = smooth_track(t, z, s, config)  # checks the times and that some frame was estimated
+    observed = np.asarray((np.isfinite(z) & np.isfinite(s)).all(-1), dtype=bool)
+    linked = np.asarray(np.isfinite(rot).all((-1, -2)), dtype=bool)
+    floor = math.radians(config.floor_deg)
+    q = math.radians(config.drift_deg) ** 2
+    angles_out, sigma_out, outlier = fallback.angles.copy(), fallback.sigma.copy(), np.zeros(n, dtype=bool)
+    for start, end in _runs(linked):
+        seen = observed[start:end]
+        if not seen.any():
+            continue
+        C = np.empty((end - start, 3, 3))  # frame start's coordinates -> frame k's
+        C[0] = np.eye(3)
+        for k in range(1, end - start):
+            C[k] = rot[start + k] @ C[k - 1]
+        zk, sk = np.nan_to_num(z[start:end]), np.where(seen[:, None], s[start:end], 1.0)
+        u = up_from_pitch_roll(zk[:, 0], zk[:, 1])
+        cov = pitch_roll_covariance(u, np.sqrt(sk * sk + floor * floor))
+        m = np.einsum("kji,kj->ki", C, u)  # C_k^T u_k: each estimate in the run's first frame
+        cov_m = C.swapaxes(-1, -2) @ cov @ C
+        weight = np.where(seen, 1 / np.trace(cov_m, axis1=-2, axis2=-1), 0.0)
+        w0 = (weight[:, None] * m).sum(0)
+        w0 /= np.linalg.norm(w0)
+        B = tangent_basis(w0)  # (3, 2)
+        depth = np.clip(m @ w0, 1e-6, None)
+        y = (m @ B) / depth[:, None]  # gnomonic chart at w0
+        base = B.T @ cov_m @ B / (depth * depth)[:, None, None] + 1e-18 * np.eye(2)
+        var = base
+        x, p = _rts_plane(t[start:end], y, var, seen, q)
+        flagged = np.zeros(end - start, dtype=bool)
+        for _ in range(config.robust_steps):
+            r = y - x
+            d = np.sqrt(np.einsum("ki,kij,kj->k", r, np.linalg.inv(base + p), r))
+            excess = np.where(seen, np.maximum(d / config.outlier_sigmas, 1.0), 1.0)
+            flagged = seen & (excess > 1.0)
+            var = base * (excess * excess)[:, None, None]
+            x, p = _rts_plane(t[start:end], y, var, seen, q)
+        w = w0 + x @ B.T
+        w /= np.linalg.norm(w, axis=-1, keepdims=True)
+        up = np.einsum("kij,kj->ki", C, w)
+        pitch, roll = pitch_roll_from_up(up)
+        angles_out[start:end] = np.stack((pitch, roll), -1)
+        cov_up = C @ (B @ p @ B.T) @ C.swapaxes(-1, -2)
+        sigma_out[start:end] = pitch_roll_std(up, cov_up)
+        outlier[start:end] = flagged
+    return Track(angles_out, sigma_out, outlier)
