@@ -160,24 +160,36 @@ def test_a_run_of_confidently_wrong_frames_is_outvoted_by_the_rest_of_the_clip()
     assert _off_deg(walk.angles, up)[110:130].min() > 2.0  # the random walk follows them
 
 
-def test_a_link_not_measured_starts_a_new_run_and_a_run_without_estimates_falls_back():
-    t, up, rotations = _turning_camera(120)
-    up[60:] = (
-        up[60:] @ np.array([[1.0, 0, 0], [0, np.cos(0.3), -np.sin(0.3)], [0, np.sin(0.3), np.cos(0.3)]]).T
-    )
-    rotations[60] = np.nan  # a cut: the view jumps, the tracker finds no link
-    rotations[61:] = np.nan  # and nothing links after it
+def test_a_lost_link_is_bridged_so_sure_frames_before_it_still_hold_weak_ones_after_it():
+    t, up, rotations = _turning_camera(200)
     truth = _angles(up)
     z = truth + np.radians(0.3) * RNG.standard_normal(truth.shape)
-    z[70:] = np.nan  # the second part estimated only at its first ten frames
+    sigma = np.full(truth.shape, np.radians(0.8))
+    rotations[100] = np.nan  # a textureless moment: the tracker finds no link
+    z[100:, 0] += np.radians(6.0)  # and after it the estimates go wrong, but say they are unsure
+    sigma[100:] = np.radians(20.0)
+    bridged = smooth_linked(t, z, sigma, rotations)
+    assert _off_deg(bridged.angles, up)[100:].max() < 1.5
+    cut = smooth_linked(t, z, sigma, rotations, SmoothConfig(gap_deg=90.0))  # as good as no link
+    assert np.median(_off_deg(cut.angles, up)[100:]) > 4.0
+
+
+def test_across_a_cut_each_side_follows_its_own_estimates():
+    t, up, rotations = _turning_camera(120)
+    tilt = np.array([[1.0, 0, 0], [0, np.cos(0.3), -np.sin(0.3)], [0, np.sin(0.3), np.cos(0.3)]])
+    up[60:] = up[60:] @ tilt.T  # another scene, its camera 17 deg more tilted
+    rotations[61:] = tilt @ rotations[61:] @ tilt.T  # (its turns, as that camera makes them)
+    rotations[60] = np.nan  # the tracker finds no link across the cut
+    truth = _angles(up)
+    z = truth + np.radians(0.3) * RNG.standard_normal(truth.shape)
     sigma = np.full(truth.shape, np.radians(0.5))
     track = smooth_linked(t, z, sigma, rotations)
-    assert _off_deg(track.angles, up)[:60].max() < 0.5  # the first run keeps to itself
-    np.testing.assert_allclose(track.angles[60:70], z[60:70], atol=1e-9)  # a run of one: its estimate
-    walk = smooth_track(t, z, sigma)
-    np.testing.assert_allclose(track.angles[70:], walk.angles[70:])  # runs without one: the walk's
+    off = _off_deg(track.angles, up)
+    assert off[:58].max() < 0.5 and off[62:].max() < 0.5
     with pytest.raises(ValueError, match="no frame"):
         smooth_linked(t, np.full_like(z, np.nan), sigma, rotations)
+    with pytest.raises(ValueError, match="must not decrease"):
+        smooth_linked(t[::-1], z, sigma, rotations)
 
 
 # ---------------------------------------------------------------------------------------------- clips
@@ -236,6 +248,27 @@ def test_the_tracker_measures_the_camera_rotation_between_frames(clip):
     steps = np.degrees(np.arccos(np.clip(np.sum(truth[:-1] * truth[1:], -1), -1.0, 1.0)))
     assert off.max() < 0.1 and steps.mean() > 3 * off.mean()  # the link knows more than "no change"
     assert tracker.add(np.full_like(frames[0], 128)) is None  # a blank frame: nothing to track
+
+
+def test_a_cut_to_another_scene_is_not_taken_for_a_turn(clip):
+    from uprightnet.video.motion import RotationTracker
+
+    path, K, _ = clip
+    first = next(iter(read_frames(path))).rgb
+    other = cube_room_panorama(1024, 512, seed=11)
+    spec = ClipSpec("pan", seconds=1 / 12, fps=12, width=320, height=240, seed=5)
+    elsewhere = next(iter(render_clip(other, np.array([0.0, 1.0, 0.0]), spec)[0]))
+    tracker = RotationTracker(K, (320, 240))
+    assert tracker.add(first) is None and tracker.add(elsewhere) is None
+    # where only a third of the frame still agrees, the points that do are too small a share
+    from uprightnet.video.config import MotionConfig
+
+    mixed = elsewhere.copy()
+    mixed[:, :96] = first[:, :96]
+    for share, linked in ((0.0, True), (MotionConfig.min_share, False)):
+        tracker = RotationTracker(K, (320, 240), MotionConfig(min_share=share))
+        tracker.add(first)
+        assert (tracker.add(mixed) is not None) is linked
 
 
 def test_a_levelled_clip_is_playable_keeps_its_timing_and_its_csv_follows_the_truth(clip, tmp_path):

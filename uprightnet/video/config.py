@@ -32,12 +32,17 @@ class SmoothConfig:
     second (degrees) of the tracked rotations against the truth, the only change the smoother
     then allows the world's up vector: the largest that met every goal of the video issue on the
     held-out clips (docs/experiments/2026-12-24-the-camera-rotation-between-frames.md)."""
+    gap_deg: float = 1.0
+    """Where the rotation between two frames could not be measured, how far (degrees RMS) the up
+    vector may change between them beyond the drift (:func:`uprightnet.video.smooth.smooth_linked`)."""
 
     def __post_init__(self) -> None:
         if not (self.rate_deg > 0 and math.isfinite(self.rate_deg)):
             raise ValueError(f"the smoothing rate must be positive and finite, got {self.rate_deg}")
         if not (self.drift_deg > 0 and math.isfinite(self.drift_deg)):
             raise ValueError(f"the drift must be positive and finite, got {self.drift_deg}")
+        if not (self.gap_deg > 0 and math.isfinite(self.gap_deg)):
+            raise ValueError(f"gap_deg must be positive and finite, got {self.gap_deg}")
         if self.floor_deg < 0 or self.outlier_sigmas <= 0 or self.robust_steps < 0:
             raise ValueError("floor_deg and robust_steps must be >= 0 and outlier_sigmas > 0")
 
@@ -52,6 +57,10 @@ class MotionConfig:
     """Corners looked for in each frame."""
     min_points: int = 8
     """Fewer agreeing points than this leave the link unmeasured."""
+    min_share: float = 0.6
+    """Nor does a link where fewer than this share of the tracked points agree: across a cut
+    between two scenes 0.38-0.44 of them may agree by chance, on the test clips' true links at
+    least 0.89 do (docs/experiments/2026-12-24-the-camera-rotation-between-frames.md)."""
     ransac_px: float = 1.5
     """The homography's RANSAC threshold, in pixels of the tracked (reduced) frame."""
     max_turn_deg: float = 25.0

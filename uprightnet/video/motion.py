@@ -9,8 +9,9 @@ together (the static, distant scene), and the rotation between their viewing ray
 views of real panoramas along the test paths (``uprightnet pano-video``) it predicts the next
 frame's up vector to 0.004-0.014 deg (median) in about 1.3 ms a 640x480 frame (tracked at half
 size). A camera that also moves (walking, driving) adds parallax, which the homography's RANSAC
-and the smoother's drift term absorb; where too few points agree, or the rotation is implausibly
-large, the link is left unmeasured and the smoother treats the frames on either side as
+and the smoother's drift term absorb; where too few points agree (too few in all, or too small a
+share of those tracked, as across a cut), or the rotation is implausibly large, the link is left
+unmeasured and the smoother treats the frames on either side as
 unlinked (:func:`uprightnet.video.smooth.smooth_linked`).
 
 Convention: ``R`` maps the previous frame's camera coordinates to this frame's
@@ -78,7 +79,7 @@ class RotationTracker:
         if H is None or inliers is None:
             return None
         keep = inliers.reshape(-1).astype(bool)
-        if keep.sum() < c.min_points:
+        if keep.sum() < max(c.min_points, c.min_share * len(keep)):
             return None
         rays = homogeneous_rays(np.stack((a[keep], b[keep])).astype(np.float64), self.K)  # (2, N, 3)
         rays = rays / np.linalg.norm(rays, axis=-1, keepdims=True)

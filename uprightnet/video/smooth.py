@@ -3,14 +3,17 @@
 Two models. **With the camera's rotation between frames tracked** (:func:`smooth_linked`, the
 default of :mod:`uprightnet.video`; the rotations from :mod:`uprightnet.video.motion`): the
 world's up vector is one direction, and frame ``t`` sees it as ``u_t = C_t w`` where ``C_t`` is
-the product of the tracked rotations since the start of the run of linked frames. Every
-estimate ``z_t`` is carried back into the run's first frame (``C_t^T z_t``, its covariance
-rotated alike), where the one unknown ``w`` is smoothed as a slow random walk (the tracked
-rotations' drift, :attr:`SmoothConfig.drift_deg`) in the tangent plane of its first guess (a
-gnomonic chart, full 2x2 covariances), and carried forward again. So every estimate of a run
-informs every frame of it, the camera's own turns (a pan, a shake) are followed exactly, not
-smoothed away, and a stretch of confidently wrong frames is outvoted by the rest of the run. A
-link that could not be measured starts a new run; a run with no estimate falls back to:
+the product of the tracked rotations since the first frame. Every estimate ``z_t`` is carried back
+into the first frame (``C_t^T z_t``, its covariance rotated alike), where the one unknown ``w`` is
+smoothed as a slow random walk (the tracked rotations' drift, :attr:`SmoothConfig.drift_deg`) in
+the tangent plane of its first guess (a gnomonic chart, full 2x2 covariances), and carried forward
+again. So every estimate informs every frame, the camera's own turns (a pan, a shake) are followed
+exactly, not smoothed away, and a stretch of confidently wrong frames is outvoted by the rest of
+the clip. A link that could not be measured (too few points agree: a textureless wall, a cut) is
+bridged, not cut: no turn is assumed there and ``w`` may change by :attr:`SmoothConfig.gap_deg`
+more (a camera turns by little about anything but the vertical in one frame, and a turn about
+the vertical leaves the up vector where it was), so that a few lost links do not leave a stretch
+of the clip to its own estimates, while a cut whose two sides' estimates disagree still jumps.
 
 **Each frame's tilt a random walk** (:func:`smooth_track`). Model: pitch and roll are two
 independent random walks in time, ``x(t + dt) = x(t) + w`` with ``var(w) = q dt`` (``q = rate^2``,
@@ -130,10 +133,11 @@ def smooth_track(
 
 
 def _rts_plane(
-    t: np.ndarray, y: np.ndarray, R: np.ndarray, seen: np.ndarray, q: float
+    t: np.ndarray, y: np.ndarray, R: np.ndarray, seen: np.ndarray, q: float, extra: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Random-walk RTS smoother of 2-vectors ``y`` ``(T, 2)`` with full covariances ``R``
-    ``(T, 2, 2)``, observed where ``seen`` ``(T,)`` (at least once); process noise ``q dt I``.
+    ``(T, 2, 2)``, observed where ``seen`` ``(T,)`` (at least once); process noise ``q dt I``, and
+    ``extra[k] I`` more on the step into frame ``k`` (``(T,)``).
 
     Returns the smoothed means ``(T, 2)`` and covariances ``(T, 2, 2)``."""
     n = len(t)
@@ -143,7 +147,7 @@ def _rts_plane(
     x, p = np.zeros(2), np.zeros((2, 2))
     on = False
     for k in range(n):
-        step = q * max(t[k] - t[k - 1], 0.0) * eye if k else 0.0 * eye
+        step = (q * max(t[k] - t[k - 1], 0.0) + extra[k]) * eye if k else 0.0 * eye
         p_k = p + step
         if seen[k] and not on:
             x, p, on = y[k].copy(), R[k].copy(), True
@@ -156,7 +160,7 @@ def _rts_plane(
         x_f[k], p_f[k], p_pred[k], started[k] = x, p, p_k, on
     x_s, p_s = x_f.copy(), p_f.copy()
     for k in range(n - 2, -1, -1):
-        step = q * max(t[k + 1] - t[k], 0.0) * eye
+        step = (q * max(t[k + 1] - t[k], 0.0) + extra[k + 1]) * eye
         if not started[k]:  # before the first observation: the track walks back from it
             x_s[k], p_s[k] = x_s[k + 1], p_s[k + 1] + step
             continue
@@ -164,13 +168,6 @@ def _rts_plane(
         x_s[k] = x_f[k] + gain @ (x_s[k + 1] - x_f[k])
         p_s[k] = p_f[k] + gain @ (p_s[k + 1] - p_pred[k + 1]) @ gain.T
     return x_s, p_s
-
-
-def _runs(linked: np.ndarray) -> list[tuple[int, int]]:
-    """``[start, end)`` of the runs of frames joined by measured links (``linked[t]``: frame ``t``
-    to ``t - 1``; ``linked[0]`` ignored)."""
-    starts = [0, *[int(k) for k in np.flatnonzero(~linked[1:]) + 1]]
-    return list(zip(starts, [*starts[1:], len(linked)], strict=True))
 
 
 def smooth_linked(
@@ -187,10 +184,10 @@ def smooth_linked(
         angles: ``(T, 2)`` estimated pitch and roll (radians); NaN where a frame was not estimated.
         sigma: ``(T, 2)`` their standard deviations (radians; ``inf`` or NaN: not estimated).
         rotations: ``(T, 3, 3)``: ``rotations[t]`` maps frame ``t - 1``'s camera coordinates to
-            frame ``t``'s (:mod:`uprightnet.video.motion`); NaN where it was not measured (a new
-            run starts there); ``rotations[0]`` is ignored.
-        config: :class:`SmoothConfig` (``drift_deg``, ``floor_deg``, ``outlier_sigmas``,
-            ``robust_steps``; ``rate_deg`` for a run with no estimate, see the module).
+            frame ``t``'s (:mod:`uprightnet.video.motion`); NaN where it was not measured (see
+            the module); ``rotations[0]`` is ignored.
+        config: :class:`SmoothConfig` (``drift_deg``, ``gap_deg``, ``floor_deg``,
+            ``outlier_sigmas``, ``robust_steps``).
 
     Returns:
         :class:`Track`.
@@ -201,48 +198,45 @@ def smooth_linked(
     z = np.asarray(angles, dtype=np.float64).reshape(n, 2)
     s = np.asarray(sigma, dtype=np.float64).reshape(n, 2)
     rot = np.asarray(rotations, dtype=np.float64).reshape(n, 3, 3)
-    fallback = smooth_track(t, z, s, config)  # checks the times and that some frame was estimated
-    observed = np.asarray((np.isfinite(z) & np.isfinite(s)).all(-1), dtype=bool)
+    if len(t) and np.any(np.diff(t) < 0):
+        raise ValueError("frame times must not decrease")
+    seen = np.asarray((np.isfinite(z) & np.isfinite(s)).all(-1), dtype=bool)
+    if not seen.any():
+        raise ValueError("no frame of the clip was estimated")
     linked = np.asarray(np.isfinite(rot).all((-1, -2)), dtype=bool)
+    linked[0] = True
+    rot = np.where(linked[:, None, None], rot, np.eye(3))  # an unmeasured link: no turn, and
+    extra = np.where(linked, 0.0, math.radians(config.gap_deg) ** 2)  # the up vector freer there
     floor = math.radians(config.floor_deg)
     q = math.radians(config.drift_deg) ** 2
-    angles_out, sigma_out, outlier = fallback.angles.copy(), fallback.sigma.copy(), np.zeros(n, dtype=bool)
-    for start, end in _runs(linked):
-        seen = observed[start:end]
-        if not seen.any():
-            continue
-        C = np.empty((end - start, 3, 3))  # frame start's coordinates -> frame k's
-        C[0] = np.eye(3)
-        for k in range(1, end - start):
-            C[k] = rot[start + k] @ C[k - 1]
-        zk, sk = np.nan_to_num(z[start:end]), np.where(seen[:, None], s[start:end], 1.0)
-        u = up_from_pitch_roll(zk[:, 0], zk[:, 1])
-        cov = pitch_roll_covariance(u, np.sqrt(sk * sk + floor * floor))
-        m = np.einsum("kji,kj->ki", C, u)  # C_k^T u_k: each estimate in the run's first frame
-        cov_m = C.swapaxes(-1, -2) @ cov @ C
-        weight = np.where(seen, 1 / np.trace(cov_m, axis1=-2, axis2=-1), 0.0)
-        w0 = (weight[:, None] * m).sum(0)
-        w0 /= np.linalg.norm(w0)
-        B = tangent_basis(w0)  # (3, 2)
-        depth = np.clip(m @ w0, 1e-6, None)
-        y = (m @ B) / depth[:, None]  # gnomonic chart at w0
-        base = B.T @ cov_m @ B / (depth * depth)[:, None, None] + 1e-18 * np.eye(2)
-        var = base
-        x, p = _rts_plane(t[start:end], y, var, seen, q)
-        flagged = np.zeros(end - start, dtype=bool)
-        for _ in range(config.robust_steps):
-            r = y - x
-            d = np.sqrt(np.einsum("ki,kij,kj->k", r, np.linalg.inv(base + p), r))
-            excess = np.where(seen, np.maximum(d / config.outlier_sigmas, 1.0), 1.0)
-            flagged = seen & (excess > 1.0)
-            var = base * (excess * excess)[:, None, None]
-            x, p = _rts_plane(t[start:end], y, var, seen, q)
-        w = w0 + x @ B.T
-        w /= np.linalg.norm(w, axis=-1, keepdims=True)
-        up = np.einsum("kij,kj->ki", C, w)
-        pitch, roll = pitch_roll_from_up(up)
-        angles_out[start:end] = np.stack((pitch, roll), -1)
-        cov_up = C @ (B @ p @ B.T) @ C.swapaxes(-1, -2)
-        sigma_out[start:end] = pitch_roll_std(up, cov_up)
-        outlier[start:end] = flagged
+    C = np.empty((n, 3, 3))  # the first frame's coordinates -> frame k's
+    C[0] = np.eye(3)
+    for k in range(1, n):
+        C[k] = rot[k] @ C[k - 1]
+    zk, sk = np.nan_to_num(z), np.where(seen[:, None], s, 1.0)
+    u = up_from_pitch_roll(zk[:, 0], zk[:, 1])
+    cov = pitch_roll_covariance(u, np.sqrt(sk * sk + floor * floor))
+    m = np.einsum("kji,kj->ki", C, u)  # C_k^T u_k: each estimate in the first frame
+    cov_m = C.swapaxes(-1, -2) @ cov @ C
+    weight = np.where(seen, 1 / np.trace(cov_m, axis1=-2, axis2=-1), 0.0)
+    w0 = (weight[:, None] * m).sum(0)
+    w0 /= np.linalg.norm(w0)
+    B = tangent_basis(w0)  # (3, 2)
+    depth = np.clip(m @ w0, 1e-6, None)
+    y = (m @ B) / depth[:, None]  # gnomonic chart at w0
+    base = B.T @ cov_m @ B / (depth * depth)[:, None, None] + 1e-18 * np.eye(2)
+    x, p = _rts_plane(t, y, base, seen, q, extra)
+    outlier = np.zeros(n, dtype=bool)
+    for _ in range(config.robust_steps):
+        r = y - x
+        d = np.sqrt(np.einsum("ki,kij,kj->k", r, np.linalg.inv(base + p), r))
+        excess = np.where(seen, np.maximum(d / config.outlier_sigmas, 1.0), 1.0)
+        outlier = seen & (excess > 1.0)
+        x, p = _rts_plane(t, y, base * (excess * excess)[:, None, None], seen, q, extra)
+    w = w0 + x @ B.T
+    w /= np.linalg.norm(w, axis=-1, keepdims=True)
+    up = np.einsum("kij,kj->ki", C, w)
+    pitch, roll = pitch_roll_from_up(up)
+    angles_out = np.stack((pitch, roll), -1)
+    sigma_out = pitch_roll_std(up, C @ (B @ p @ B.T) @ C.swapaxes(-1, -2))
     return Track(angles_out, sigma_out, outlier)
