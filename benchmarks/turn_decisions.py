@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import itertools
-import math
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -37,6 +36,7 @@ import numpy as np
 from benchmarks.common import PhotoSet, header, photo_set
 from uprightnet.data.images import load_image
 from uprightnet.inference import Estimator, EstimatorConfig, glance_decision, turn_decision
+from uprightnet.inference.turns import axis_line_strength, line_supported_turn
 from uprightnet.lines.detect import detect_segments
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, resolve
 
@@ -69,23 +69,6 @@ def glances(model: str, photos: PhotoSet, side: int) -> np.ndarray:
         rgb = load_image(path).rgb
         out.append([estimator.turn_probabilities(np.rot90(rgb, t), views=1, looks=1) for t in range(4)])
     return np.array(out)
-
-
-def axis_line_strength(segments: np.ndarray, width: int, height: int, within_deg: float = 10.0) -> np.ndarray:
-    """``(2,)`` how much of a photo's ``(N, 4)`` segments ``(x1, y1, x2, y2)`` runs along its
-    columns and along its rows: the summed lengths of the segments within ``within_deg`` of the
-    image's vertical and of its horizontal, in photo diagonals. An upright man-made scene has a
-    strong first one (its verticals stay near vertical at small pitch); a quarter-turn swaps the
-    two, a half-turn keeps them."""
-    if len(segments) == 0:
-        return np.zeros(2)
-    dx, dy = segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]
-    lengths = np.hypot(dx, dy)
-    from_vertical = np.degrees(np.arctan2(np.abs(dx), np.abs(dy)))  # 0: along a column
-    diagonal = math.hypot(width, height)
-    vertical = lengths[from_vertical <= within_deg].sum() / diagonal
-    horizontal = lengths[from_vertical >= 90 - within_deg].sum() / diagonal
-    return np.array([vertical, horizontal])
 
 
 def line_strengths(photos: PhotoSet) -> np.ndarray:
@@ -182,6 +165,8 @@ def decisions(
         if glance is not None and glance_decision(glance[i, t], other, config) is not None:
             continue  # settled upright at a glance (out[i, t] stays 0)
         turn, probs = turn_decision(centre, other, config, lambda v=views: v)  # type: ignore[misc]
+        if turn == 0 and probs is not None and lines is not None and config.turn_line_support is not None:
+            turn = line_supported_turn(probs, lines[i] if t % 2 == 0 else lines[i][::-1], config)
         if line_rule is not None and lines is not None and turn % 2 == 1 and probs is not None:
             vertical, horizontal = lines[i] if t % 2 == 0 else lines[i][::-1]  # as stored
             if vertical >= line_rule[0] and vertical >= 2 * horizontal and probs[turn] < line_rule[1]:
@@ -218,6 +203,16 @@ def main() -> None:
         "reach STRENGTH diagonals (and twice those along its rows) below probability SURE",
     )
     parser.add_argument(
+        "--line-support",
+        type=float,
+        nargs=2,
+        metavar=("STRENGTH", "PROB"),
+        default=EstimatorConfig.turn_line_support,
+        help="also make the quarter-turns the lines support (EstimatorConfig.turn_line_support; "
+        f"default {EstimatorConfig.turn_line_support})",
+    )
+    parser.add_argument("--no-line-support", action="store_true", help="the decision without it")
+    parser.add_argument(
         "--side", type=int, default=EstimatorConfig.orientation_side, help="the classifier's squares, pixels"
     )
     parser.add_argument(
@@ -242,7 +237,9 @@ def main() -> None:
         for m in args.models
         for s in args.sets
     }
-    lines = {s: cached_lines(sets[s], args.cache) for s in args.sets} if args.line_rule else {}
+    support = None if args.no_line_support or args.line_support is None else tuple(args.line_support)
+    print(f"# line support {support}")
+    lines = {s: cached_lines(sets[s], args.cache) for s in args.sets} if args.line_rule or support else {}
     rules = [None, tuple(args.line_rule)] if args.line_rule else [None]
     columns = [
         "prior",
@@ -266,6 +263,7 @@ def main() -> None:
             head_turn_weight=second_weight,
             turn_threshold=threshold,
             turn_prior=prior,  # type: ignore[arg-type]
+            turn_line_support=support,  # type: ignore[arg-type]
         )
         prior_name = ", ".join(f"{p:g}" for p in prior)
         rule_name = "-" if rule is None else f"{rule[0]:g} / {rule[1]:g}"

@@ -524,3 +524,44 @@ def test_ctrl_c_ends_a_busy_predict_batch_and_keeps_what_was_done(tmp_path):
     assert 1 <= len(lines) < 40
     assert all("pitch_deg" in json.loads(line) for line in lines)
     print(f"ended {ended:.2f} s after the signal")  # the issue asks for 2 s; shown with -s, not asserted
+
+
+def test_lines_along_the_rows_support_a_likely_quarter_turn_and_nothing_else():
+    from dataclasses import replace
+
+    from uprightnet.inference import EstimatorConfig
+    from uprightnet.inference.turns import axis_line_strength, line_supported_turn
+
+    config = replace(EstimatorConfig(), turn_line_support=(0.6, 0.7))
+    rows = np.array([[0, 100.0 + 40 * i, 600, 102.0 + 40 * i] for i in range(8)])  # along the rows
+    columns = rows[:, [1, 0, 3, 2]]  # the same segments along the columns
+    strength_rows = axis_line_strength(rows, 640, 480)
+    assert strength_rows[1] > 4 and strength_rows[0] == 0
+    probs = np.array([0.2, 0.75, 0.0, 0.05])
+    assert line_supported_turn(probs, strength_rows, config) == 1
+    assert line_supported_turn(probs[[0, 3, 2, 1]], strength_rows, config) == 3
+    assert line_supported_turn(probs, axis_line_strength(columns, 640, 480), config) == 0  # looks upright
+    assert (
+        line_supported_turn(np.array([0.4, 0.55, 0.0, 0.05]), strength_rows, config) == 0
+    )  # not likely enough
+    assert line_supported_turn(probs, strength_rows, EstimatorConfig()) == 0  # off by default
+
+
+def test_the_estimator_makes_the_line_supported_turn_only_when_asked(monkeypatch):
+    from dataclasses import replace
+
+    from uprightnet.data.images import load_image
+    from uprightnet.examples import example_path
+    from uprightnet.inference import Estimator, EstimatorConfig
+
+    sideways = np.ascontiguousarray(np.rot90(load_image(example_path()).rgb, 1))  # its verticals along the rows
+    unsure = np.array([0.2, 0.05, 0.0, 0.75])  # the decision's answer: turned, but below the threshold
+
+    def decide(self, rgb, head, times):
+        return 0, unsure
+
+    monkeypatch.setattr(Estimator, "_turn_decision", decide)
+    turned = Estimator(replace(EstimatorConfig(), turn_line_support=(0.6, 0.7))).estimate(sideways)
+    kept = Estimator(EstimatorConfig()).estimate(sideways)
+    assert turned.turned == 3 and turned.orientation_doubt
+    assert kept.turned == 0

@@ -173,6 +173,15 @@ class EstimatorConfig:
     """An estimate whose orientation as reported (upright, or the turn found) has a probability
     below this is marked ``Estimate.orientation_doubt``: the photo may be turned by a quarter-turn
     or two that was not sure enough to act on (its answer then 90 or 180 degrees off)."""
+    turn_line_support: tuple[float, float] | None = None
+    """``(strength, probability)``: where the decision leaves a photo as stored, a quarter-turn is
+    made anyway at this probability if the photo's segments run at least ``strength`` diagonals
+    along its rows and twice as much as along its columns (the verticals of a man-made scene
+    stored sideways; :func:`~uprightnet.inference.turns.line_supported_turn`), marked in doubt
+    (below ``turn_sure``). ``None`` (the default): the classifier alone. ``(0.6, 0.7)`` finds
+    0.01-0.03 more turned photos with no false turn, but turns about as many more the wrong way
+    (90 for 270) on the held-out crops: not kept
+    (docs/experiments/2026-12-24-lines-that-say-a-quarter-turn.md)."""
     turn_prior: tuple[float, float, float, float] = (0.85, 0.07, 0.01, 0.07)
     """How often a photo without EXIF orientation comes turned by 0, 1, 2, 3 quarter-turns: the
     quarter-turn answers are multiplied by it (their classifiers learnt from balanced turns), so an
@@ -232,6 +241,12 @@ class EstimatorConfig:
             raise ValueError(f"turn_glance must be in (0, 1] or None, got {self.turn_glance!r}")
         if self.turn_glance_side is not None and self.turn_glance_side < 32:
             raise ValueError(f"turn_glance_side must be at least 32 or None, got {self.turn_glance_side!r}")
+        if self.turn_line_support is not None and not (
+            self.turn_line_support[0] >= 0 and 0 < self.turn_line_support[1] <= 1
+        ):
+            raise ValueError(
+                f"turn_line_support must be (>= 0, (0, 1]) or None, got {self.turn_line_support!r}"
+            )
         if not 0 < self.turn_threshold <= 1:
             raise ValueError(f"turn_threshold must be in (0, 1], got {self.turn_threshold!r}")
         if not 0 <= self.turn_sure <= 1:

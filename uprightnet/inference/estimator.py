@@ -34,7 +34,13 @@ from uprightnet.inference.images import (
 )
 from uprightnet.inference.networks import Networks
 from uprightnet.inference.result import Estimate
-from uprightnet.inference.turns import glance_decision, square_views, turn_decision
+from uprightnet.inference.turns import (
+    axis_line_strength,
+    glance_decision,
+    line_supported_turn,
+    square_views,
+    turn_decision,
+)
 from uprightnet.lazy import is_tensor, torch_loaded
 from uprightnet.lines.detect import detect_segments, working_scale
 from uprightnet.lines.fit import LineConfig, fit_up
@@ -570,6 +576,8 @@ class Estimator:
             exif_turned = loaded is not None and loaded.orientation != 1 and config.trust_exif_orientation
             if config.method != "lines" and config.detect_turns and not exif_turned:
                 turned, probs = self._turn_decision(rgb, net.turns, times)
+                if not turned and probs is not None:
+                    turned = self._line_supported(prepared, probs)
         prepared.ready()
         times.update(prepared.times)
         if turned:
@@ -609,6 +617,18 @@ class Estimator:
         if config.orientation_views > 1:
             views = functools.partial(self.turn_probabilities, rgb, times, centre=centre)
         return turn_decision(centre, head, config, views)
+
+    def _line_supported(self, prepared: _Prepared, probs: np.ndarray) -> int:
+        """:func:`line_supported_turn` for a photo the decision left as stored, its segments
+        waited for only where a quarter-turn is likely enough for them to matter."""
+        support = self.config.turn_line_support
+        if support is None or max(probs[1], probs[3]) < support[1]:
+            return 0
+        segments = prepared.ready().segments
+        if segments is None:
+            return 0
+        h, w = prepared.rgb.shape[:2]
+        return line_supported_turn(probs, axis_line_strength(segments, w, h), self.config)
 
     def _turned(
         self,

@@ -1,8 +1,9 @@
 """The quarter-turn decision's arithmetic: the squares of a photo the classifier looks at
 (:func:`square_views`), the product of the experts' answers with a prior over the turns
 (:func:`combine_turn_probabilities`) and the decisions made from them (:func:`glance_decision`,
-:func:`turn_decision`),
-apart from any network, so that a benchmark can replay it on saved answers."""
+:func:`turn_decision`, and :func:`line_supported_turn` with the photo's segments,
+:func:`axis_line_strength`), apart from any network, so that a benchmark can replay it on saved
+answers."""
 
 from __future__ import annotations
 
@@ -14,7 +15,15 @@ import numpy as np
 if TYPE_CHECKING:
     from uprightnet.inference.config import EstimatorConfig
 
-__all__ = ["TURN_WORDS", "combine_turn_probabilities", "glance_decision", "square_views", "turn_decision"]
+__all__ = [
+    "TURN_WORDS",
+    "axis_line_strength",
+    "combine_turn_probabilities",
+    "glance_decision",
+    "line_supported_turn",
+    "square_views",
+    "turn_decision",
+]
 
 TURN_WORDS = ("upright", "turned 90 deg counter-clockwise", "upside down", "turned 90 deg clockwise")
 """What 0-3 counter-clockwise quarter-turns from upright look like, in words."""
@@ -102,3 +111,37 @@ def turn_decision(
         return 0, None
     best = int(np.argmax(probs))
     return (best if probs[best] >= config.turn_threshold else 0), probs
+
+
+def axis_line_strength(segments: np.ndarray, width: int, height: int, within_deg: float = 10.0) -> np.ndarray:
+    """``(2,)`` how much of a photo's ``(N, 4)`` segments ``(x1, y1, x2, y2)`` runs along its
+    columns and along its rows: the summed lengths of the segments within ``within_deg`` of the
+    image's vertical and of its horizontal, in photo diagonals. An upright man-made scene has a
+    strong first one (its verticals stay near vertical at small pitch, its horizontals converge);
+    a quarter-turn swaps the two, a half-turn keeps them."""
+    if len(segments) == 0:
+        return np.zeros(2)
+    dx, dy = segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]
+    lengths = np.hypot(dx, dy)
+    from_vertical = np.degrees(np.arctan2(np.abs(dx), np.abs(dy)))  # 0: along a column
+    diagonal = float(np.hypot(width, height))
+    vertical = lengths[from_vertical <= within_deg].sum() / diagonal
+    horizontal = lengths[from_vertical >= 90 - within_deg].sum() / diagonal
+    return np.array([vertical, horizontal])
+
+
+def line_supported_turn(probs: np.ndarray, strength: np.ndarray, config: EstimatorConfig) -> int:
+    """A quarter-turn (1 or 3) the decision left undone, made where the photo's lines support it:
+    its probability in ``probs`` ``(4,)`` at least ``config.turn_line_support[1]`` and the photo's
+    segments as stored (:func:`axis_line_strength`, ``strength`` ``(2,)``: along its columns, its
+    rows) at least ``config.turn_line_support[0]`` diagonals along its rows and twice those along
+    its columns, as a man-made scene stored sideways has; else 0. ``turn_line_support`` ``None``:
+    always 0."""
+    if config.turn_line_support is None:
+        return 0
+    least, needed = config.turn_line_support
+    columns, rows = (float(x) for x in strength)
+    if rows < least or rows < 2 * columns:
+        return 0
+    best = 1 if probs[1] >= probs[3] else 3
+    return best if probs[best] >= needed else 0
