@@ -554,7 +554,7 @@ def test_the_estimator_makes_the_line_supported_turn_only_when_asked(monkeypatch
     from uprightnet.examples import example_path
     from uprightnet.inference import Estimator, EstimatorConfig
 
-    sideways = np.ascontiguousarray(np.rot90(load_image(example_path()).rgb, 1))  # its verticals along the rows
+    sideways = np.ascontiguousarray(np.rot90(load_image(example_path()).rgb, 1))  # verticals along rows
     unsure = np.array([0.2, 0.05, 0.0, 0.75])  # the decision's answer: turned, but below the threshold
 
     def decide(self, rgb, head, times):
