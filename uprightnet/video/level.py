@@ -15,9 +15,9 @@ Steps (:func:`track_video`, :func:`level_video`):
 3. **Over time**: the camera's rotation from each frame to the next is tracked in the images
    (:mod:`uprightnet.video.motion`, every frame, estimated or not), and
    :func:`~uprightnet.video.smooth.smooth_linked` smooths the one world up vector that all
-   frames of a run of linked frames see, each estimate weighted by its standard deviations and
-   carried through the tracked rotations, filling the frames in between (with
-   ``VideoConfig(motion=False)``: :func:`~uprightnet.video.smooth.smooth_track`, pitch and roll
+   frames see, each estimate weighted by its standard deviations and carried through the
+   tracked rotations (a link that could not be measured bridged), filling the frames in
+   between (with ``VideoConfig(motion=False)``: :func:`~uprightnet.video.smooth.smooth_track`, pitch and roll
    each a random walk).
 4. **Levelled**: each frame is warped by the homography of :mod:`uprightnet.straighten`
    (``K R_t K^-1``, both pitch and roll removed, or the roll only), then cut by **one crop for the

@@ -8,11 +8,12 @@ together (the static, distant scene), and the rotation between their viewing ray
 (:func:`uprightnet.geometry.rotation_between`, through the clip's ``K``) is the camera's. On
 views of real panoramas along the test paths (``uprightnet pano-video``) it predicts the next
 frame's up vector to 0.004-0.014 deg (median) in about 1.3 ms a 640x480 frame (tracked at half
-size). A camera that also moves (walking, driving) adds parallax, which the homography's RANSAC
-and the smoother's drift term absorb; where too few points agree (too few in all, or too small a
-share of those tracked, as across a cut), or the rotation is implausibly large, the link is left
-unmeasured and the smoother treats the frames on either side as
-unlinked (:func:`uprightnet.video.smooth.smooth_linked`).
+size). A camera that also travels (walking, a drone) adds parallax, which the homography's RANSAC
+only partly removes: past a near scene the tracked rotations drift more than on the test clips, and
+the smoother's drift (``--smooth``) must allow for it (docs/cli.md). Where too few points agree (too
+few in all, or too small a share of those tracked, as across a cut), or the rotation is implausibly
+large, the link is left unmeasured, and the smoother bridges it
+(:func:`uprightnet.video.smooth.smooth_linked`).
 
 Convention: ``R`` maps the previous frame's camera coordinates to this frame's
 (``up_t = R up_{t-1}``), camera x right, y down, z forward, as everywhere in uprightnet.

@@ -29,10 +29,11 @@ innovation's standard deviation) has its variance inflated by the square of that
 track is smoothed again (:attr:`SmoothConfig.robust_steps` times): a Huber-like M-estimate, so one
 wrong frame (a false line family, a turned guess) is not averaged into its neighbours.
 
-Why pitch and roll rather than the rotation itself: the up vector has two degrees of freedom and
-pitch/roll is a chart of its sphere that is singular only at a camera looking straight up or
-down; between frames the tilt changes by a fraction of a degree, where filtering in the chart and
-on the sphere agree to second order, and the chart keeps every step a scalar Kalman update.
+Why the random walk is on pitch and roll rather than on the rotation itself: the up vector has two
+degrees of freedom and pitch/roll is a chart of its sphere that is singular only at a camera looking
+straight up or down; between frames the tilt changes by a fraction of a degree, where filtering in
+the chart and on the sphere agree to second order, and the chart keeps every step a scalar Kalman
+update.
 Angles are radians (the API's convention); ``rate_deg``, ``floor_deg`` are degrees, as configs are.
 """
 
