@@ -67,6 +67,14 @@ def build() -> Path:
     return out
 
 
+def _has_cpuid_faulting() -> bool:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            return any(line.startswith("flags") and "cpuid_fault" in line.split() for line in f)
+    except OSError:
+        return False
+
+
 def environment(library: Path) -> dict[str, str]:
     env = dict(os.environ)
     env["LD_PRELOAD"] = " ".join(p for p in (str(library), env.get("LD_PRELOAD", "")) if p)
@@ -80,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not sys.platform.startswith("linux"):
         raise SystemExit("avx2_only: Linux only (CPUID faulting)")
+    if not _has_cpuid_faulting():
+        raise SystemExit("avx2_only: this CPU or kernel has no CPUID faulting (no cpuid_fault flag)")
     command = [c for c in args.command if c != "--"] if args.command[:1] == ["--"] else args.command
     if args.check:
         command = [sys.executable, "-c", CHECK]
