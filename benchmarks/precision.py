@@ -24,6 +24,7 @@ import numpy as np
 
 from benchmarks.common import evaluated, header, seconds_per_photo
 from uprightnet.evaluation.run import read_predictions
+from uprightnet.geometry.angles import angular_error
 
 VARIANTS = ("fp32", "bf16", "fp32-avx2")
 
@@ -82,7 +83,7 @@ def main() -> None:
                 common = sorted(set(ups[first]) & set(ups[second]))
                 a = np.stack([ups[first][k] for k in common])
                 b = np.stack([ups[second][k] for k in common])
-                diff = np.degrees(np.arccos(np.clip((a * b).sum(-1), -1.0, 1.0)))
+                diff = np.degrees(angular_error(a, b))
                 medians = [
                     json.loads((folders[p] / "metrics.json").read_text())["all"]["angle_median_deg"]
                     for p in (first, second)

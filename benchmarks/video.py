@@ -40,7 +40,7 @@ from uprightnet.inference import Estimate, Estimator
 from uprightnet.video.config import MotionConfig, SmoothConfig, VideoConfig
 from uprightnet.video.io import DecodeStats, read_frames
 from uprightnet.video.level import level_video, track_video
-from uprightnet.video.motion import RotationTracker
+from uprightnet.video.motion import RotationTracker, stack_links
 from uprightnet.video.smooth import smooth_linked, smooth_track
 from uprightnet.video.synthetic import read_truth
 
@@ -80,13 +80,12 @@ def tracked_rotations(clip: dict, K: np.ndarray, cache: Path | None, config: Mot
     if cache is not None and (cache / key).exists():
         return np.load(cache / key)["rotations"]  # type: ignore[no-any-return]
     tracker: RotationTracker | None = None
-    found = []
+    links = []
     for frame in read_frames(clip["root"] / clip["clip"], DecodeStats()):
         h, w = frame.rgb.shape[:2]
         tracker = tracker or RotationTracker(K, (w, h), config)
-        R = tracker.add(frame.rgb)
-        found.append(np.full((3, 3), np.nan) if R is None else R)
-    rotations = np.stack(found)
+        links.append(tracker.add(frame.rgb))
+    rotations = stack_links(links)
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
         np.savez(cache / key, rotations=rotations)
@@ -97,7 +96,7 @@ def link_errors(rotations: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """``(T - 1,)`` degrees: how far each measured link carries the previous frame's true up vector
     from this frame's (NaN: not measured)."""
     carried = np.einsum("kij,kj->ki", rotations[1:], truth[:-1])
-    return np.degrees(np.arccos(np.clip(np.sum(carried * truth[1:], -1), -1.0, 1.0)))
+    return np.degrees(angular_error(carried, truth[1:]))  # type: ignore[no-any-return]
 
 
 def errors(pitch_roll: np.ndarray, truth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

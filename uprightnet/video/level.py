@@ -49,7 +49,7 @@ from uprightnet.lines.focal import intrinsics
 from uprightnet.straighten import MIN_SHARE
 from uprightnet.video.config import VideoConfig
 from uprightnet.video.io import DecodeStats, Frame, VideoError, check_output, probe, read_frames, write_clip
-from uprightnet.video.motion import RotationTracker
+from uprightnet.video.motion import RotationTracker, stack_links
 from uprightnet.video.smooth import Track, smooth_linked, smooth_track
 
 __all__ = [
@@ -298,10 +298,8 @@ def track_video(
     clock = np.maximum.accumulate(np.asarray(times))
     linked = np.zeros(n, dtype=bool)
     if tracker is not None:
-        rotations = np.full((n, 3, 3), np.nan)
-        for index, R in enumerate(links[:n]):
-            if R is not None:
-                rotations[index], linked[index] = R, True
+        rotations = stack_links(links[:n])
+        linked = np.isfinite(rotations).all((-1, -2))
         track: Track = smooth_linked(clock, angles, sigma, rotations, config.smooth)
     else:
         track = smooth_track(clock, angles, sigma, config.smooth)

@@ -23,11 +23,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from uprightnet.geometry.angles import angular_error
 from uprightnet.geometry.lines import homogeneous_rays
 from uprightnet.geometry.rotation import rotation_angle, rotation_between
 from uprightnet.video.config import MotionConfig
 
-__all__ = ["MotionConfig", "RotationTracker"]  # MotionConfig lives in uprightnet.video.config
+__all__ = ["MotionConfig", "RotationTracker", "stack_links"]  # MotionConfig: uprightnet.video.config
 
 
 class RotationTracker:
@@ -85,7 +86,17 @@ class RotationTracker:
         rays = homogeneous_rays(np.stack((a[keep], b[keep])).astype(np.float64), self.K)  # (2, N, 3)
         rays = rays / np.linalg.norm(rays, axis=-1, keepdims=True)
         R = rotation_between(rays[0], rays[1])
-        misfit = np.degrees(np.arccos(np.clip(np.sum((rays[0] @ R.T) * rays[1], -1), -1.0, 1.0)))
+        misfit = np.degrees(angular_error(rays[0] @ R.T, rays[1]))
         if np.median(misfit) > c.max_residual_deg or np.degrees(rotation_angle(R)) > c.max_turn_deg:
             return None
         return R
+
+
+def stack_links(links: list[np.ndarray | None]) -> np.ndarray:
+    """``(T, 3, 3)``: :meth:`RotationTracker.add`'s answers frame by frame, NaN where a link was not
+    measured (the form :func:`uprightnet.video.smooth.smooth_linked` takes)."""
+    out = np.full((len(links), 3, 3), np.nan)
+    for index, R in enumerate(links):
+        if R is not None:
+            out[index] = R
+    return out

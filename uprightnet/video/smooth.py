@@ -95,6 +95,23 @@ def _rts(t: np.ndarray, z: np.ndarray, var: np.ndarray, q: float) -> tuple[np.nd
     return x_s, p_s
 
 
+def _estimates(
+    times: np.ndarray, angles: np.ndarray, sigma: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The smoothers' inputs as float64 ``(T,)``, ``(T, 2)``, ``(T, 2)`` arrays and which angles
+    were estimated ``(T, 2)``; checks that the times do not decrease and that some frame was
+    estimated."""
+    t = np.asarray(times, dtype=np.float64).reshape(-1)
+    z = np.asarray(angles, dtype=np.float64).reshape(len(t), 2)
+    s = np.asarray(sigma, dtype=np.float64).reshape(len(t), 2)
+    if len(t) and np.any(np.diff(t) < 0):
+        raise ValueError("frame times must not decrease")
+    observed = np.isfinite(z) & np.isfinite(s)
+    if not observed.any():
+        raise ValueError("no frame of the clip was estimated")
+    return t, z, s, observed
+
+
 def smooth_track(
     times: np.ndarray, angles: np.ndarray, sigma: np.ndarray, config: SmoothConfig | None = None
 ) -> Track:
@@ -110,14 +127,7 @@ def smooth_track(
         :class:`Track`. Before the first and after the last estimate the track holds its end value.
     """
     config = config or SmoothConfig()
-    t = np.asarray(times, dtype=np.float64).reshape(-1)
-    z = np.asarray(angles, dtype=np.float64).reshape(len(t), 2)
-    s = np.asarray(sigma, dtype=np.float64).reshape(len(t), 2)
-    if len(t) and np.any(np.diff(t) < 0):
-        raise ValueError("frame times must not decrease")
-    observed = np.isfinite(z) & np.isfinite(s)
-    if not observed.any():
-        raise ValueError("no frame of the clip was estimated")
+    t, z, s, observed = _estimates(times, angles, sigma)
     floor = math.radians(config.floor_deg)
     base = np.where(observed, s * s + floor * floor, np.inf)
     q = math.radians(config.rate_deg) ** 2
@@ -194,14 +204,10 @@ def smooth_linked(
         :class:`Track`.
     """
     config = config or SmoothConfig()
-    t = np.asarray(times, dtype=np.float64).reshape(-1)
+    t, z, s, observed = _estimates(times, angles, sigma)
     n = len(t)
-    z = np.asarray(angles, dtype=np.float64).reshape(n, 2)
-    s = np.asarray(sigma, dtype=np.float64).reshape(n, 2)
     rot = np.asarray(rotations, dtype=np.float64).reshape(n, 3, 3)
-    if len(t) and np.any(np.diff(t) < 0):
-        raise ValueError("frame times must not decrease")
-    seen = np.asarray((np.isfinite(z) & np.isfinite(s)).all(-1), dtype=bool)
+    seen = np.asarray(observed.all(-1), dtype=bool)  # both angles: the frame's up vector
     if not seen.any():
         raise ValueError("no frame of the clip was estimated")
     linked = np.asarray(np.isfinite(rot).all((-1, -2)), dtype=bool)
