@@ -4,8 +4,13 @@ Run: ``python -m benchmarks.methods --sets ../shared/realdata/{pano_crops_dev,yu
 data/synth_test640 --out eval/methods``. For each set, method (``network``, ``lines``,
 ``hybrid``) and intrinsics (``manifest``, ``none``) it runs ``uprightnet evaluate`` (which resumes
 an interrupted run and skips a finished one unless ``--force``), then prints one table: mean and
-median angular error, AUC at 1/5/10 degrees, the share of answers flagged weak, the calibration
-(errors within one and two predicted sigmas) and seconds per image.
+median angular error, the share of photos more than 5 degrees off, AUC at 1/5/10 degrees, the
+share of answers flagged weak, the calibration (errors within one and two predicted sigmas) and
+seconds per image. Where both ``network`` and ``hybrid`` ran, a second table counts the photos on
+which the hybrid is more than 3 degrees further from the truth than the network alone. With
+``--evidence``, a third splits each method's errors by how much line evidence a photo has: the
+total length of its line segments (found as the estimator finds them) in image diagonals, below
+or at least ``--few-lines``.
 """
 
 from __future__ import annotations
@@ -15,11 +20,46 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
+
 from benchmarks.common import evaluated, seconds_per_photo
+from uprightnet.evaluation.run import matched_errors
 from uprightnet.methods import METHODS
 
 
-def row(set_name: str, method: str, intrinsics: str, folder: Path) -> list[str]:
+def errors_deg(data: str, folder: Path) -> dict[str, float]:
+    """Each photo's angular error (degrees) in an ``uprightnet evaluate`` run's ``predictions.csv``,
+    by id, against the set's manifest."""
+    scored, _, errors = matched_errors(folder / "predictions.csv", data)
+    return {e.id: float(a) for e, a in zip(scored, errors["angle"], strict=True)}
+
+
+def line_evidence(data: str) -> dict[str, float]:
+    """Each photo's total segment length in image diagonals, by id, its segments found as the
+    estimator finds them (:attr:`~uprightnet.inference.EstimatorConfig.lines_max_pixels`)."""
+    from uprightnet.data.images import load_image
+    from uprightnet.data.manifest import read_manifest, resolve_image_path
+    from uprightnet.inference import EstimatorConfig
+    from uprightnet.lines.detect import detect_segments
+
+    out = {}
+    for entry in read_manifest(data)[1]:
+        rgb = load_image(resolve_image_path(data, entry)).rgb
+        seg = detect_segments(rgb, max_pixels=EstimatorConfig.lines_max_pixels)
+        length = float(np.linalg.norm(seg[:, 2:4] - seg[:, :2], axis=-1).sum()) if len(seg) else 0.0
+        out[entry.id] = length / float(np.hypot(*rgb.shape[:2]))
+    return out
+
+
+def summary(errs: list[float]) -> str:
+    """``n``, mean, median and share over 5 degrees of a list of errors, as table cells."""
+    if not errs:
+        return "0 | - | - | -"
+    a = np.array(errs)
+    return f"{len(a)} | {a.mean():.2f} | {np.median(a):.2f} | {(a > 5).mean():.3f}"
+
+
+def row(set_name: str, method: str, intrinsics: str, folder: Path, errs: dict[str, float]) -> list[str]:
     metrics = json.loads((folder / "metrics.json").read_text())
     with (folder / "predictions.csv").open(newline="") as f:
         preds = list(csv.DictReader(f))
@@ -35,9 +75,10 @@ def row(set_name: str, method: str, intrinsics: str, folder: Path) -> list[str]:
         within1 = f"{cal.get('pitch_within_1sigma', nan):.2f} / {cal.get('roll_within_1sigma', nan):.2f}"
         within2 = f"{cal.get('pitch_within_2sigma', nan):.2f} / {cal.get('roll_within_2sigma', nan):.2f}"
         name = set_name if group == "all" else f"{set_name} ({group})"
+        over5 = f"{np.mean(np.array(list(errs.values())) > 5):.3f}" if group == "all" and errs else "-"
         out.append(
             f"| {name} | {method} | {intrinsics} ({'/'.join(sources)}) | {m['count']} | "
-            f"{m['angle_mean_deg']:.2f} | {m['angle_median_deg']:.2f} | {m['auc@1']:.3f} | "
+            f"{m['angle_mean_deg']:.2f} | {m['angle_median_deg']:.2f} | {over5} | {m['auc@1']:.3f} | "
             f"{m['auc@5']:.3f} | {m['auc@10']:.3f} | {weak:.2f} | "
             f"{within1} | {within2} | "
             f"{seconds:.3f} |"
@@ -56,12 +97,20 @@ def main() -> None:
     parser.add_argument(
         "--second-model", default=None, help="the second network ('none': one network; default: shipped)"
     )
+    parser.add_argument("--evidence", action="store_true", help="also split the errors by line evidence")
+    parser.add_argument(
+        "--few-lines",
+        type=float,
+        default=3.0,
+        help="photos with less segment length (diagonals) have few lines",
+    )
     args = parser.parse_args()
     lines = [
-        "| set | method | intrinsics (focal sources) | n | mean | median | AUC@1 | AUC@5 | AUC@10 | weak "
-        "| within 1 sigma (pitch / roll) | within 2 sigma | s / image |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| set | method | intrinsics (focal sources) | n | mean | median | > 5 deg | AUC@1 | AUC@5 | AUC@10 "
+        "| weak | within 1 sigma (pitch / roll) | within 2 sigma | s / image |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
+    errors: dict[tuple[str, str, str], dict[str, float]] = {}
     for data in args.sets:
         name = Path(data).name
         for method in args.methods:
@@ -74,8 +123,33 @@ def main() -> None:
                 folder = evaluated(
                     data, Path(args.out) / name / f"{method}-{intrinsics}", options, args.force
                 )
-                lines += row(name, method, intrinsics, folder)
+                errors[data, method, intrinsics] = errs = errors_deg(data, folder)
+                lines += row(name, method, intrinsics, folder, errs)
     print("\n".join(lines))
+    pairs = [(d, i) for d in args.sets for i in args.intrinsics if {"network", "hybrid"} <= set(args.methods)]
+    if pairs:
+        print("\n| set | intrinsics | n | hybrid more than 3 deg further from the truth than the network |")
+        print("|---|---|---|---|")
+        for data, intrinsics in pairs:
+            hybrid, network = errors[data, "hybrid", intrinsics], errors[data, "network", intrinsics]
+            worse = sorted(k for k in hybrid if hybrid[k] > network[k] + 3)
+            share = len(worse) / max(len(hybrid), 1)
+            counted = f"{len(worse)} ({share:.3f}) {' '.join(worse)}"
+            print(f"| {Path(data).name} | {intrinsics} | {len(hybrid)} | {counted} |")
+    if args.evidence:
+        print(
+            f"\n| set | method | intrinsics | few lines (< {args.few_lines:g} diagonals): n | mean | median "
+            "| > 5 deg | the rest: n | mean | median | > 5 deg |"
+        )
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
+        for data in args.sets:
+            evidence = line_evidence(data)
+            for (d, method, intrinsics), errs in errors.items():
+                if d != data:
+                    continue
+                few = [e for k, e in errs.items() if evidence[k] < args.few_lines]
+                rest = [e for k, e in errs.items() if evidence[k] >= args.few_lines]
+                print(f"| {Path(data).name} | {method} | {intrinsics} | {summary(few)} | {summary(rest)} |")
 
 
 if __name__ == "__main__":

@@ -796,7 +796,12 @@ def test_the_prior_width_follows_the_network_only_where_asked():
     sure = _NetworkAnswer(np.array([0.0, -1.0, 0.0]), sigma=np.radians([1.0, 1.0]))
     unsure = replace(sure, sigma=np.radians([30.0, 40.0]))
     config = EstimatorConfig()
-    assert _prior_sigma_deg(sure, config) == config.prior_sigma_deg  # the default: one width
+    assert _prior_sigma_deg(sure, config) == config.prior_sigma_deg  # the default with K: one width
+    # without K (the focal length estimated) the default follows the network: 2 x its 1 deg
+    assert _prior_sigma_deg(sure, config, estimated=True) == pytest.approx(2.0)
+    assert _prior_sigma_deg(unsure, config, estimated=True) == config.network_prior_range_deg[1]
+    unscaled = replace(config, network_prior_scale_estimated=None)
+    assert _prior_sigma_deg(sure, unscaled, estimated=True) == config.prior_sigma_deg
     scaled = replace(config, network_prior_scale=3.0)
     assert _prior_sigma_deg(sure, scaled) == pytest.approx(3.0)
     assert _prior_sigma_deg(unsure, scaled) == config.network_prior_range_deg[1]
@@ -839,3 +844,27 @@ def test_mirrored_looks_answer_each_turn_of_the_photo_as_the_four_looks_do():
         assert mirrored.turn_probabilities(turned, looks=1) == pytest.approx(
             plain.turn_probabilities(turned, looks=1)
         )
+
+
+def test_the_focal_lengths_uncertainty_enters_the_pitch_only_as_asked():
+    from uprightnet.geometry import pitch_focal_sensitivity, pitch_roll_from_up, up_from_pitch_roll
+    from uprightnet.inference.estimator import _focal_pitch, _NetworkAnswer
+
+    up = up_from_pitch_roll(np.radians(20.0), np.radians(5.0))
+    sigma = (math.radians(1.0), math.radians(0.3))
+    assert _focal_pitch(up, sigma, 0.5, None, "none") == (up, sigma)
+    same, wider = _focal_pitch(up, sigma, 0.5, None, "sigma")
+    assert np.array_equal(same, up) and wider[1] == sigma[1]  # no answer moves, nor the roll's sigma
+    assert wider[0] == pytest.approx(math.hypot(sigma[0], 0.5 * float(pitch_focal_sensitivity(up))))
+    assert wider[0] > math.radians(8.0)  # a focal length that may be 50% off: the pitch may be 8 deg off
+    net = _NetworkAnswer(up_from_pitch_roll(np.radians(5.0), np.radians(-3.0)), sigma=np.radians([2.0, 1.0]))
+    fused, fused_sigma = _focal_pitch(up, sigma, 0.5, net, "fuse")
+    pitch, roll = (math.degrees(float(a)) for a in pitch_roll_from_up(fused))
+    assert 5.0 < pitch < 20.0 and pitch < 12.5  # towards the network's pitch, the surer of the two
+    assert roll == pytest.approx(5.0)  # the lines' roll
+    assert fused_sigma[0] < math.radians(2.0) and fused_sigma[1] == sigma[1]
+    # a sure focal length: the two pitches weighed by their own sigmas alone (1 and 2 deg: 4 to 1)
+    kept, _ = _focal_pitch(up, sigma, 1e-6, net, "fuse")
+    assert math.degrees(float(pitch_roll_from_up(kept)[0])) == pytest.approx(0.8 * 20.0 + 0.2 * 5.0, abs=1e-3)
+    with pytest.raises(ValueError, match="focal_pitch"):
+        EstimatorConfig(focal_pitch="both")  # type: ignore[arg-type]

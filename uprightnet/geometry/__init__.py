@@ -49,6 +49,7 @@ if TYPE_CHECKING:
     from uprightnet.geometry.solver import orthogonality_equations as orthogonality_equations
     from uprightnet.geometry.solver import solve_unit_norm_lstsq as solve_unit_norm_lstsq
     from uprightnet.geometry.solver import solve_up as solve_up
+    from uprightnet.geometry.uncertainty import pitch_focal_sensitivity as pitch_focal_sensitivity
     from uprightnet.geometry.uncertainty import pitch_roll_covariance as pitch_roll_covariance
     from uprightnet.geometry.uncertainty import pitch_roll_std as pitch_roll_std
     from uprightnet.geometry.uncertainty import up_covariance as up_covariance
@@ -89,6 +90,7 @@ _EXPORTS = {
     "orthogonality_equations": "uprightnet.geometry.solver",
     "solve_unit_norm_lstsq": "uprightnet.geometry.solver",
     "solve_up": "uprightnet.geometry.solver",
+    "pitch_focal_sensitivity": "uprightnet.geometry.uncertainty",
     "pitch_roll_covariance": "uprightnet.geometry.uncertainty",
     "pitch_roll_std": "uprightnet.geometry.uncertainty",
     "up_covariance": "uprightnet.geometry.uncertainty",

@@ -16,6 +16,12 @@ Worked example:
 :func:`pitch_roll_covariance` goes the other way, from independent pitch and roll errors to the
 covariance of ``u`` (a per-frame estimate carried into another frame, :mod:`uprightnet.video`).
 
+:func:`pitch_focal_sensitivity` is how far the pitch of an up vector found through the image (its
+vertical vanishing point, the principal point fixed) moves with the focal length: the vanishing
+point at distance ``r`` from the principal point gives ``|pitch| = atan(f / r)``, so
+``d pitch / d log f = sin(pitch) cos(pitch)``; the roll, the vanishing point's direction from the
+principal point, does not move at all.
+
 Every function takes torch tensors or numpy arrays (the line fit's) and answers in kind.
 """
 
@@ -25,7 +31,7 @@ from uprightnet.geometry.arrays import Array, namespace
 from uprightnet.geometry.checks import check_last_dim, check_matrix
 from uprightnet.geometry.solver import tangent_basis
 
-__all__ = ["pitch_roll_covariance", "pitch_roll_std", "up_covariance"]
+__all__ = ["pitch_focal_sensitivity", "pitch_roll_covariance", "pitch_roll_std", "up_covariance"]
 
 
 def up_covariance(H: Array, u: Array, lam: Array, eps: float = 1e-12) -> Array:
@@ -104,3 +110,20 @@ def pitch_roll_covariance(u: Array, std: Array) -> Array:
     J = xp.stack((d_pitch, d_roll), -1)  # (..., 3, 2)
     var = std * std
     return (J * var[..., None, :]) @ J.swapaxes(-1, -2)  # type: ignore[no-any-return]
+
+
+def pitch_focal_sensitivity(u: Array) -> Array:
+    """``d pitch / d log f`` of up vectors ``u`` found through the image (the module's docstring):
+    ``sin(pitch) cos(pitch) = u_z sqrt(u_x^2 + u_y^2)``; 0 for a level camera and looking straight
+    up or down, largest (1/2) at 45 degrees.
+
+    Args:
+        u: ``(..., 3)`` unit up vectors.
+
+    Returns:
+        ``(...)`` radians of pitch per unit of ``log f``.
+    """
+    check_last_dim(u, 3, "u")
+    xp = namespace(u)
+    x, y, z = u[..., 0], u[..., 1], u[..., 2]
+    return z * xp.sqrt(x * x + y * y)  # type: ignore[no-any-return]

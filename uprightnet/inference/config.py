@@ -19,6 +19,8 @@ __all__ = ["RUNTIMES", "EstimatorConfig", "Runtime"]
 
 Runtime = Literal["auto", "torch", "onnx"]
 RUNTIMES: tuple[str, ...] = get_args(Runtime)
+FocalPitch = Literal["none", "sigma", "fuse"]
+FOCAL_PITCHES: tuple[str, ...] = get_args(FocalPitch)
 
 
 @dataclass(frozen=True)
@@ -77,7 +79,17 @@ class EstimatorConfig:
     network_prior_scale: float | None = None
     """Where the network says how sure it is (:attr:`Estimate.network_sigma`): the prior's standard
     deviation is this many times the RMS of the network's pitch and roll sigmas, within
-    ``network_prior_range_deg``, photo by photo; ``None``: ``prior_sigma_deg`` for every photo."""
+    ``network_prior_range_deg``, photo by photo; ``None``: ``prior_sigma_deg`` for every photo
+    (where ``network_prior_scale_estimated`` does not say otherwise)."""
+    network_prior_scale_estimated: float | None = 2.0
+    """``network_prior_scale`` where ``K`` is unknown (no ``K``, focal length, field of view or EXIF
+    focal length: the focal length is estimated from the lines), for the focal search and the
+    fit: there the network's pitch is what weighs a wrong focal length, which moves the lines'
+    pitch and not their roll.
+    2: without ``K`` the held-out panorama crops' mean 2.63 -> 2.16 deg, `pano_crops_dev`'s 2.36
+    -> 2.04 (docs/experiments/2026-12-24-the-networks-sigma-without-k.md); with ``K`` the same
+    width cost `pano_crops_dev`'s median 0.05 deg, so there it stays ``network_prior_scale``'s.
+    ``None``: ``network_prior_scale`` everywhere."""
     network_prior_range_deg: tuple[float, float] = (2.0, 20.0)
     """The range of the prior's standard deviation set from the network's (degrees)."""
     network_range_scale: float | None = None
@@ -87,6 +99,16 @@ class EstimatorConfig:
     the line fit's own (15 deg)."""
     network_range_deg: tuple[float, float] = (8.0, 30.0)
     """The range of that reach (degrees)."""
+    focal_pitch: FocalPitch = "sigma"
+    """Where the focal length is estimated (from the lines), how its uncertainty
+    (``Estimate.focal_sigma_log``) enters a line-based answer's pitch, which moves with it
+    (:func:`~uprightnet.geometry.pitch_focal_sensitivity`; the roll does not): ``none``, not at
+    all; ``sigma``, added in quadrature to the pitch's standard deviation; ``fuse``, that and the
+    pitch then combined with the network's by their standard deviations (the network's own,
+    ``Estimate.network_sigma``), the roll the lines'. ``sigma`` (the default): without ``K``, the
+    held-out panorama crops' pitch errors within two sigmas 0.73 -> 0.90, `pano_crops_dev`'s 0.85
+    -> 0.94; ``fuse`` lowers the mean and raises the median (same page as
+    ``network_prior_scale_estimated``)."""
     level_prior_sigma_deg: float = 45.0
     """``lines``: the weak level-camera prior that keeps an image without lines finite."""
     default_fov_deg: float = DEFAULT_FOV_DEG
@@ -209,11 +231,15 @@ class EstimatorConfig:
             raise ValueError(f"threads must be at least 1, got {self.threads!r}")
         if self.mirror not in MIRRORS:
             raise ValueError(f"mirror must be one of {', '.join(MIRRORS)}, got {self.mirror!r}")
+        if self.focal_pitch not in FOCAL_PITCHES:
+            raise ValueError(
+                f"focal_pitch must be one of {', '.join(FOCAL_PITCHES)}, got {self.focal_pitch!r}"
+            )
         for name in ("prior_sigma_deg", "level_prior_sigma_deg", "default_fov_deg"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
-        for name in ("network_prior_scale", "network_range_scale"):
+        for name in ("network_prior_scale", "network_prior_scale_estimated", "network_range_scale"):
             scale = getattr(self, name)
             if scale is not None and not (math.isfinite(scale) and scale > 0):
                 raise ValueError(f"{name} must be a positive number or None, got {scale!r}")

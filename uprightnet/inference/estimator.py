@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import numpy as np
 
 from uprightnet.data.images import ImageError, LoadedImage
-from uprightnet.geometry.angles import pitch_roll_from_up
+from uprightnet.geometry.angles import pitch_roll_from_up, up_from_pitch_roll
 from uprightnet.geometry.camera import centring_rotation, mirror, quarter_turn
 from uprightnet.geometry.looks import softmax, turned_looks, turns_from_logits
 from uprightnet.inference.config import EstimatorConfig
@@ -685,10 +685,11 @@ class Estimator:
         h, w = rgb.shape[:2]
         net_up, maps = (net.up, net.maps) if net is not None else (None, None)
         K_network = Kp  # what the network saw
+        estimated = Kp is None or source == "estimated"  # no K: the focal length from the lines
         if config.method == "lines":
             prior, prior_sigma = None, config.level_prior_sigma_deg
         else:
-            prior, prior_sigma = net_up, _prior_sigma_deg(net, config)
+            prior, prior_sigma = net_up, _prior_sigma_deg(net, config, estimated)
         t = time.perf_counter()
         looked = times.get("resize", 0.0) + times.get("network", 0.0)  # a second look is not the solver's
         rests_on_network = config.mirror == "weak" and config.method == "hybrid"
@@ -703,7 +704,7 @@ class Estimator:
             assert net_up is not None or config.method == "network"
             if rests_on_network and net is not None:
                 net = self._mirrored_mean(rgb, net, K_network, times)
-                net_up, prior_sigma = net.up, _prior_sigma_deg(net, config)
+                net_up, prior_sigma = net.up, _prior_sigma_deg(net, config, estimated)
             up = net_up if net_up is not None else np.array([0.0, -1.0, 0.0])
             sigma = (math.radians(prior_sigma),) * 2
             own = _pair(None if net is None else net.sigma)
@@ -718,15 +719,17 @@ class Estimator:
                 # the estimate rests on the network: ask it about the mirror image too, fit again
                 net = self._mirrored_mean(rgb, net, K_network, times)
                 net_up = prior = net.up
-                prior_sigma = _prior_sigma_deg(net, config)
+                prior_sigma = _prior_sigma_deg(net, config, estimated)
                 lines = _line_config(prepared.lines, net, config)
                 fit, used = fit_up(segments, Kp, (w, h), prior, prior_sigma, lines)
             up = fit.up
             sigma = (float(fit.sigma[0]), float(fit.sigma[1]))
+            if source == "estimated" and fit.lines_used and prepared.focal_sigma_log is not None:
+                up, sigma = _focal_pitch(up, sigma, prepared.focal_sigma_log, net, config.focal_pitch)
             weak, reason = fit.weak, fit.reason
             if fit.doubt and fit.rival is not None:  # weak, and sigma covers the other answer
                 weak, reason = True, fit.doubt
-                sigma = _covering(fit.up, fit.rival, sigma)
+                sigma = _covering(up, fit.rival, sigma)
             n_vert, n_vp = int(fit.vertical.sum()), len(fit.vanishing)
             vertical = fit.vertical
         looked = times.get("resize", 0.0) + times.get("network", 0.0) - looked
@@ -794,12 +797,16 @@ def _from_network_sigma(
     return min(max(scale * rms, lo), hi)
 
 
-def _prior_sigma_deg(net: _NetworkAnswer | None, config: EstimatorConfig) -> float:
+def _prior_sigma_deg(net: _NetworkAnswer | None, config: EstimatorConfig, estimated: bool = False) -> float:
     """The width (degrees) of the network's answer as the line fit's prior: from the network's
-    sigma where :attr:`EstimatorConfig.network_prior_scale` is set (:func:`_from_network_sigma`,
+    sigma where :attr:`EstimatorConfig.network_prior_scale` is set, or where the focal length is
+    ``estimated`` :attr:`EstimatorConfig.network_prior_scale_estimated` (:func:`_from_network_sigma`,
     within :attr:`EstimatorConfig.network_prior_range_deg`); else
     :attr:`EstimatorConfig.prior_sigma_deg`."""
-    width = _from_network_sigma(net, config.network_prior_scale, config.network_prior_range_deg)
+    scale = config.network_prior_scale
+    if estimated and config.network_prior_scale_estimated is not None:
+        scale = config.network_prior_scale_estimated
+    width = _from_network_sigma(net, scale, config.network_prior_range_deg)
     return config.prior_sigma_deg if width is None else width
 
 
@@ -810,6 +817,31 @@ def _line_config(lines: LineConfig, net: _NetworkAnswer | None, config: Estimato
     :attr:`EstimatorConfig.network_range_deg`); else ``lines`` as they are."""
     reach = _from_network_sigma(net, config.network_range_scale, config.network_range_deg)
     return lines if reach is None else replace(lines, max_from_prior_deg=reach, gate_deg=reach)
+
+
+def _focal_pitch(
+    up: np.ndarray,
+    sigma: tuple[float, float],
+    sigma_log_f: float,
+    net: _NetworkAnswer | None,
+    mode: str,
+) -> tuple[np.ndarray, tuple[float, float]]:
+    """A line-based ``(3,)`` answer ``up`` and its pitch and roll ``sigma`` (radians) made at an
+    estimated focal length whose log has the standard deviation ``sigma_log_f``, as
+    :attr:`EstimatorConfig.focal_pitch` says (``mode``)."""
+    if mode == "none":
+        return up, sigma
+    from uprightnet.geometry.uncertainty import pitch_focal_sensitivity
+
+    lines_sigma = math.hypot(sigma[0], float(pitch_focal_sensitivity(up)) * sigma_log_f)
+    if mode == "sigma" or net is None or net.sigma is None or not net.sigma[0] > 0:
+        return up, (lines_sigma, sigma[1])
+    pitch, roll = (float(a) for a in pitch_roll_from_up(up))
+    net_pitch, net_sigma = float(pitch_roll_from_up(net.up)[0]), float(net.sigma[0])
+    w = net_sigma**2 / (net_sigma**2 + lines_sigma**2)  # the lines' share
+    fused = w * pitch + (1 - w) * net_pitch
+    fused_sigma = lines_sigma * net_sigma / math.hypot(lines_sigma, net_sigma)
+    return up_from_pitch_roll(np.float64(fused), np.float64(roll)), (fused_sigma, sigma[1])
 
 
 def _covering(up: np.ndarray, rival: np.ndarray, sigma: tuple[float, float]) -> tuple[float, float]:
