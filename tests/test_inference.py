@@ -852,7 +852,7 @@ def test_the_focal_lengths_uncertainty_enters_the_pitch_only_as_asked():
 
     up = up_from_pitch_roll(np.radians(20.0), np.radians(5.0))
     sigma = (math.radians(1.0), math.radians(0.3))
-    assert _focal_pitch(up, sigma, 0.5, None, "none") == (up, sigma)
+    assert _focal_pitch(up, sigma, 0.5, None, "off") == (up, sigma)
     same, wider = _focal_pitch(up, sigma, 0.5, None, "sigma")
     assert np.array_equal(same, up) and wider[1] == sigma[1]  # no answer moves, nor the roll's sigma
     assert wider[0] == pytest.approx(math.hypot(sigma[0], 0.5 * float(pitch_focal_sensitivity(up))))
@@ -868,3 +868,16 @@ def test_the_focal_lengths_uncertainty_enters_the_pitch_only_as_asked():
     assert math.degrees(float(pitch_roll_from_up(kept)[0])) == pytest.approx(0.8 * 20.0 + 0.2 * 5.0, abs=1e-3)
     with pytest.raises(ValueError, match="focal_pitch"):
         EstimatorConfig(focal_pitch="both")  # type: ignore[arg-type]
+
+
+def test_an_assumed_focal_length_says_how_unsure_it_is():
+    from uprightnet.lines.focal import FocalSearch
+
+    spread = FocalSearch().spread_log()
+    wide, narrow = math.tan(math.radians(60)), math.tan(math.radians(15))  # half of 120 and 30 deg
+    assert spread == pytest.approx(math.log(wide / narrow) / math.sqrt(12))
+    assert FocalSearch(min_fov_deg=50.0, max_fov_deg=70.0).spread_log() < spread  # a narrower range, surer
+    rgb = np.full((240, 320, 3), 128, np.uint8)  # no lines: nothing to estimate a focal length from
+    est = Estimator(EstimatorConfig(method="network")).estimate(rgb)
+    assert est.focal_source == "default" and est.focal_sigma_log == pytest.approx(spread)
+    assert est.sigma_fov_deg is not None and est.sigma_fov_deg > 10.0

@@ -19,7 +19,7 @@ __all__ = ["RUNTIMES", "EstimatorConfig", "Runtime"]
 
 Runtime = Literal["auto", "torch", "onnx"]
 RUNTIMES: tuple[str, ...] = get_args(Runtime)
-FocalPitch = Literal["none", "sigma", "fuse"]
+FocalPitch = Literal["off", "sigma", "fuse"]
 FOCAL_PITCHES: tuple[str, ...] = get_args(FocalPitch)
 
 
@@ -100,9 +100,9 @@ class EstimatorConfig:
     network_range_deg: tuple[float, float] = (8.0, 30.0)
     """The range of that reach (degrees)."""
     focal_pitch: FocalPitch = "sigma"
-    """Where the focal length is estimated (from the lines), how its uncertainty
-    (``Estimate.focal_sigma_log``) enters a line-based answer's pitch, which moves with it
-    (:func:`~uprightnet.geometry.pitch_focal_sensitivity`; the roll does not): ``none``, not at
+    """Where the focal length is not given (estimated from the lines, or the default assumed), how
+    its uncertainty (``Estimate.focal_sigma_log``) enters a line-based answer's pitch, which moves with it
+    (:func:`~uprightnet.geometry.pitch_focal_sensitivity`; the roll does not): ``off``, not at
     all; ``sigma``, added in quadrature to the pitch's standard deviation; ``fuse``, that and the
     pitch then combined with the network's by their standard deviations (the network's own,
     ``Estimate.network_sigma``), the roll the lines'. ``sigma`` (the default): without ``K``, the

@@ -724,8 +724,9 @@ class Estimator:
                 fit, used = fit_up(segments, Kp, (w, h), prior, prior_sigma, lines)
             up = fit.up
             sigma = (float(fit.sigma[0]), float(fit.sigma[1]))
-            if source == "estimated" and fit.lines_used and prepared.focal_sigma_log is not None:
-                up, sigma = _focal_pitch(up, sigma, prepared.focal_sigma_log, net, config.focal_pitch)
+            sigma_log_f = _focal_sigma_log(source, prepared, config)
+            if sigma_log_f and fit.lines_used:  # a focal length not given: the lines' pitch moves with it
+                up, sigma = _focal_pitch(up, sigma, sigma_log_f, net, config.focal_pitch)
             weak, reason = fit.weak, fit.reason
             if fit.doubt and fit.rival is not None:  # weak, and sigma covers the other answer
                 weak, reason = True, fit.doubt
@@ -757,7 +758,7 @@ class Estimator:
             maps=maps,
             timings=times,
             image=loaded.path if loaded else None,
-            focal_sigma_log={"given": 0.0, "estimated": prepared.focal_sigma_log}.get(source),
+            focal_sigma_log=_focal_sigma_log(source, prepared, config),
         )
 
     def estimate_many(self, images: Sequence[ImageLike] | torch.Tensor, **kwargs: Any) -> list[Estimate]:
@@ -819,6 +820,17 @@ def _line_config(lines: LineConfig, net: _NetworkAnswer | None, config: Estimato
     return lines if reach is None else replace(lines, max_from_prior_deg=reach, gate_deg=reach)
 
 
+def _focal_sigma_log(source: str, prepared: _Prepared, config: EstimatorConfig) -> float | None:
+    """The standard deviation of the log of the focal length used, by its ``source``: 0 where
+    given, the search's where estimated, the spread of the search's range where assumed
+    (:meth:`~uprightnet.lines.focal.FocalSearch.spread_log`); ``None`` (unknown) from EXIF."""
+    if source == "given":
+        return 0.0
+    if source == "estimated":
+        return prepared.focal_sigma_log
+    return config.focal.spread_log() if source == "default" else None
+
+
 def _focal_pitch(
     up: np.ndarray,
     sigma: tuple[float, float],
@@ -829,7 +841,7 @@ def _focal_pitch(
     """A line-based ``(3,)`` answer ``up`` and its pitch and roll ``sigma`` (radians) made at an
     estimated focal length whose log has the standard deviation ``sigma_log_f``, as
     :attr:`EstimatorConfig.focal_pitch` says (``mode``)."""
-    if mode == "none":
+    if mode == "off":
         return up, sigma
     from uprightnet.geometry.uncertainty import pitch_focal_sensitivity
 

@@ -54,8 +54,9 @@ class Estimate:
     exif_orientation: int = 1  # the file's EXIF orientation tag, applied before anything else (1: none)
     focal_sigma_log: float | None = None
     """The standard deviation of ``log focal_px``: 0 for a ``K``, focal or field of view given, the
-    focal search's where it was estimated (``lines.focal.search_focal``), ``None`` where it is not
-    known (EXIF, the default)."""
+    focal search's where it was estimated (``lines.focal.search_focal``), the spread of the
+    search's range where the default was assumed (``FocalSearch.spread_log``, 0.54), ``None``
+    where it is not known (EXIF)."""
 
     @property
     def pitch_deg(self) -> float:

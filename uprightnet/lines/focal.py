@@ -80,6 +80,13 @@ class FocalSearch:
         if not (math.isfinite(self.prior_weight) and self.prior_weight >= 0):
             raise ValueError(f"prior_weight must be a number >= 0, got {self.prior_weight!r}")
 
+    def spread_log(self) -> float:
+        """The standard deviation of ``log f`` of a focal length spread evenly in ``log f`` over
+        the candidates' range (``min_fov_deg`` to ``max_fov_deg``): the uncertainty of a focal
+        length assumed where the lines give none (0.54 for 30-120 degrees)."""
+        wide, narrow = (math.tan(math.radians(d) / 2) for d in (self.max_fov_deg, self.min_fov_deg))
+        return math.log(wide / narrow) / math.sqrt(12)
+
 
 def focal_from_fov(fov_deg: float, width: int, height: int) -> float:
     """The focal length (pixels) whose field of view across the image's long side is ``fov_deg``."""
