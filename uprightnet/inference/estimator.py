@@ -724,13 +724,15 @@ class Estimator:
                 fit, used = fit_up(segments, Kp, (w, h), prior, prior_sigma, lines)
             up = fit.up
             sigma = (float(fit.sigma[0]), float(fit.sigma[1]))
+            weak, reason = fit.weak, fit.reason
+            rival = fit.rival if fit.doubt else None  # in doubt: weak, and sigma covers the other answer
+            if rival is not None:
+                weak, reason = True, fit.doubt
             sigma_log_f = _focal_sigma_log(source, prepared, config)
             if sigma_log_f and fit.lines_used:  # a focal length not given: the lines' pitch moves with it
                 up, sigma = _focal_pitch(up, sigma, sigma_log_f, net, config.focal_pitch)
-            weak, reason = fit.weak, fit.reason
-            if fit.doubt and fit.rival is not None:  # weak, and sigma covers the other answer
-                weak, reason = True, fit.doubt
-                sigma = _covering(up, fit.rival, sigma)
+            if rival is not None:
+                sigma = _covering(up, rival, sigma)
             n_vert, n_vp = int(fit.vertical.sum()), len(fit.vanishing)
             vertical = fit.vertical
         looked = times.get("resize", 0.0) + times.get("network", 0.0) - looked
