@@ -41,13 +41,18 @@ from uprightnet.lines.detect import detect_segments
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, resolve
 
 
-def answers(model: str, photos: PhotoSet, side: int, mirror: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def answers(
+    model: str, photos: PhotoSet, side: int, mirror: bool = False, views: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """``(N, 4)`` the classifier's answers for each upright photo's centre square and ``(N, 4)``
     for all its views, as the estimator asks, its squares resized to ``side`` pixels (``mirror``:
-    :attr:`~uprightnet.inference.EstimatorConfig.orientation_mirror`)."""
+    :attr:`~uprightnet.inference.EstimatorConfig.orientation_mirror`; ``views``: how many squares,
+    :attr:`~uprightnet.inference.EstimatorConfig.orientation_views` by default)."""
     config = EstimatorConfig(
         method="network", orientation_model=model, orientation_side=side, orientation_mirror=mirror
     )
+    if views is not None:
+        config = replace(config, orientation_views=views)
     estimator = Estimator(config)
     centres, views = [], []
     for path in photos.paths:
@@ -110,18 +115,25 @@ def classifier_identity(model: str, photos: PhotoSet, side: int) -> str:
 
 
 def cached_answers(
-    model: str, photos: PhotoSet, side: int, cache: Path | None, mirror: bool = False
+    model: str,
+    photos: PhotoSet,
+    side: int,
+    cache: Path | None,
+    mirror: bool = False,
+    views: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`answers`, :func:`cached` under the model's file name (or registry name), the set's
     name and the side (and ``mirror``), by the model file's path, size and time and the photos'
     paths: another file or set of the same name is asked anew."""
-    identity = classifier_identity(model, photos, side) + ("|mirror" if mirror else "")
+    more = ("|mirror" if mirror else "") + (f"|views {views}" if views is not None else "")
+    identity = classifier_identity(model, photos, side) + more
 
     def compute() -> dict[str, np.ndarray]:
-        centres, views = answers(model, photos, side, mirror)
-        return {"centres": centres, "views": views}
+        centres, found = answers(model, photos, side, mirror, views)
+        return {"centres": centres, "views": found}
 
     stem = f"{Path(model).stem}--{photos.name.replace(':', '-')}--{side}" + ("--mirror" if mirror else "")
+    stem += f"--views{views}" if views is not None else ""
     saved = cached(cache, stem, identity, compute)
     return saved["centres"], saved["views"]
 
@@ -220,6 +232,9 @@ def main() -> None:
         action="store_true",
         help="the four looks at the mirrored squares too (orientation_mirror)",
     )
+    parser.add_argument(
+        "--views", type=int, default=None, help="squares asked past a glance (orientation_views)"
+    )
     args = parser.parse_args()
     if len(args.models) > 2:
         parser.error("--models takes one or two classifiers")
@@ -233,7 +248,7 @@ def main() -> None:
     print(f"# models {' + '.join(args.models)}, squares of {args.side} px, mirrored looks {args.mirror}")
     sets = {spec: photo_set(spec) for spec in args.sets}  # each manifest read once
     saved = {
-        (m, s): cached_answers(m, sets[s], args.side, args.cache, args.mirror)
+        (m, s): cached_answers(m, sets[s], args.side, args.cache, args.mirror, args.views)
         for m in args.models
         for s in args.sets
     }
