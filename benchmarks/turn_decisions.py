@@ -6,9 +6,9 @@ Run: ``python -m benchmarks.turn_decisions --sets ../shared/realdata/upright_pho
 :func:`benchmarks.common.photo_set`). Each quarter-turn classifier of ``--models``
 (registry names or checkpoints; default the shipped one) is asked once per photo of each set, as
 the estimator asks it (:meth:`uprightnet.inference.Estimator.turn_probabilities`: the centre
-square, and all ``orientation_views`` squares, or ``--views`` of them). Its four looks at every turn of a square make its
-answer for the photo turned by ``t`` the upright photo's answer rolled by ``t`` (up to
-resampling), so the answers for every turn come from one pass; the estimator's own decision
+square, and all ``orientation_views`` squares, or ``--views`` of them). Its four looks at every
+turn of a square make its answer for the photo turned by ``t`` the upright photo's answer rolled
+by ``t`` (up to resampling), so the answers for every turn come from one pass; the estimator's own decision
 (:func:`uprightnet.inference.turn_decision`) is then made for every setting of the grid: the
 classifier's weight (``--weights``), a second classifier's answer (over all its views) in the
 place of the network's orientation head (``--second-weights``, with two ``--models``), the
