@@ -54,13 +54,13 @@ def answers(
     if views is not None:
         config = replace(config, orientation_views=views)
     estimator = Estimator(config)
-    centres, views = [], []
+    centres, every = [], []
     for path in photos.paths:
         rgb = load_image(path).rgb
         centre = estimator.turn_probabilities(rgb, views=1)
         centres.append(centre)
-        views.append(estimator.turn_probabilities(rgb, centre=centre))
-    return np.array(centres), np.array(views)
+        every.append(estimator.turn_probabilities(rgb, centre=centre))
+    return np.array(centres), np.array(every)
 
 
 def glances(model: str, photos: PhotoSet, side: int) -> np.ndarray:
