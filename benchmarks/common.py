@@ -1,7 +1,10 @@
 """Shared benchmark helpers: a header naming the commit and machine (its CPU, capability and
 bfloat16), the networks' precision and runtime, a repeat timer, a turned photo, and an
-``uprightnet evaluate`` run kept on disk with its seconds a photo, and the sets of photos the
-quarter-turn benchmarks turn (:func:`photo_set`)."""
+``uprightnet evaluate`` run kept on disk with its seconds a photo, the sets of photos the
+quarter-turn benchmarks turn (:func:`photo_set`), a photo's segments as the estimator finds them
+(:func:`photo_segments`), and each photo's error by id with issue 39's count of the photos
+where a method is more than 3 deg further from the truth than another (:func:`errors_by_id`,
+:func:`worse_than`)."""
 
 from __future__ import annotations
 
@@ -13,6 +16,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -140,3 +144,35 @@ def seconds_per_photo(folder: Path) -> float:
     with (folder / "predictions.csv").open(newline="") as f:
         rows = list(csv.DictReader(f))
     return sum(float(r["seconds"]) for r in rows) / max(len(rows), 1)
+
+
+def photo_segments(path: str | Path) -> tuple[np.ndarray, int, int]:
+    """A photo's ``(N, 4)`` line segments found as the estimator finds them
+    (:attr:`~uprightnet.inference.EstimatorConfig.lines_max_pixels`), its width and height."""
+    from uprightnet.data.images import load_image
+    from uprightnet.inference import EstimatorConfig
+    from uprightnet.lines.detect import detect_segments
+
+    rgb = load_image(path).rgb
+    return detect_segments(rgb, max_pixels=EstimatorConfig.lines_max_pixels), rgb.shape[1], rgb.shape[0]
+
+
+def errors_by_id(predictions: str | Path, folder: str | Path) -> dict[str, float]:
+    """Each photo's angular error (degrees) in a ``predictions.csv``, by id, against the set's
+    manifest (:func:`uprightnet.evaluation.run.matched_errors`)."""
+    from uprightnet.evaluation.run import matched_errors
+
+    scored, _, errors = matched_errors(predictions, folder)
+    return angles_by_id(scored, errors)
+
+
+def angles_by_id(scored: list[Any], errors: dict[str, np.ndarray]) -> dict[str, float]:
+    """:func:`~uprightnet.evaluation.run.matched_errors`'s entries and errors as each photo's
+    angular error (degrees) by id."""
+    return {e.id: float(a) for e, a in zip(scored, errors["angle"], strict=True)}
+
+
+def worse_than(errors: dict[str, float], reference: dict[str, float], by: float = 3.0) -> list[str]:
+    """The ids, sorted, of the photos ``errors`` has more than ``by`` degrees above ``reference``
+    (issue 39's measure: the hybrid against the network alone)."""
+    return sorted(k for k, e in errors.items() if e > reference[k] + by)

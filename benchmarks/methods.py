@@ -22,32 +22,19 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import evaluated, seconds_per_photo
-from uprightnet.evaluation.run import matched_errors
+from benchmarks.common import errors_by_id, evaluated, photo_segments, seconds_per_photo, worse_than
 from uprightnet.methods import METHODS
 
 
-def errors_deg(data: str, folder: Path) -> dict[str, float]:
-    """Each photo's angular error (degrees) in an ``uprightnet evaluate`` run's ``predictions.csv``,
-    by id, against the set's manifest."""
-    scored, _, errors = matched_errors(folder / "predictions.csv", data)
-    return {e.id: float(a) for e, a in zip(scored, errors["angle"], strict=True)}
-
-
 def line_evidence(data: str) -> dict[str, float]:
-    """Each photo's total segment length in image diagonals, by id, its segments found as the
-    estimator finds them (:attr:`~uprightnet.inference.EstimatorConfig.lines_max_pixels`)."""
-    from uprightnet.data.images import load_image
+    """Each photo's total segment length in image diagonals, by id (:func:`photo_segments`)."""
     from uprightnet.data.manifest import read_manifest, resolve_image_path
-    from uprightnet.inference import EstimatorConfig
-    from uprightnet.lines.detect import detect_segments
 
     out = {}
     for entry in read_manifest(data)[1]:
-        rgb = load_image(resolve_image_path(data, entry)).rgb
-        seg = detect_segments(rgb, max_pixels=EstimatorConfig.lines_max_pixels)
+        seg, w, h = photo_segments(resolve_image_path(data, entry))
         length = float(np.linalg.norm(seg[:, 2:4] - seg[:, :2], axis=-1).sum()) if len(seg) else 0.0
-        out[entry.id] = length / float(np.hypot(*rgb.shape[:2]))
+        out[entry.id] = length / float(np.hypot(w, h))
     return out
 
 
@@ -123,7 +110,7 @@ def main() -> None:
                 folder = evaluated(
                     data, Path(args.out) / name / f"{method}-{intrinsics}", options, args.force
                 )
-                errors[data, method, intrinsics] = errs = errors_deg(data, folder)
+                errors[data, method, intrinsics] = errs = errors_by_id(folder / "predictions.csv", data)
                 lines += row(name, method, intrinsics, folder, errs)
     print("\n".join(lines))
     pairs = [(d, i) for d in args.sets for i in args.intrinsics if {"network", "hybrid"} <= set(args.methods)]
@@ -132,7 +119,7 @@ def main() -> None:
         print("|---|---|---|---|")
         for data, intrinsics in pairs:
             hybrid, network = errors[data, "hybrid", intrinsics], errors[data, "network", intrinsics]
-            worse = sorted(k for k in hybrid if hybrid[k] > network[k] + 3)
+            worse = worse_than(hybrid, network)
             share = len(worse) / max(len(hybrid), 1)
             counted = f"{len(worse)} ({share:.3f}) {' '.join(worse)}"
             print(f"| {Path(data).name} | {intrinsics} | {len(hybrid)} | {counted} |")

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from benchmarks.common import header, seconds_per_photo
+from benchmarks.common import angles_by_id, errors_by_id, header, seconds_per_photo, worse_than
 from uprightnet.data.manifest import read_manifest
 from uprightnet.evaluation.run import calibration, matched_errors, predict_set, score_errors
 from uprightnet.inference import Estimator, EstimatorConfig
@@ -100,10 +100,7 @@ def main() -> None:
     for folder in map(Path, args.sets):
         for intrinsics in args.intrinsics:
             reference = outputs.get(("method=network", folder.name, intrinsics))
-            ref = None
-            if reference is not None:
-                scored_ref, _, err_ref = matched_errors(reference, folder)
-                ref = dict(zip((e.id for e in scored_ref), err_ref["angle"], strict=True))
+            ref = None if reference is None else errors_by_id(reference, folder)
             for name in candidates:
                 out = outputs[name, folder.name, intrinsics]
                 scored, total, errors = matched_errors(out, folder)
@@ -117,8 +114,7 @@ def main() -> None:
                 over = float(np.mean(errors["angle"] > 5.0)) if len(scored) else nan
                 worse = "-"
                 if ref is not None:
-                    pairs = zip(scored, errors["angle"], strict=True)
-                    worse = str(sum(int(a > ref[e.id] + 3.0) for e, a in pairs))
+                    worse = str(len(worse_than(angles_by_id(scored, errors), ref)))
                 k = "given" if intrinsics == "manifest" else "hidden"
                 focal = "-" if intrinsics == "manifest" else f"{median_focal_error(out, folder):.4f}"
                 seconds = seconds_per_photo(out.parent)

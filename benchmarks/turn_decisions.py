@@ -33,11 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import PhotoSet, header, photo_set
+from benchmarks.common import PhotoSet, header, photo_segments, photo_set
 from uprightnet.data.images import load_image
 from uprightnet.inference import Estimator, EstimatorConfig, glance_decision, turn_decision
 from uprightnet.inference.turns import axis_line_strength, line_supported_turn
-from uprightnet.lines.detect import detect_segments
 from uprightnet.registry import DEFAULT_ORIENTATION_MODEL, resolve
 
 
@@ -79,12 +78,7 @@ def glances(model: str, photos: PhotoSet, side: int) -> np.ndarray:
 def line_strengths(photos: PhotoSet) -> np.ndarray:
     """``(N, 2)`` :func:`axis_line_strength` of each upright photo's segments, found as the
     estimator finds them (``EstimatorConfig.lines_max_pixels``)."""
-    out = []
-    for path in photos.paths:
-        rgb = load_image(path).rgb
-        segments = detect_segments(rgb, max_pixels=EstimatorConfig.lines_max_pixels)
-        out.append(axis_line_strength(segments, rgb.shape[1], rgb.shape[0]))
-    return np.array(out)
+    return np.array([axis_line_strength(*photo_segments(path)) for path in photos.paths])
 
 
 def cached(

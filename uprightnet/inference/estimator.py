@@ -22,6 +22,7 @@ from uprightnet.data.images import ImageError, LoadedImage
 from uprightnet.geometry.angles import pitch_roll_from_up, up_from_pitch_roll
 from uprightnet.geometry.camera import centring_rotation, mirror, quarter_turn
 from uprightnet.geometry.looks import softmax, turned_looks, turns_from_logits
+from uprightnet.geometry.uncertainty import pitch_focal_sensitivity
 from uprightnet.inference.config import EstimatorConfig
 from uprightnet.inference.graphs import ProcessThread
 from uprightnet.inference.images import (
@@ -700,6 +701,7 @@ class Estimator:
                 source = "estimated"
             else:
                 Kp, source = intrinsics(self.default_focal(w, h), w, h), "default"
+        sigma_log_f = _focal_sigma_log(source, prepared, config)
         if segments is None:
             assert net_up is not None or config.method == "network"
             if rests_on_network and net is not None:
@@ -728,7 +730,6 @@ class Estimator:
             rival = fit.rival if fit.doubt else None  # in doubt: weak, and sigma covers the other answer
             if rival is not None:
                 weak, reason = True, fit.doubt
-            sigma_log_f = _focal_sigma_log(source, prepared, config)
             if sigma_log_f and fit.lines_used:  # a focal length not given: the lines' pitch moves with it
                 up, sigma = _focal_pitch(up, sigma, sigma_log_f, net, config.focal_pitch)
             if rival is not None:
@@ -760,7 +761,7 @@ class Estimator:
             maps=maps,
             timings=times,
             image=loaded.path if loaded else None,
-            focal_sigma_log=_focal_sigma_log(source, prepared, config),
+            focal_sigma_log=sigma_log_f,
         )
 
     def estimate_many(self, images: Sequence[ImageLike] | torch.Tensor, **kwargs: Any) -> list[Estimate]:
@@ -840,13 +841,11 @@ def _focal_pitch(
     net: _NetworkAnswer | None,
     mode: str,
 ) -> tuple[np.ndarray, tuple[float, float]]:
-    """A line-based ``(3,)`` answer ``up`` and its pitch and roll ``sigma`` (radians) made at an
-    estimated focal length whose log has the standard deviation ``sigma_log_f``, as
-    :attr:`EstimatorConfig.focal_pitch` says (``mode``)."""
+    """A line-based ``(3,)`` answer ``up`` and its pitch and roll ``sigma`` (radians) made at a
+    focal length not given (estimated or assumed) whose log has the standard deviation
+    ``sigma_log_f``, as :attr:`EstimatorConfig.focal_pitch` says (``mode``)."""
     if mode == "off":
         return up, sigma
-    from uprightnet.geometry.uncertainty import pitch_focal_sensitivity
-
     lines_sigma = math.hypot(sigma[0], float(pitch_focal_sensitivity(up)) * sigma_log_f)
     if mode == "sigma" or net is None or net.sigma is None or not net.sigma[0] > 0:
         return up, (lines_sigma, sigma[1])
