@@ -135,8 +135,14 @@ def evaluated(data: str, folder: Path, options: list[str], force: bool = False) 
     from uprightnet.cli.main import main as cli
 
     if force or not (folder / "metrics.json").exists():
-        cli(["evaluate", "--data", data, *options, "--out", str(folder), "--no-progress"])
+        cli(evaluate_args(data, folder, options))
     return folder
+
+
+def evaluate_args(data: str, folder: Path, options: list[str]) -> list[str]:
+    """The command line of ``uprightnet evaluate --data DATA OPTIONS`` into ``folder`` (after the
+    program's name), as :func:`evaluated` runs it."""
+    return ["evaluate", "--data", data, *options, "--out", str(folder), "--no-progress"]
 
 
 def seconds_per_photo(folder: Path) -> float:

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import evaluated, header, seconds_per_photo
+from benchmarks.common import evaluate_args, evaluated, header, seconds_per_photo
 from uprightnet.evaluation.run import read_predictions
 from uprightnet.geometry.angles import angular_error
 
@@ -37,7 +37,7 @@ def evaluated_as(variant: str, data: str, folder: Path, options: list[str], forc
         return evaluated(data, folder, options, force)
     if force or not (folder / "metrics.json").exists():
         cli = "import sys; from uprightnet.cli.main import main; sys.exit(main(sys.argv[1:]))"
-        evaluate = ["evaluate", "--data", data, *options, "--out", str(folder), "--no-progress"]
+        evaluate = evaluate_args(data, folder, options)
         command = [sys.executable, "-m", "benchmarks.avx2_only", sys.executable, "-c", cli, *evaluate]
         subprocess.run(command, check=True)
     return folder
