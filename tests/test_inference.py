@@ -881,3 +881,30 @@ def test_an_assumed_focal_length_says_how_unsure_it_is():
     est = Estimator(EstimatorConfig(method="network")).estimate(rgb)
     assert est.focal_source == "default" and est.focal_sigma_log == pytest.approx(spread)
     assert est.sigma_fov_deg is not None and est.sigma_fov_deg > 10.0
+
+
+def test_a_sure_network_replaces_a_weak_answer_only_where_asked_and_surer():
+    from uprightnet.geometry import pitch_roll_from_up, up_from_pitch_roll
+    from uprightnet.inference.estimator import _sure_network
+
+    weak_up = up_from_pitch_roll(np.radians(12.0), np.radians(-5.0))
+    weak_sigma = (math.radians(8.0), math.radians(4.0))
+    net_up = up_from_pitch_roll(np.radians(-1.0), np.radians(-4.0))
+    sure = (math.radians(2.0), math.radians(1.0))
+    off = EstimatorConfig()
+    assert off.sure_network_deg is None
+    assert _sure_network(weak_up, weak_sigma, net_up, sure, off) == (weak_up, weak_sigma)
+    on = replace(off, sure_network_deg=3.0)
+    up, sigma = _sure_network(weak_up, weak_sigma, net_up, sure, on)
+    assert np.array_equal(up, net_up)
+    # the network's own sigma grown to cover the weak answer: 13 deg of pitch, 1 of roll apart
+    assert math.degrees(sigma[0]) == pytest.approx(13.0, abs=1e-6) and math.degrees(sigma[1]) == pytest.approx(1.0)
+    # a network not sure enough (RMS 3.5 deg), or less sure than the answer itself: the answer stays
+    unsure = (math.radians(4.0), math.radians(2.9))
+    assert _sure_network(weak_up, weak_sigma, net_up, unsure, on)[0] is weak_up
+    tight = (math.radians(1.0), math.radians(0.5))
+    assert _sure_network(weak_up, tight, net_up, sure, on)[0] is weak_up
+    assert _sure_network(weak_up, weak_sigma, net_up, None, on)[0] is weak_up
+    assert math.degrees(float(pitch_roll_from_up(up)[0])) == pytest.approx(-1.0)
+    with pytest.raises(ValueError, match="sure_network_deg"):
+        EstimatorConfig(sure_network_deg=0.0)

@@ -109,6 +109,12 @@ class EstimatorConfig:
     held-out panorama crops' pitch errors within two sigmas 0.73 -> 0.90, `pano_crops_dev`'s 0.85
     -> 0.94; ``fuse`` lowers the mean and raises the median (same page as
     ``network_prior_scale_estimated``)."""
+    sure_network_deg: float | None = None
+    """``hybrid``: where the answer is weak and the network is surer than it (the RMS of the
+    network's pitch and roll sigmas, ``Estimate.network_sigma``, below this many degrees and below
+    the RMS of the answer's own), the estimate is the network's answer, still weak, its sigmas the
+    network's grown to cover the lines' answer. ``None``: the hybrid's answer always
+    (docs/experiments/2026-12-24-a-sure-network-over-a-weak-answer.md)."""
     level_prior_sigma_deg: float = 45.0
     """``lines``: the weak level-camera prior that keeps an image without lines finite."""
     default_fov_deg: float = DEFAULT_FOV_DEG
@@ -239,7 +245,7 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
-        for name in ("network_prior_scale", "network_prior_scale_estimated", "network_range_scale"):
+        for name in ("network_prior_scale", "network_prior_scale_estimated", "network_range_scale", "sure_network_deg"):
             scale = getattr(self, name)
             if scale is not None and not (math.isfinite(scale) and scale > 0):
                 raise ValueError(f"{name} must be a positive number or None, got {scale!r}")

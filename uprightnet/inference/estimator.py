@@ -734,6 +734,8 @@ class Estimator:
                 up, sigma = _focal_pitch(up, sigma, sigma_log_f, net, config.focal_pitch)
             if rival is not None:
                 sigma = _covering(up, rival, sigma)
+            if weak and net_up is not None and config.method == "hybrid":
+                up, sigma = _sure_network(up, sigma, net_up, _pair(net.sigma) if net else None, config)
             n_vert, n_vp = int(fit.vertical.sum()), len(fit.vanishing)
             vertical = fit.vertical
         looked = times.get("resize", 0.0) + times.get("network", 0.0) - looked
@@ -863,6 +865,24 @@ def _covering(up: np.ndarray, rival: np.ndarray, sigma: tuple[float, float]) -> 
     (p, r), (p2, r2) = (pitch_roll_from_up(np.asarray(v, dtype=np.float64)) for v in (up, rival))
     droll = math.remainder(float(r - r2), 2 * math.pi)
     return max(sigma[0], abs(float(p - p2))), max(sigma[1], abs(droll))
+
+
+def _sure_network(
+    up: np.ndarray,
+    sigma: tuple[float, float],
+    net_up: np.ndarray,
+    net_sigma: tuple[float, float] | None,
+    config: EstimatorConfig,
+) -> tuple[np.ndarray, tuple[float, float]]:
+    """A weak hybrid answer ``(3,)`` ``up`` with pitch and roll sigmas ``sigma`` (radians), or the
+    network's ``net_up`` with its own ``net_sigma`` grown to cover ``up``, where the network is surer
+    (:attr:`EstimatorConfig.sure_network_deg`)."""
+    if config.sure_network_deg is None or net_sigma is None:
+        return up, sigma
+    own = math.sqrt((net_sigma[0] ** 2 + net_sigma[1] ** 2) / 2)
+    if own < math.radians(config.sure_network_deg) and own < math.sqrt((sigma[0] ** 2 + sigma[1] ** 2) / 2):
+        return net_up, _covering(net_up, up, net_sigma)
+    return up, sigma
 
 
 def _mean_direction(ups: np.ndarray) -> np.ndarray:
