@@ -898,7 +898,8 @@ def test_a_sure_network_replaces_a_weak_answer_only_where_asked_and_surer():
     up, sigma = _sure_network(weak_up, weak_sigma, net_up, sure, on)
     assert np.array_equal(up, net_up)
     # the network's own sigma grown to cover the weak answer: 13 deg of pitch, 1 of roll apart
-    assert math.degrees(sigma[0]) == pytest.approx(13.0, abs=1e-6) and math.degrees(sigma[1]) == pytest.approx(1.0)
+    assert math.degrees(sigma[0]) == pytest.approx(13.0, abs=1e-6)
+    assert math.degrees(sigma[1]) == pytest.approx(1.0)
     # a network not sure enough (RMS 3.5 deg), or less sure than the answer itself: the answer stays
     unsure = (math.radians(4.0), math.radians(2.9))
     assert _sure_network(weak_up, weak_sigma, net_up, unsure, on)[0] is weak_up

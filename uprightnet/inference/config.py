@@ -245,7 +245,12 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
-        for name in ("network_prior_scale", "network_prior_scale_estimated", "network_range_scale", "sure_network_deg"):
+        for name in (
+            "network_prior_scale",
+            "network_prior_scale_estimated",
+            "network_range_scale",
+            "sure_network_deg",
+        ):
             scale = getattr(self, name)
             if scale is not None and not (math.isfinite(scale) and scale > 0):
                 raise ValueError(f"{name} must be a positive number or None, got {scale!r}")
