@@ -885,27 +885,30 @@ def test_an_assumed_focal_length_says_how_unsure_it_is():
 
 def test_a_sure_network_replaces_a_weak_answer_only_where_asked_and_surer():
     from uprightnet.geometry import pitch_roll_from_up, up_from_pitch_roll
-    from uprightnet.inference.estimator import _sure_network
+    from uprightnet.inference.estimator import _NetworkAnswer, _sure_network
 
     weak_up = up_from_pitch_roll(np.radians(12.0), np.radians(-5.0))
     weak_sigma = (math.radians(8.0), math.radians(4.0))
     net_up = up_from_pitch_roll(np.radians(-1.0), np.radians(-4.0))
-    sure = (math.radians(2.0), math.radians(1.0))
+
+    def network(pitch_deg: float, roll_deg: float) -> _NetworkAnswer:
+        return _NetworkAnswer(net_up, sigma=np.radians([pitch_deg, roll_deg]))
+
+    sure = network(2.0, 1.0)
     off = EstimatorConfig()
     assert off.sure_network_deg is None
-    assert _sure_network(weak_up, weak_sigma, net_up, sure, off) == (weak_up, weak_sigma)
+    assert _sure_network(weak_up, weak_sigma, sure, off) == (weak_up, weak_sigma)
     on = replace(off, sure_network_deg=3.0)
-    up, sigma = _sure_network(weak_up, weak_sigma, net_up, sure, on)
+    up, sigma = _sure_network(weak_up, weak_sigma, sure, on)
     assert np.array_equal(up, net_up)
     # the network's own sigma grown to cover the weak answer: 13 deg of pitch, 1 of roll apart
     assert math.degrees(sigma[0]) == pytest.approx(13.0, abs=1e-6)
     assert math.degrees(sigma[1]) == pytest.approx(1.0)
     # a network not sure enough (RMS 3.5 deg), or less sure than the answer itself: the answer stays
-    unsure = (math.radians(4.0), math.radians(2.9))
-    assert _sure_network(weak_up, weak_sigma, net_up, unsure, on)[0] is weak_up
+    assert _sure_network(weak_up, weak_sigma, network(4.0, 2.9), on)[0] is weak_up
     tight = (math.radians(1.0), math.radians(0.5))
-    assert _sure_network(weak_up, tight, net_up, sure, on)[0] is weak_up
-    assert _sure_network(weak_up, weak_sigma, net_up, None, on)[0] is weak_up
+    assert _sure_network(weak_up, tight, sure, on)[0] is weak_up
+    assert _sure_network(weak_up, weak_sigma, _NetworkAnswer(net_up), on)[0] is weak_up
     assert math.degrees(float(pitch_roll_from_up(up)[0])) == pytest.approx(-1.0)
     with pytest.raises(ValueError, match="sure_network_deg"):
         EstimatorConfig(sure_network_deg=0.0)

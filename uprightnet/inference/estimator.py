@@ -734,8 +734,8 @@ class Estimator:
                 up, sigma = _focal_pitch(up, sigma, sigma_log_f, net, config.focal_pitch)
             if rival is not None:
                 sigma = _covering(up, rival, sigma)
-            if weak and net_up is not None and config.method == "hybrid":
-                up, sigma = _sure_network(up, sigma, net_up, _pair(net.sigma) if net else None, config)
+            if weak and net is not None and config.method == "hybrid":
+                up, sigma = _sure_network(up, sigma, net, config)
             n_vert, n_vp = int(fit.vertical.sum()), len(fit.vanishing)
             vertical = fit.vertical
         looked = times.get("resize", 0.0) + times.get("network", 0.0) - looked
@@ -798,7 +798,7 @@ def _from_network_sigma(
     ``bounds``; ``None`` where ``scale`` is unset or the network gives no sigma."""
     if scale is None or net is None or net.sigma is None:
         return None
-    rms = math.degrees(math.sqrt(float(np.mean(np.square(net.sigma)))))
+    rms = math.degrees(_rms(net.sigma))
     lo, hi = bounds
     return min(max(scale * rms, lo), hi)
 
@@ -867,21 +867,22 @@ def _covering(up: np.ndarray, rival: np.ndarray, sigma: tuple[float, float]) -> 
     return max(sigma[0], abs(float(p - p2))), max(sigma[1], abs(droll))
 
 
+def _rms(values: Sequence[float] | np.ndarray) -> float:
+    """The root mean square of a pitch and roll pair of standard deviations (same unit)."""
+    return math.sqrt(float(np.mean(np.square(values))))
+
+
 def _sure_network(
-    up: np.ndarray,
-    sigma: tuple[float, float],
-    net_up: np.ndarray,
-    net_sigma: tuple[float, float] | None,
-    config: EstimatorConfig,
+    up: np.ndarray, sigma: tuple[float, float], net: _NetworkAnswer, config: EstimatorConfig
 ) -> tuple[np.ndarray, tuple[float, float]]:
     """A weak hybrid answer ``(3,)`` ``up`` with pitch and roll sigmas ``sigma`` (radians), or the
-    network's ``net_up`` with its own ``net_sigma`` grown to cover ``up``, where the network is surer
+    network's answer ``net`` with its own sigmas grown to cover ``up``, where the network is surer
     (:attr:`EstimatorConfig.sure_network_deg`)."""
-    if config.sure_network_deg is None or net_sigma is None:
+    own = _pair(net.sigma)
+    if config.sure_network_deg is None or own is None:
         return up, sigma
-    own = math.sqrt((net_sigma[0] ** 2 + net_sigma[1] ** 2) / 2)
-    if own < math.radians(config.sure_network_deg) and own < math.sqrt((sigma[0] ** 2 + sigma[1] ** 2) / 2):
-        return net_up, _covering(net_up, up, net_sigma)
+    if _rms(own) < math.radians(config.sure_network_deg) and _rms(own) < _rms(sigma):
+        return net.up, _covering(net.up, up, own)
     return up, sigma
 
 
