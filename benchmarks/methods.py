@@ -10,7 +10,8 @@ seconds per image. Where both ``network`` and ``hybrid`` ran, a second table cou
 which the hybrid is more than 3 degrees further from the truth than the network alone. With
 ``--evidence``, a third splits each method's errors by how much line evidence a photo has: the
 total length of its line segments (found as the estimator finds them) in image diagonals, below
-or at least ``--few-lines``.
+or at least ``--few-lines``. With ``--oracle``, a fourth takes per photo the answer of whichever
+method ran is nearest the truth: a bound that no rule choosing among those answers can pass.
 """
 
 from __future__ import annotations
@@ -44,6 +45,12 @@ def summary(errs: list[float]) -> str:
         return "0 | - | - | -"
     a = np.array(errs)
     return f"{len(a)} | {a.mean():.2f} | {np.median(a):.2f} | {(a > 5).mean():.3f}"
+
+
+def oracle(errors: list[dict[str, float]]) -> list[float]:
+    """Per photo (by id, those every method answered), the least of the methods' errors."""
+    ids = set.intersection(*(set(e) for e in errors))
+    return [min(e[k] for e in errors) for k in sorted(ids)]
 
 
 def row(set_name: str, method: str, intrinsics: str, folder: Path, errs: dict[str, float]) -> list[str]:
@@ -91,6 +98,9 @@ def main() -> None:
         default=3.0,
         help="photos with less segment length (diagonals) have few lines",
     )
+    parser.add_argument(
+        "--oracle", action="store_true", help="also the best of the methods' answers, photo by photo"
+    )
     args = parser.parse_args()
     lines = [
         "| set | method | intrinsics (focal sources) | n | mean | median | > 5 deg | AUC@1 | AUC@5 | AUC@10 "
@@ -137,6 +147,14 @@ def main() -> None:
                 few = [e for k, e in errs.items() if evidence[k] < args.few_lines]
                 rest = [e for k, e in errs.items() if evidence[k] >= args.few_lines]
                 print(f"| {Path(data).name} | {method} | {intrinsics} | {summary(few)} | {summary(rest)} |")
+    if args.oracle:
+        print(f"\n| set | intrinsics | the nearest of ({', '.join(args.methods)}) per photo: n | mean | median "
+              "| > 5 deg |")
+        print("|---|---|---|---|---|---|")
+        for data in args.sets:
+            for intrinsics in args.intrinsics:
+                best = oracle([errors[data, method, intrinsics] for method in args.methods])
+                print(f"| {Path(data).name} | {intrinsics} | {summary(best)} |")
 
 
 if __name__ == "__main__":
