@@ -12,6 +12,8 @@ which the hybrid is more than 3 degrees further from the truth than the network 
 total length of its line segments (found as the estimator finds them) in image diagonals, below
 or at least ``--few-lines``. With ``--oracle``, a fourth takes per photo the answer of whichever
 method ran is nearest the truth: a bound that no rule choosing among those answers can pass.
+With ``--by-flag``, a fifth splits each method's errors into its strong and its weak answers
+(the ``weak`` flag a user sees).
 """
 
 from __future__ import annotations
@@ -45,6 +47,12 @@ def summary(errs: list[float]) -> str:
         return "0 | - | - | -"
     a = np.array(errs)
     return f"{len(a)} | {a.mean():.2f} | {np.median(a):.2f} | {(a > 5).mean():.3f}"
+
+
+def weak_ids(predictions: Path) -> set[str]:
+    """The ids of the answers flagged weak in a ``predictions.csv``."""
+    with predictions.open(newline="") as f:
+        return {p["id"] for p in csv.DictReader(f) if p["weak"] == "1"}
 
 
 def oracle(errors: list[dict[str, float]]) -> list[float]:
@@ -101,6 +109,7 @@ def main() -> None:
     parser.add_argument(
         "--oracle", action="store_true", help="also the best of the methods' answers, photo by photo"
     )
+    parser.add_argument("--by-flag", action="store_true", help="also the strong and weak answers apart")
     args = parser.parse_args()
     lines = [
         "| set | method | intrinsics (focal sources) | n | mean | median | > 5 deg | AUC@1 | AUC@5 | AUC@10 "
@@ -108,6 +117,7 @@ def main() -> None:
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     errors: dict[tuple[str, str, str], dict[str, float]] = {}
+    flagged: dict[tuple[str, str, str], set[str]] = {}  # the ids of the weak answers
     for data in args.sets:
         name = Path(data).name
         for method in args.methods:
@@ -121,6 +131,7 @@ def main() -> None:
                     data, Path(args.out) / name / f"{method}-{intrinsics}", options, args.force
                 )
                 errors[data, method, intrinsics] = errs = errors_by_id(folder / "predictions.csv", data)
+                flagged[data, method, intrinsics] = weak_ids(folder / "predictions.csv")
                 lines += row(name, method, intrinsics, folder, errs)
     print("\n".join(lines))
     pairs = [(d, i) for d in args.sets for i in args.intrinsics if {"network", "hybrid"} <= set(args.methods)]
@@ -147,9 +158,24 @@ def main() -> None:
                 few = [e for k, e in errs.items() if evidence[k] < args.few_lines]
                 rest = [e for k, e in errs.items() if evidence[k] >= args.few_lines]
                 print(f"| {Path(data).name} | {method} | {intrinsics} | {summary(few)} | {summary(rest)} |")
+    if args.by_flag:
+        print(
+            "\n| set | method | intrinsics | strong: n | mean | median | > 5 deg "
+            "| weak: n | mean | median | > 5 deg |"
+        )
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
+        for (data, method, intrinsics), errs in errors.items():
+            weak = flagged[data, method, intrinsics]
+            strong = [e for k, e in errs.items() if k not in weak]
+            print(
+                f"| {Path(data).name} | {method} | {intrinsics} | {summary(strong)} | "
+                f"{summary([e for k, e in errs.items() if k in weak])} |"
+            )
     if args.oracle:
-        print(f"\n| set | intrinsics | the nearest of ({', '.join(args.methods)}) per photo: n | mean | median "
-              "| > 5 deg |")
+        print(
+            f"\n| set | intrinsics | the nearest of ({', '.join(args.methods)}) per photo: n | mean | median "
+            "| > 5 deg |"
+        )
         print("|---|---|---|---|---|---|")
         for data in args.sets:
             for intrinsics in args.intrinsics:
