@@ -61,11 +61,13 @@ def oracle(errors: list[dict[str, float]]) -> list[float]:
     return [min(e[k] for e in errors) for k in sorted(ids)]
 
 
-def row(set_name: str, method: str, intrinsics: str, folder: Path, errs: dict[str, float]) -> list[str]:
+def row(
+    set_name: str, method: str, intrinsics: str, folder: Path, errs: dict[str, float], weak: set[str]
+) -> list[str]:
     metrics = json.loads((folder / "metrics.json").read_text())
     with (folder / "predictions.csv").open(newline="") as f:
         preds = list(csv.DictReader(f))
-    weak = sum(p["weak"] == "1" for p in preds) / max(len(preds), 1)
+    weak_share = len(weak) / max(len(preds), 1)
     seconds = seconds_per_photo(folder)
     sources = sorted({p["focal_source"] for p in preds})
     out = []
@@ -81,7 +83,7 @@ def row(set_name: str, method: str, intrinsics: str, folder: Path, errs: dict[st
         out.append(
             f"| {name} | {method} | {intrinsics} ({'/'.join(sources)}) | {m['count']} | "
             f"{m['angle_mean_deg']:.2f} | {m['angle_median_deg']:.2f} | {over5} | {m['auc@1']:.3f} | "
-            f"{m['auc@5']:.3f} | {m['auc@10']:.3f} | {weak:.2f} | "
+            f"{m['auc@5']:.3f} | {m['auc@10']:.3f} | {weak_share:.2f} | "
             f"{within1} | {within2} | "
             f"{seconds:.3f} |"
         )
@@ -131,8 +133,8 @@ def main() -> None:
                     data, Path(args.out) / name / f"{method}-{intrinsics}", options, args.force
                 )
                 errors[data, method, intrinsics] = errs = errors_by_id(folder / "predictions.csv", data)
-                flagged[data, method, intrinsics] = weak_ids(folder / "predictions.csv")
-                lines += row(name, method, intrinsics, folder, errs)
+                flagged[data, method, intrinsics] = weak = weak_ids(folder / "predictions.csv")
+                lines += row(name, method, intrinsics, folder, errs, weak)
     print("\n".join(lines))
     pairs = [(d, i) for d in args.sets for i in args.intrinsics if {"network", "hybrid"} <= set(args.methods)]
     if pairs:
@@ -167,9 +169,9 @@ def main() -> None:
         for (data, method, intrinsics), errs in errors.items():
             weak = flagged[data, method, intrinsics]
             strong = [e for k, e in errs.items() if k not in weak]
+            weak_errs = [e for k, e in errs.items() if k in weak]
             print(
-                f"| {Path(data).name} | {method} | {intrinsics} | {summary(strong)} | "
-                f"{summary([e for k, e in errs.items() if k in weak])} |"
+                f"| {Path(data).name} | {method} | {intrinsics} | {summary(strong)} | {summary(weak_errs)} |"
             )
     if args.oracle:
         print(
